@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>hand_bringup</name>
+  <version>0.1.0</version>
+  <description>Launch files, configuration and the hand command.</description>
+  <maintainer email="hand-stack@example.org">Hand stack developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>hand_runtime</exec_depend>
+  <exec_depend>hand_description</exec_depend>
+  <exec_depend>hand_sim</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>launch_yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
