@@ -1,0 +1,58 @@
+"""What DDS discovery knows: ROS topics, services and their types (`ros2 topic list -t`)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication, \
+    BuiltinTopicDcpsSubscription
+
+from hand_runtime.dds.transport import delete_entity
+from hand_runtime.names import ros_name_from_dds
+
+
+def _endpoints(participant: Any, publishers: bool) -> list[Any]:
+    topic = BuiltinTopicDcpsPublication if publishers else BuiltinTopicDcpsSubscription
+    reader = BuiltinDataReader(participant, topic)
+    try:
+        return list(reader.read(N=10_000))
+    finally:
+        delete_entity(reader)
+
+
+def discover(participant: Any, wait_s: float = 0.0) -> list[dict[str, Any]]:
+    """Every remote and local endpoint as {kind, name, type, publisher, qos, user_data}."""
+    if wait_s:
+        time.sleep(wait_s)  # discovery is asynchronous: give SPDP/SEDP a moment
+    found = []
+    for publishers in (True, False):
+        for ep in _endpoints(participant, publishers):
+            parsed = ros_name_from_dds(ep.topic_name, ep.type_name)
+            if parsed is None:
+                continue
+            kind, name, ros_type = parsed
+            found.append({"kind": kind, "name": name, "type": ros_type, "publisher": publishers,
+                          "qos": ep.qos, "participant": ep.participant_key})
+    return found
+
+
+def topic_names_and_types(participant: Any, wait_s: float = 0.0) -> list[tuple[str, list[str]]]:
+    topics: dict[str, set[str]] = {}
+    for ep in discover(participant, wait_s):
+        if ep["kind"] == "topic":
+            topics.setdefault(ep["name"], set()).add(ep["type"])
+    return sorted((name, sorted(types)) for name, types in topics.items())
+
+
+def service_names_and_types(participant: Any,
+                            wait_s: float = 0.0) -> list[tuple[str, list[str]]]:
+    services: dict[str, set[str]] = {}
+    for ep in discover(participant, wait_s):
+        if ep["kind"] == "service":
+            services.setdefault(ep["name"], set()).add(ep["type"])
+    return sorted((name, sorted(types)) for name, types in services.items())
+
+
+def count_endpoints(participant: Any, dds_topic: str, publishers: bool) -> int:
+    return sum(1 for ep in _endpoints(participant, publishers) if ep.topic_name == dds_topic)

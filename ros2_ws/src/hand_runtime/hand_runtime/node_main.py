@@ -1,0 +1,79 @@
+"""What every node executable shares: declared parameters, --help, errors, spin, shutdown."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """A node parameter: its default (which fixes its type) and what it means."""
+
+    name: str
+    default: Any
+    description: str
+    read_only: bool = False
+
+
+def declare_parameters(node: Any, specs: Sequence[ParameterSpec]) -> dict[str, Any]:
+    """Declare each parameter with a ParameterDescriptor; the resulting values by name."""
+    import hand_runtime
+
+    descriptor_cls = hand_runtime.msg_type("rcl_interfaces/msg/ParameterDescriptor")
+    values = {}
+    for spec in specs:
+        descriptor = descriptor_cls(description=spec.description, read_only=spec.read_only)
+        values[spec.name] = node.declare_parameter(spec.name, spec.default, descriptor).value
+    return values
+
+
+def help_text(executable: str, description: str, specs: Sequence[ParameterSpec]) -> str:
+    lines = [f"usage: {executable} [--ros-args [-p name:=value] [--params-file FILE] "
+             "[-r from:=to] [--log-level LEVEL]]", "", description.strip(), ""]
+    if specs:
+        lines.append("parameters:")
+        width = max(len(s.name) for s in specs)
+        for s in specs:
+            lines.append(f"  {s.name:<{width}}  {s.description} (default: {s.default!r})")
+        lines.append("")
+    lines += [
+        "ROS arguments (after --ros-args):",
+        "  -p name:=value       set a parameter (value read as YAML)",
+        "  --params-file FILE   ROS 2 params file: <node>: {ros__parameters: {...}}",
+        "  -r from:=to          remap a topic or service; -r __ns:=/x, -r __node:=name",
+        "  --log-level LEVEL    debug, info, warn, error or fatal",
+        "",
+        "environment: ROS_DOMAIN_ID, HAND_RMW=rclpy|dds, "
+        "ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST: DDS stays on loopback)",
+    ]
+    return "\n".join(lines)
+
+
+def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
+             parameters: Sequence[ParameterSpec] = (), argv: list[str] | None = None) -> int:
+    """Init, build the node, spin until Ctrl-C or SIGTERM, shut down. Exit code 2 on bad
+    arguments or configuration, with a one-line message."""
+    import hand_runtime
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    user_args = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    if "-h" in user_args or "--help" in user_args:
+        print(help_text(executable, description, parameters))
+        return 0
+    node = None
+    try:
+        hand_runtime.init(args=argv)
+        node = make_node()
+        hand_runtime.spin(node)
+    except KeyboardInterrupt:
+        pass
+    except (ValueError, TypeError, OSError) as exc:
+        print(f"{executable}: error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        hand_runtime.try_shutdown()
+    return 0

@@ -1,0 +1,105 @@
+"""Parameters as rclpy has them (Parameter, Parameter.Type, SetParametersResult)."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Any
+
+
+class ParameterType(enum.IntEnum):
+    """rcl_interfaces/msg/ParameterType values."""
+
+    NOT_SET = 0
+    BOOL = 1
+    INTEGER = 2
+    DOUBLE = 3
+    STRING = 4
+    BYTE_ARRAY = 5
+    BOOL_ARRAY = 6
+    INTEGER_ARRAY = 7
+    DOUBLE_ARRAY = 8
+    STRING_ARRAY = 9
+
+    @classmethod
+    def from_value(cls, value: Any) -> "ParameterType":
+        if value is None:
+            return cls.NOT_SET
+        if isinstance(value, bool):
+            return cls.BOOL
+        if isinstance(value, int):
+            return cls.INTEGER
+        if isinstance(value, float):
+            return cls.DOUBLE
+        if isinstance(value, str):
+            return cls.STRING
+        if isinstance(value, (bytes, bytearray)):
+            return cls.BYTE_ARRAY
+        if isinstance(value, (list, tuple)):
+            kinds = {cls.from_value(v) for v in value} or {cls.STRING}
+            if kinds == {cls.INTEGER, cls.DOUBLE}:
+                return cls.DOUBLE_ARRAY
+            if len(kinds) == 1:
+                kind = kinds.pop()
+                arrays = {cls.BOOL: cls.BOOL_ARRAY, cls.INTEGER: cls.INTEGER_ARRAY,
+                          cls.DOUBLE: cls.DOUBLE_ARRAY, cls.STRING: cls.STRING_ARRAY}
+                if kind in arrays:
+                    return arrays[kind]
+        raise TypeError(f"{value!r} is not a valid parameter value")
+
+
+class ParameterError(ValueError):
+    """Undeclared parameter, or a value of the wrong type."""
+
+
+class Parameter:
+    """A named, typed value (rclpy.parameter.Parameter)."""
+
+    Type = ParameterType
+
+    def __init__(self, name: str, type_: ParameterType | None = None, value: Any = None) -> None:
+        if type_ is None:
+            type_ = ParameterType.from_value(value)
+        if isinstance(value, tuple):
+            value = list(value)
+        self._name, self._type, self._value = name, ParameterType(type_), value
+
+    @property
+    def name(self) -> str:
+        return self._name
+
+    @property
+    def type_(self) -> ParameterType:
+        return self._type
+
+    @property
+    def value(self) -> Any:
+        return self._value
+
+    def __repr__(self) -> str:
+        return f"Parameter({self._name!r}, {self._type.name}, {self._value!r})"
+
+
+@dataclass
+class SetParametersResult:
+    """rcl_interfaces/msg/SetParametersResult."""
+
+    successful: bool = True
+    reason: str = ""
+
+
+def coerce(name: str, declared: ParameterType, value: Any) -> Any:
+    """A value set on a declared parameter must keep its type (rclpy's default rule);
+    an integer is accepted for a double, as YAML writes `1` for 1.0."""
+    actual = ParameterType.from_value(value)
+    if actual == declared or declared == ParameterType.NOT_SET:
+        return value
+    if declared == ParameterType.DOUBLE and actual == ParameterType.INTEGER:
+        return float(value)
+    if declared == ParameterType.DOUBLE_ARRAY and actual == ParameterType.INTEGER_ARRAY:
+        return [float(v) for v in value]
+    if not value and isinstance(value, list) and declared.name.endswith("_ARRAY"):
+        return value
+    raise ParameterError(
+        f"parameter '{name}' is {declared.name.lower()}, got {actual.name.lower()} {value!r}"
+    )
