@@ -52,11 +52,15 @@ def help_text(executable: str, description: str, specs: Sequence[ParameterSpec])
 
 
 def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
-             parameters: Sequence[ParameterSpec] = (), argv: list[str] | None = None) -> int:
+             parameters: Sequence[ParameterSpec] | None = None,
+             argv: list[str] | None = None) -> int:
     """Init, build the node, spin until Ctrl-C or SIGTERM, shut down. Exit code 2 on bad
-    arguments or configuration, with a one-line message."""
+    arguments or configuration, with a one-line message. `parameters` defaults to the
+    node class's PARAMETERS, so --help lists them without starting DDS."""
     import hand_runtime
 
+    if parameters is None:
+        parameters = getattr(make_node, "PARAMETERS", ())
     argv = list(sys.argv[1:] if argv is None else argv)
     user_args = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
     if "-h" in user_args or "--help" in user_args:

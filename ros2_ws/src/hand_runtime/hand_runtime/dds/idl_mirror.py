@@ -53,5 +53,5 @@ def mirror(ros_type: str, header: bool = False) -> type:
     _, fields = registry().store.fielddefs[ros_type]
     members = [(name, _field_type(desc)) for name, desc in fields]
     if header:
-        members = [("_guid", t.uint64), ("_seq", t.int64), *members]
+        members = [("guid", t.uint64), ("seq", t.int64), *members]
     return make_struct(ros_type.rsplit("/", 1)[-1], dds_type_name(ros_type), members)
