@@ -1,0 +1,108 @@
+"""The `hand` command: `ros2 run` / `ros2 launch` / `ros2 topic` / `ros2 service` without ROS 2.
+
+Adding a subcommand: write a module with ``register(subparsers) -> None`` that calls
+``subparsers.add_parser(name, help=..., description=..., epilog=...)`` and
+``set_defaults(func=handler)``, where ``handler(args) -> int`` returns the exit code and
+raises :class:`UsageError` for anything the user got wrong; then add the module to
+``_SUBCOMMAND_MODULES`` below.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+
+class UsageError(Exception):
+    """The user got something wrong; `hand` prints ``hand: error: <message>`` and exits 2."""
+
+
+# Order is the order in `hand --help`. topic and service live in modules written
+# separately; until they exist, `hand` works without them.
+_SUBCOMMAND_MODULES = (
+    "hand_bringup.run_cli",
+    "hand_bringup.launch_cli",
+    "hand_bringup.topic_cli",
+    "hand_bringup.service_cli",
+)
+
+# Examples for `hand --help`, shown for the commands that are installed.
+_EXAMPLES = {
+    "run": [
+        ("hand run hand_sim sim_node", "start one node (like ros2 run)"),
+        ("hand run hand_sim sim_node --ros-args -p use_sim_time:=true -r __ns:=/left", ""),
+        ("hand run hand_sim", "list the executables of a package"),
+    ],
+    "launch": [
+        ("hand launch hand_bringup example.launch.yaml", "start a launch file (like ros2 launch)"),
+        ("hand launch ./my.launch.yaml preset:=pupin", "... by path, with a launch argument"),
+    ],
+    "topic": [("hand topic --help", "list, echo and publish topics (like ros2 topic)")],
+    "service": [("hand service --help", "list and call services (like ros2 service)")],
+}
+
+
+def _epilog(commands: list[str]) -> str:
+    lines = ["examples:"]
+    for command in commands:
+        for example, what in _EXAMPLES.get(command, []):
+            lines.append(f"  {example:<46} {what}".rstrip())
+    lines += ["", "Each command has its own --help, with more examples."]
+    return "\n".join(lines)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports mistakes as one `hand: error:` line instead of usage + exit."""
+
+    commands: list[str] = []  # the subcommands registered, in --help order
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def build_parser() -> _Parser:
+    """The full `hand` argument parser, with every subcommand module that is installed."""
+    parser = _Parser(
+        prog="hand",
+        description="Run the Pupin hand's ROS 2 nodes, with or without ROS 2 installed. "
+                    "The commands mirror the ros2 CLI.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="<command>")
+    for module_name in _SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name != module_name:
+                raise  # the module exists but is broken: that is a bug to show, not hide
+            continue
+        module.register(subparsers)
+    parser.commands = list(subparsers.choices)
+    parser.epilog = _epilog(parser.commands)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `hand` console script; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        func = getattr(args, "func", None)
+        if func is None:
+            choices = ", ".join(parser.commands)
+            raise UsageError(f"no command given; choose one of: {choices} (see 'hand --help')")
+        return int(func(args))
+    except UsageError as exc:
+        print(f"hand: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130  # Ctrl-C in a command without its own handling: quiet, like a shell
+    except BrokenPipeError:
+        # `hand ... | head`: the reader left; nothing more to say. Point stdout at
+        # devnull so the interpreter's final flush does not raise again.
+        sys.stdout = open("/dev/null", "w")  # noqa: SIM115
+        return 0
+
