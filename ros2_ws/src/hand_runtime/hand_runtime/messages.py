@@ -137,6 +137,8 @@ class _Registry:
 
     def _generate(self, name: str) -> type[Message]:
         consts, fields = self.store.fielddefs[name]
+        for nested in _nested_types(fields):
+            self.get(nested)  # before rosbags builds a decoder that would use its own class
         attrs: dict[str, Any] = {c[0]: c[2] for c in consts}
         names = tuple(f for f, _ in fields)
         defaults: dict[str, Any] = {}
@@ -169,6 +171,16 @@ class _Registry:
         if inner_kind == Nodetype.BASE:
             return (lambda: [""] * length), None
         return (lambda: [self.get(inner)() for _ in range(length)]), None
+
+
+def _nested_types(fields: list[tuple[str, Any]]) -> list[str]:
+    out = []
+    for _, (kind, rest) in fields:
+        if kind == Nodetype.NAME:
+            out.append(rest)
+        elif kind in (Nodetype.ARRAY, Nodetype.SEQUENCE) and rest[0][0] == Nodetype.NAME:
+            out.append(rest[0][1])
+    return out
 
 
 def _zero(base: str) -> Any:

@@ -128,3 +128,12 @@ def _to_rosbags(msg, store):
     if isinstance(msg, list):
         return [_to_rosbags(v, store) for v in msg]
     return msg
+
+
+def test_decoding_first_in_a_fresh_process_gives_our_nested_classes():
+    """Decoding before any nested class was built must still give our classes."""
+    data = messages.serialize(rt.msg_type("sensor_msgs/msg/JointState")(name=["a"]))
+    code = ("import sys; from hand_runtime import messages as m; "
+            f"msg = m.deserialize({data!r}, 'sensor_msgs/msg/JointState'); "
+            "sys.exit(0 if isinstance(msg.header.stamp, m.Message) else 1)")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Any
 
 from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication, \
     BuiltinTopicDcpsSubscription
 
+from cyclonedds.qos import Policy
+
 from hand_runtime.dds.transport import delete_entity
 from hand_runtime.names import ros_name_from_dds
+from hand_runtime.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 
 def _endpoints(participant: Any, publishers: bool) -> list[Any]:
@@ -56,3 +60,35 @@ def service_names_and_types(participant: Any,
 
 def count_endpoints(participant: Any, dds_topic: str, publishers: bool) -> int:
     return sum(1 for ep in _endpoints(participant, publishers) if ep.topic_name == dds_topic)
+
+
+@dataclass
+class TopicEndpointInfo:
+    """rclpy.topic_endpoint_info.TopicEndpointInfo, the fields the tools use."""
+
+    topic_type: str
+    qos_profile: QoSProfile
+    endpoint_gid: bytes
+
+
+def endpoints_info(participant: Any, topic: str, publishers: bool) -> list[TopicEndpointInfo]:
+    out = []
+    for ep in _endpoints(participant, publishers):
+        parsed = ros_name_from_dds(ep.topic_name, ep.type_name)
+        if parsed and parsed[0] == "topic" and parsed[1] == topic:
+            out.append(TopicEndpointInfo(parsed[2], _profile(ep.qos), ep.key.bytes))
+    return out
+
+
+def _profile(qos: Any) -> QoSProfile:
+    reliability = ReliabilityPolicy.RELIABLE
+    durability = DurabilityPolicy.VOLATILE
+    depth = 10
+    for policy in qos:
+        if policy == Policy.Reliability.BestEffort:
+            reliability = ReliabilityPolicy.BEST_EFFORT
+        elif policy == Policy.Durability.TransientLocal:
+            durability = DurabilityPolicy.TRANSIENT_LOCAL
+        elif isinstance(policy, Policy.History.KeepLast):
+            depth = policy.depth
+    return QoSProfile(depth=depth, reliability=reliability, durability=durability)

@@ -283,6 +283,18 @@ class Node:
         from hand_runtime.dds.graph import topic_names_and_types
         return topic_names_and_types(self.context.participant)
 
+    def get_service_names_and_types(self) -> list[tuple[str, list[str]]]:
+        from hand_runtime.dds.graph import service_names_and_types
+        return service_names_and_types(self.context.participant)
+
+    def get_publishers_info_by_topic(self, topic: str) -> list[Any]:
+        from hand_runtime.dds.graph import endpoints_info
+        return endpoints_info(self.context.participant, self.resolve_topic_name(topic), True)
+
+    def get_subscriptions_info_by_topic(self, topic: str) -> list[Any]:
+        from hand_runtime.dds.graph import endpoints_info
+        return endpoints_info(self.context.participant, self.resolve_topic_name(topic), False)
+
     def count_publishers(self, topic: str) -> int:
         from hand_runtime.dds.graph import count_endpoints
         return count_endpoints(self.context.participant, names.dds_topic(

@@ -1,0 +1,42 @@
+"""The short-lived node behind `hand topic` and `hand service`."""
+
+from __future__ import annotations
+
+import os
+import time
+from contextlib import contextmanager
+from typing import Any, Iterator
+
+import hand_runtime as rt
+
+
+@contextmanager
+def cli_node(kind: str) -> Iterator[Any]:
+    """Join the DDS domain as `hand_<kind>_<pid>` (like ros2cli's _ros2cli_ nodes)."""
+    rt.init(args=[])
+    node = rt.Node(f"_hand_{kind}_{os.getpid()}")
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rt.try_shutdown()
+
+
+def wait_for_type(node: Any, name: str, timeout: float, services: bool = False) -> str | None:
+    """The type of topic (or service) `name` once discovery has seen it, else None."""
+    deadline = time.monotonic() + timeout
+    while True:
+        found = node.get_service_names_and_types() if services else \
+            node.get_topic_names_and_types()
+        for topic, types in found:
+            if topic == name and types:
+                return types[0]
+        if time.monotonic() >= deadline:
+            return None
+        time.sleep(0.05)
+
+
+def usage_error(message: str) -> Exception:
+    from hand_bringup.cli import UsageError
+
+    return UsageError(message)

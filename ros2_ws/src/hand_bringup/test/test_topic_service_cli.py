@@ -1,0 +1,89 @@
+"""`hand topic` and `hand service` against real nodes in other processes."""
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hand_runtime.testing import NodeProcess
+
+NODE = str(Path(__file__).with_name("talker_service_node.py"))
+HAND = [sys.executable, "-m", "hand_bringup"]
+
+
+def hand(*args, timeout=30):
+    return subprocess.run([*HAND, *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def talker():
+    with NodeProcess([sys.executable, NODE]) as proc:
+        time.sleep(0.5)
+        yield proc
+
+
+def test_pub_once_reaches_echo_once():
+    echo = subprocess.Popen([*HAND, "topic", "echo", "/hand/estop", "std_msgs/msg/Bool",
+                             "--once"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(0.5)
+    pub = hand("topic", "pub", "/hand/estop", "std_msgs/msg/Bool", "{data: true}", "--once")
+    out, err = echo.communicate(timeout=30)
+    assert pub.returncode == 0, pub.stderr
+    assert echo.returncode == 0, err
+    assert out.strip() == "data: true\n---"
+
+
+def test_echo_discovers_type_and_prints_csv(talker):
+    result = hand("topic", "echo", "/hand/joint_states", "--once", "--csv")
+    assert result.returncode == 0, result.stderr
+    # header (sec, nanosec, frame_id), names, positions; empty velocity/effort add nothing
+    assert result.stdout.strip() == "0,0,,index_mcp,index_pip,0.5,0.25"
+
+
+def test_list_with_types_and_info(talker):
+    listed = hand("topic", "list", "-t")
+    assert "/hand/joint_states [sensor_msgs/msg/JointState]" in listed.stdout.splitlines()
+    info = hand("topic", "info", "/hand/joint_states", "-v")
+    assert "Type: sensor_msgs/msg/JointState" in info.stdout
+    assert "Publisher count: 1" in info.stdout and "Reliability: RELIABLE" in info.stdout
+
+
+def test_hz_reports_rate_and_jitter(talker):
+    result = hand("topic", "hz", "/hand/joint_states", "--duration", "3")
+    assert result.returncode == 0, result.stderr
+    rates = [float(line.split()[-1]) for line in result.stdout.splitlines()
+             if line.startswith("average rate:")]
+    assert rates and 35 < rates[-1] < 60  # the talker publishes at 50 Hz
+    assert "std dev (jitter)" in result.stdout
+
+
+def test_service_list_and_call(talker):
+    listed = hand("service", "list", "-t")
+    assert "/hand/sim/reset [std_srvs/srv/Trigger]" in listed.stdout.splitlines()
+    result = hand("service", "call", "/hand/sim/pause", "std_srvs/srv/SetBool", "{data: true}")
+    assert result.returncode == 0, result.stderr
+    assert "success: true" in result.stdout and "message: paused=True" in result.stdout
+    result = hand("service", "call", "/hand/sim/reset", "std_srvs/srv/Trigger")
+    assert "message: reset to initial state" in result.stdout
+
+
+def test_call_to_missing_service_times_out_cleanly():
+    result = hand("service", "call", "/nobody", "std_srvs/srv/Trigger", "--timeout", "1")
+    assert result.returncode == 1 and "not available" in result.stderr
+
+
+@pytest.mark.parametrize("args, expected", [
+    (("topic", "pub", "/x", "std_msgs/msg/Nope", "{}"), "unknown message type"),
+    (("topic", "pub", "/x", "std_msgs/msg/Bool", "{data: [tru"), "malformed"),
+    (("topic", "pub", "/x", "std_msgs/msg/Bool", "{data: 3}"), "is a bool"),
+    (("topic", "echo", "/x", "nope"), "not a type name"),
+    (("topic", "pub", "bad name!", "std_msgs/msg/Bool", "{}"), "invalid topic"),
+    (("service", "call", "/x", "std_srvs/srv/Nope"), "unknown service type"),
+])
+def test_bad_input_is_one_line_exit_2(args, expected):
+    result = hand(*args)
+    assert result.returncode == 2
+    assert len(result.stderr.strip().splitlines()) == 1 and expected in result.stderr
