@@ -1,0 +1,57 @@
+"""The `hand` command itself: help that teaches, one-line errors, both ways to start it."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hand_bringup.cli import UsageError, build_parser, main
+
+HAND_SCRIPT = Path(sys.executable).parent / "hand"  # the console script setup.py declares
+
+
+def test_help_lists_each_command_with_examples():
+    result = subprocess.run([sys.executable, "-m", "hand_bringup", "--help"],
+                            capture_output=True, text=True, timeout=30)
+    assert result.returncode == 0
+    for command in build_parser().commands:
+        assert f"\n    {command} " in result.stdout  # described in the command list
+        assert f"  hand {command} " in result.stdout  # and shown in an example
+    assert "hand run hand_sim sim_node" in result.stdout
+    assert "hand launch hand_bringup example.launch.yaml" in result.stdout
+
+
+@pytest.mark.parametrize("command", ["run", "launch"])
+def test_each_command_has_help_with_examples(command, capsys):
+    with pytest.raises(SystemExit) as exited:
+        main([command, "--help"])
+    assert exited.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: hand {command}") and "\nexamples:\n" in out
+
+
+def test_console_script_runs():
+    result = subprocess.run([str(HAND_SCRIPT), "run", "hand_bringup"],
+                            capture_output=True, text=True, timeout=30)
+    assert (result.returncode, result.stdout) == (0, "hand_bringup hand\n")
+
+
+@pytest.mark.parametrize("argv, message", [
+    ([], "no command given; choose one of: run, launch"),
+    (["fly"], "argument <command>: invalid choice: 'fly'"),
+    (["launch"], "the following arguments are required"),
+    (["--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_user_errors_are_one_line_and_exit_2(argv, message, capsys):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith(f"hand: error: {message}")
+    assert captured.err.count("\n") == 1 and captured.out == ""
+
+
+def test_usage_error_raised_by_a_command_is_reported(capsys):
+    # Other command modules raise hand_bringup.cli.UsageError; main() reports it.
+    assert main(["run", "no_such_pkg", "x"]) == 2
+    assert capsys.readouterr().err.startswith("hand: error: package 'no_such_pkg' not found")
+    assert issubclass(UsageError, Exception)
