@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
+from types import SimpleNamespace
 from typing import Any
 
 from cyclonedds.core import GuardCondition
@@ -13,8 +15,8 @@ from cyclonedds.qos import Policy, Qos
 from hand_runtime import logger, messages
 from hand_runtime.dds import config
 from hand_runtime.dds.idl_mirror import mirror
-from hand_runtime.dds.transport import RawWriter, TopicCache, dds_qos, delete_entity
-from hand_runtime.qos import qos_profile_latched
+from hand_runtime.dds.transport import RawReader, RawWriter, TopicCache, dds_qos, delete_entity
+from hand_runtime.qos import DurabilityPolicy, QoSProfile, qos_profile_latched
 from hand_runtime.ros_args import RosArgs, parse_ros_args
 
 _GRAPH_TYPE = "rmw_dds_common/msg/ParticipantEntitiesInfo"
@@ -31,6 +33,7 @@ class Context:
         self.nodes: list[Any] = []
         self._domain: Domain | None = None
         self._graph_writer: RawWriter | None = None
+        self._graph_reader: Any = None
         self._shutdown = True
 
     def init(self, args: list[str] | None = None, domain_id: int | None = None) -> None:
@@ -62,11 +65,22 @@ class Context:
         self.participant = None
         self._domain = None
         self._graph_writer = None
+        self._graph_reader = None
 
     def wake(self) -> None:
         """Wake a spinning executor (new entities, shutdown)."""
         if self.guard is not None:
             self.guard.set(True)
+
+    def graph_reader(self) -> Any:
+        """A reader of ros_discovery_info, made on first use; keeps the latest per process."""
+        if self._graph_reader is None:
+            topic = self.topics.get("ros_discovery_info", mirror(_GRAPH_TYPE))
+            qos = dds_qos(QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            self._graph_reader = SimpleNamespace(reader=RawReader(self.participant, topic, qos),
+                                                 latest={})
+            time.sleep(0.2)  # transient-local history arrives right after matching
+        return self._graph_reader
 
     def publish_graph(self) -> None:
         """Announce node names and endpoint gids on ros_discovery_info (`ros2 node list`)."""

@@ -92,3 +92,15 @@ def _profile(qos: Any) -> QoSProfile:
         elif isinstance(policy, Policy.History.KeepLast):
             depth = policy.depth
     return QoSProfile(depth=depth, reliability=reliability, durability=durability)
+
+
+def node_names_and_namespaces(graph_reader: Any) -> list[tuple[str, str]]:
+    """(name, namespace) of every node announced on ros_discovery_info so far."""
+    from hand_runtime.messages import deserialize
+
+    latest = graph_reader.latest
+    for data, _ in graph_reader.reader.take(limit=1000):
+        info = deserialize(data, "rmw_dds_common/msg/ParticipantEntitiesInfo")
+        latest[bytes(info.gid.data)] = info
+    return sorted({(e.node_name, e.node_namespace) for info in latest.values()
+                   for e in info.node_entities_info_seq})

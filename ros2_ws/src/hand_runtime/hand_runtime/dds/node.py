@@ -283,6 +283,10 @@ class Node:
         from hand_runtime.dds.graph import topic_names_and_types
         return topic_names_and_types(self.context.participant)
 
+    def get_node_names_and_namespaces(self) -> list[tuple[str, str]]:
+        from hand_runtime.dds.graph import node_names_and_namespaces
+        return node_names_and_namespaces(self.context.graph_reader())
+
     def get_service_names_and_types(self) -> list[tuple[str, list[str]]]:
         from hand_runtime.dds.graph import service_names_and_types
         return service_names_and_types(self.context.participant)

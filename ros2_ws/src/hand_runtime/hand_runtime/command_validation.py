@@ -1,0 +1,62 @@
+"""Checking named commands (JointState-style name + position lists) against limits.
+
+Shared by every node that turns a topic into actuator motion, so that the same bad
+input gets the same safe reaction everywhere: the message is refused whole, or its
+values are clamped into the limits, never passed on past a limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CheckedCommand:
+    """Indices into the validator's name list and the (clamped) values for them."""
+
+    indices: np.ndarray
+    values: np.ndarray
+    clamped: tuple[str, ...]  # names whose value was outside its limits
+
+
+class CommandRejected(ValueError):
+    """The whole message is refused; the text says why (for a rate-limited warning)."""
+
+
+class CommandValidator:
+    def __init__(self, names: Sequence[str], lower: Sequence[float],
+                 upper: Sequence[float]) -> None:
+        self.names = list(names)
+        self.lower = np.asarray(lower, dtype=float)
+        self.upper = np.asarray(upper, dtype=float)
+        if not (len(self.names) == len(self.lower) == len(self.upper)):
+            raise ValueError("names, lower and upper limits must have the same length")
+        self._index = {n: i for i, n in enumerate(self.names)}
+
+    def check(self, names: Sequence[str], values: Sequence[float]) -> CheckedCommand:
+        """Names may be empty, then values must cover every name in order."""
+        values = np.asarray(values, dtype=float).reshape(-1)
+        if len(names) == 0:
+            if len(values) != len(self.names):
+                raise CommandRejected(f"no names given and {len(values)} values for "
+                                      f"{len(self.names)} actuators")
+            indices = np.arange(len(self.names))
+        else:
+            if len(names) != len(values):
+                raise CommandRejected(f"{len(names)} names but {len(values)} values")
+            unknown = [n for n in names if n not in self._index]
+            if unknown:
+                raise CommandRejected(f"unknown name(s): {', '.join(unknown[:5])}")
+            if len(set(names)) != len(names):
+                raise CommandRejected("a name appears twice")
+            indices = np.array([self._index[n] for n in names], dtype=int)
+        if not np.all(np.isfinite(values)):
+            raise CommandRejected("NaN or infinite value")
+        lo, hi = self.lower[indices], self.upper[indices]
+        clamped_values = np.clip(values, lo, hi)
+        clamped = tuple(self.names[i] for i, v, c in zip(indices, values, clamped_values)
+                        if v != c)
+        return CheckedCommand(indices, clamped_values, clamped)

@@ -1,0 +1,34 @@
+import numpy as np
+import pytest
+
+from hand_runtime.command_validation import CommandRejected, CommandValidator
+
+V = CommandValidator(["a", "b", "c"], [-1, -1, 0], [1, 1, 2])
+
+
+def test_named_subset_maps_to_indices():
+    cmd = V.check(["c", "a"], [1.5, 0.5])
+    assert cmd.indices.tolist() == [2, 0] and cmd.values.tolist() == [1.5, 0.5]
+    assert cmd.clamped == ()
+
+
+def test_values_outside_limits_are_clamped_and_reported():
+    cmd = V.check(["a", "c"], [5.0, -3.0])
+    assert cmd.values.tolist() == [1.0, 0.0] and cmd.clamped == ("a", "c")
+
+
+def test_positional_when_no_names():
+    assert V.check([], [0.1, 0.2, 0.3]).indices.tolist() == [0, 1, 2]
+
+
+@pytest.mark.parametrize("names, values, why", [
+    (["a", "zz"], [0, 0], "unknown"),
+    (["a"], [0, 1], "1 names but 2 values"),
+    (["a"], [np.nan], "NaN"),
+    (["a"], [np.inf], "NaN or infinite"),
+    ([], [0.0], "no names"),
+    (["a", "a"], [0, 0], "twice"),
+])
+def test_bad_messages_are_refused_whole(names, values, why):
+    with pytest.raises(CommandRejected, match=why):
+        V.check(names, values)
