@@ -1,0 +1,5 @@
+"""python -m hand_description ..."""
+
+from .cli import main
+
+raise SystemExit(main())

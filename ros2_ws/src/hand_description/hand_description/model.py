@@ -1,0 +1,262 @@
+"""HandModel: names, limits, files and tendon geometry, all computed from the MJCF itself."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .parameters import HandParameters
+
+_TIP_SUFFIX = "_tip"
+_DRUM_SUFFIX = "_drum"
+
+
+def _names(model: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> list[str]:
+    return [mujoco.mj_id2name(model, obj, i) or f"{obj.name}_{i}" for i in range(count)]
+
+
+def _custom_text(model: mujoco.MjModel, name: str) -> list[str] | None:
+    tid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXT, name)
+    if tid < 0:
+        return None
+    adr, size = model.text_adr[tid], model.text_size[tid]
+    raw = bytes(model.text_data[adr:adr + size]).split(b"\0")[0]
+    return raw.decode().split()
+
+
+def _custom_number(model: mujoco.MjModel, name: str, default: float) -> float:
+    nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
+    return float(model.numeric_data[model.numeric_adr[nid]]) if nid >= 0 else default
+
+
+def _drum_joints(model: mujoco.MjModel) -> dict[int, int]:
+    """tendon id -> slide joint id of the body holding the tendon's first site."""
+    out = {}
+    for t in range(model.ntendon):
+        adr = model.tendon_adr[t]
+        if model.wrap_type[adr] != mujoco.mjtWrap.mjWRAP_SITE:
+            continue
+        body = model.site_bodyid[model.wrap_objid[adr]]
+        for j in range(model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body]):
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
+                out[t] = j
+    return out
+
+
+def _tendon_jacobian(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Dense dL/dqvel, (ntendon, nv); MuJoCo 4 stores ten_J sparse (structure in the model)."""
+    if not hasattr(model, "ten_J_rownnz"):  # MuJoCo 3: dense
+        return data.ten_J.reshape(model.ntendon, model.nv)
+    jac = np.zeros((model.ntendon, model.nv))
+    for t in range(model.ntendon):
+        adr, nnz = model.ten_J_rowadr[t], model.ten_J_rownnz[t]
+        jac[t, model.ten_J_colind[adr:adr + nnz]] = data.ten_J[adr:adr + nnz]
+    return jac
+
+
+class HandModel:
+    """One hand: names in DESIGN.md order, limits, generated files and tendon geometry.
+
+    Geometry (tip positions, delta_h, P, alpha) is evaluated with MuJoCo on a private
+    MjData, so it is exactly what the simulator sees. Not thread-safe (one MjData).
+    """
+
+    def __init__(self, mjcf_path: str | Path, scene_path: str | Path | None = None,
+                 urdf_path: str | Path | None = None,
+                 parameters: HandParameters | None = None) -> None:
+        self.mjcf_path = Path(mjcf_path)
+        self.scene_path = Path(scene_path) if scene_path else None
+        self.urdf_path = Path(urdf_path) if urdf_path else None
+        self.parameters = parameters
+        self._model = mujoco.MjModel.from_xml_path(str(self.mjcf_path))
+        self._data = mujoco.MjData(self._model)
+        model_name = bytes(self._model.names).split(b"\0")[0].decode()
+        self.name: str = parameters.name if parameters else (model_name or self.mjcf_path.stem)
+        self._read_names()
+        self._read_constants()
+
+    # -- construction -------------------------------------------------------------------
+    @classmethod
+    def from_mjcf(cls, path: str | Path, scene_path: str | Path | None = None,
+                  urdf_path: str | Path | None = None) -> HandModel:
+        """Describe any MJCF hand: names from its joints, tendons and actuators."""
+        return cls(path, scene_path, urdf_path)
+
+    def _read_names(self) -> None:
+        m = self._model
+        drums = _drum_joints(m)
+        drum_ids = set(drums.values())
+        all_joints = _names(m, mujoco.mjtObj.mjOBJ_JOINT, m.njnt)
+        candidates = [all_joints[j] for j in range(m.njnt)
+                      if m.jnt_type[j] in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+                      and j not in drum_ids and not all_joints[j].endswith(_DRUM_SUFFIX)]
+        order = _custom_text(m, "hand_joint_names")
+        self.joint_names: list[str] = order if order else candidates
+        self.tendon_names: list[str] = _names(m, mujoco.mjtObj.mjOBJ_TENDON, m.ntendon)
+        self.servo_names: list[str] = _names(m, mujoco.mjtObj.mjOBJ_ACTUATOR, m.nu)
+        sites = _names(m, mujoco.mjtObj.mjOBJ_SITE, m.nsite)
+        fingers = _custom_text(m, "hand_finger_names")
+        self.finger_names: list[str] = fingers if fingers else [
+            s.removesuffix(_TIP_SUFFIX) for s in sites if s.endswith(_TIP_SUFFIX)]
+        self.tip_site_names = [f"{f}{_TIP_SUFFIX}" for f in self.finger_names]
+        self.marker_names: list[str] = _custom_text(m, "hand_marker_names") or []
+        jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.joint_names]
+        if min(jid, default=0) < 0:
+            raise ValueError(f"{self.mjcf_path}: joint order names a joint the model lacks")
+        self._jid = np.array(jid, dtype=int)
+        self.qpos_index = m.jnt_qposadr[self._jid].copy()
+        self.dof_index = m.jnt_dofadr[self._jid].copy()
+        self.joint_limits = m.jnt_range[self._jid].copy()
+        unlimited = ~m.jnt_limited[self._jid].astype(bool)
+        self.joint_limits[unlimited] = (-np.inf, np.inf)
+        self.drum_joint_names = [all_joints[drums[t]] if t in drums else ""
+                                 for t in range(m.ntendon)]
+        self.drum_qpos_index = np.array([m.jnt_qposadr[drums[t]] if t in drums else -1
+                                         for t in range(m.ntendon)], dtype=int)
+        self._tip_sid = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, s)
+                                  for s in self.tip_site_names], dtype=int)
+        fid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "forearm")
+        self._forearm_bid = fid if fid >= 0 else 1 if m.nbody > 1 else 0
+
+    def _read_constants(self) -> None:
+        m = self._model
+        gear = float(m.actuator_gear[0, 0]) if m.nu else 1.0
+        tendon_k = float(m.tendon_stiffness[0]) if m.ntendon else 0.0
+        torque = float(np.max(np.abs(m.actuator_forcerange))) if m.nu else 0.0
+        drum_r = 1.0 / gear if m.ntendon and gear > 0 else 0.0
+        self.spring_stiffness: float = _custom_number(m, "spring_stiffness", tendon_k)
+        self.drum_radius: float = _custom_number(m, "drum_radius", drum_r)
+        self.servo_torque: float = _custom_number(m, "servo_torque", torque)
+        self.rated_tension: float = _custom_number(
+            m, "rated_tension", self.servo_torque / self.drum_radius if self.drum_radius else 0.0)
+        self.max_tendon_tension: float = _custom_number(m, "max_tendon_tension",
+                                                        self.rated_tension)
+        self.servo_speed: float = _custom_number(m, "servo_speed", 5.00)  # seed 003 default
+        self.pulley_friction: float = _custom_number(m, "pulley_friction", 0.14)  # seed 003
+        self.joint_friction: float = _custom_number(m, "joint_friction", 0.1)  # seed 001
+        self.tendon_slack_length: np.ndarray = m.tendon_lengthspring[:, 1].copy()
+        self.ctrl_range: np.ndarray = m.actuator_ctrlrange.copy()
+        self.joint_stiffness = m.jnt_stiffness[self._jid].copy()
+        self.joint_springref = m.qpos_spring[self.qpos_index].copy()
+        self.joint_damping = m.dof_damping[self.dof_index].copy()
+        self.joint_frictionloss = m.dof_frictionloss[self.dof_index].copy()
+        self.mass: float = float(m.body_mass.sum())
+
+    # -- files and models ----------------------------------------------------------------
+    def make_model(self, scene: bool = False) -> mujoco.MjModel:
+        """A fresh MjModel of the hand (or of the scene with table, lights and camera)."""
+        if scene and self.scene_path is None:
+            raise ValueError(f"hand {self.name!r} has no scene file")
+        path = self.scene_path if scene else self.mjcf_path
+        return mujoco.MjModel.from_xml_path(str(path))
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def n_tendons(self) -> int:
+        return len(self.tendon_names)
+
+    @property
+    def palm_normal(self) -> np.ndarray:
+        """Palm normal in the forearm frame at q = 0 (the palm faces +z)."""
+        return self._site_frame("palm_center")[1][:, 2]
+
+    @property
+    def palm_center(self) -> np.ndarray:
+        """Centre of the palm surface in the forearm frame at q = 0, m."""
+        return self._site_frame("palm_center")[0]
+
+    # -- geometry ------------------------------------------------------------------------
+    def _pose(self, q: np.ndarray | None) -> None:
+        """Set the hand joints to q (drums at 0) and compute kinematics and tendons."""
+        m, d = self._model, self._data
+        d.qpos[:] = m.qpos0
+        if q is not None:
+            q = np.asarray(q, dtype=float)
+            if q.shape != (self.n_joints,):
+                raise ValueError(f"q must have shape ({self.n_joints},), got {q.shape}")
+            d.qpos[self.qpos_index] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_tendon(m, d)
+
+    def _to_forearm(self, points: np.ndarray) -> np.ndarray:
+        d = self._data
+        origin, rot = d.xpos[self._forearm_bid], d.xmat[self._forearm_bid].reshape(3, 3)
+        return (points - origin) @ rot
+
+    def _site_frame(self, site: str) -> tuple[np.ndarray, np.ndarray]:
+        sid = mujoco.mj_name2id(self._model, mujoco.mjtObj.mjOBJ_SITE, site)
+        if sid < 0:
+            raise ValueError(f"hand {self.name!r} has no site {site!r}")
+        self._pose(None)
+        rot = self._data.xmat[self._forearm_bid].reshape(3, 3)
+        return (self._to_forearm(self._data.site_xpos[sid]),
+                rot.T @ self._data.site_xmat[sid].reshape(3, 3))
+
+    def tip_positions(self, q: np.ndarray) -> np.ndarray:
+        """Fingertip contact points ``<finger>_tip``, (n_fingers, 3) m, forearm frame."""
+        self._pose(q)
+        return self._to_forearm(self._data.site_xpos[self._tip_sid])
+
+    def site_positions(self, q: np.ndarray, sites: list[str]) -> np.ndarray:
+        """Any sites (e.g. marker_names), (len(sites), 3) m, forearm frame."""
+        ids = [mujoco.mj_name2id(self._model, mujoco.mjtObj.mjOBJ_SITE, s) for s in sites]
+        if min(ids, default=0) < 0:
+            raise ValueError(f"unknown site in {sites}")
+        self._pose(q)
+        return self._to_forearm(self._data.site_xpos[ids])
+
+    def tendon_lengths(self, q: np.ndarray | None = None) -> np.ndarray:
+        """MuJoCo path length of each tendon with the drums at 0, m."""
+        self._pose(q)
+        return self._data.ten_length.copy()
+
+    def delta_h(self, q: np.ndarray) -> np.ndarray:
+        """Tendon excursion, m: cable pulled in relative to q = 0 (positive on flexion)."""
+        return self.tendon_lengths(None) - self.tendon_lengths(q)
+
+    def P(self, q: np.ndarray) -> np.ndarray:
+        """Coupling matrix of seed 003 eq. (2), tau = P f: -dL/dq^T, (n_joints, n_tendons)."""
+        self._pose(q)
+        return -_tendon_jacobian(self._model, self._data)[:, self.dof_index].T.copy()
+
+    def alpha(self, q: np.ndarray) -> np.ndarray:
+        """Total wrap angle over the pulley cylinders per tendon, rad (capstan, eq. (4))."""
+        self._pose(q)
+        m, d = self._model, self._data
+        objs, pts = d.wrap_obj.reshape(-1), d.wrap_xpos.reshape(-1, 3)
+        out = np.zeros(m.ntendon)
+        for t in range(m.ntendon):
+            adr, num = d.ten_wrapadr[t], d.ten_wrapnum[t]
+            for i in range(adr, adr + num - 1):
+                g = objs[i]
+                if g >= 0 and objs[i + 1] == g:
+                    out[t] += self._arc(g, pts[i], pts[i + 1])
+        return out
+
+    def _arc(self, geom: int, p1: np.ndarray, p2: np.ndarray) -> float:
+        centre = self._data.geom_xpos[geom]
+        axis = self._data.geom_xmat[geom].reshape(3, 3)[:, 2]
+        a, b = p1 - centre, p2 - centre
+        a, b = a - axis * (a @ axis), b - axis * (b @ axis)
+        return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
+
+    # -- series spring (DESIGN.md eq. (3) notes) ------------------------------------------
+    def tendon_tension(self, drum_angle: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """f = k * max(0, r_w * theta - delta_h(q)), N: the spring only pulls."""
+        stretch = self.drum_radius * np.asarray(drum_angle, dtype=float) - self.delta_h(q)
+        return self.spring_stiffness * np.maximum(stretch, 0.0)
+
+    def drum_angle_for_tension(self, tension: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Drum angle theta, rad, that gives tension f >= 0 at posture q."""
+        f = np.maximum(np.asarray(tension, dtype=float), 0.0)
+        return (f / self.spring_stiffness + self.delta_h(q)) / self.drum_radius
+
+    def __repr__(self) -> str:
+        return (f"HandModel({self.name!r}, joints={self.n_joints}, tendons={self.n_tendons}, "
+                f"servos={len(self.servo_names)}, mjcf={str(self.mjcf_path)!r})")
