@@ -134,8 +134,8 @@ def package_share_directory(package: str) -> Path:
         return prefix / "share" / package
     share = _python_share_dir(package)
     if share is None:
-        raise UsageError(f"package '{package}' not found (known packages: "
-                         f"{', '.join(sorted(list_executables())) or 'none'})")
+        known = ", ".join(sorted(_ament_packages() | _python_packages())) or "none"
+        raise UsageError(f"package '{package}' not found (known packages: {known})")
     return share
 
 

@@ -60,6 +60,13 @@ class _Child:
     done: bool = False
 
 
+def _signal_name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:  # e.g. a real-time signal, which has no name
+        return f"signal {signum}"
+
+
 def _labels(nodes: Sequence[NodeSpec]) -> list[str]:
     """Node labels, made unique with -2, -3, ... so every output line says who wrote it."""
     seen: dict[str, int] = {}
@@ -133,7 +140,7 @@ def launch(nodes: Sequence[NodeSpec], sigterm_timeout: float = SIGTERM_TIMEOUT_S
                 code = child.proc.returncode
                 if (code != 0 and stage == 0) or code == -signal.SIGKILL:
                     failed = True
-                how = f" ({signal.Signals(-code).name})" if code < 0 else ""
+                how = f" ({_signal_name(-code)})" if code < 0 else ""
                 _say(f"[launch] {child.label} exited with code {exit_code(code)}{how}")
             if stop is not None and stage < 3:
                 escalate(skip_sigint=stop.signum == signal.SIGINT and stop.reached_children())
