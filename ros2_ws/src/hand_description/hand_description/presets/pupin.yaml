@@ -131,9 +131,13 @@ tendons:
   # over ~0.7 rad of wrap: 2 * (1 - exp(-0.14 * 0.7)); the tension-dependent part of
   # eq. (4) is left to the simulator/controller through HandModel.alpha(q)
   frictionloss: 0.2
-  # seed 003: 10 mm drum diameter and 0.89 N*m give 89 N
+  # seed 003: "the winding drum ... enables the radial force of 89 N" from 0.89 N*m
   rated_tension: 89.0
-  drum_radius: 0.005
+  # chosen: 10 mm lever. Seed 003 says "diameter of 10 mm", but its own 89 N figure is
+  # 0.89 N*m over 10 mm (DESIGN.md); a 10 mm radius keeps stall torque = rated tension and
+  # its 300 deg of servo travel (52 mm of cable) covers a full fist (26 mm of excursion)
+  # plus the spring stretch at 30 N (9 mm). A 5 mm drum is a one-line change here.
+  drum_radius: 0.010
   # seed 003: "the desired 30 N force per finger is still ensured"
   max_tension: 30.0
   # chosen: a small winch drum
