@@ -100,7 +100,7 @@ class Client:
         qos = qos_profile_services_default
         self._writer = node._writer(request_topic, self._req_type, qos, header=True, extra=extra)
         self._reader = node._reader(reply_topic, self._resp_type, qos, header=True, extra=extra)
-        self._guid = self._writer.instance_handle
+        self._guid = self._writer.instance_handle & 0xFFFF_FFFF_FFFF_FFFF  # header field is uint64
         self._seq = 0
         self._pending: dict[int, Future] = {}
 
