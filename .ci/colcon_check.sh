@@ -13,7 +13,7 @@ source "$work/install/setup.bash"
 set -u
 count=0
 for exe in "$work"/install/*/lib/*/*; do
-  [ -x "$exe" ] || continue
+  [ -f "$exe" ] && [ -x "$exe" ] || continue  # lib/<pkg>/<exe>, not lib/python3.x
   "$exe" --help >/dev/null || { echo "colcon-check: $exe --help failed"; exit 1; }
   count=$((count + 1))
 done
