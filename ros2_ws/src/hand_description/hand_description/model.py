@@ -36,11 +36,11 @@ def _drum_joints(model: mujoco.MjModel) -> dict[int, int]:
     out = {}
     for t in range(model.ntendon):
         adr = model.tendon_adr[t]
-        if model.wrap_type[adr] != mujoco.mjtWrap.mjWRAP_SITE:
+        if int(model.wrap_type[adr]) != int(mujoco.mjtWrap.mjWRAP_SITE):
             continue
         body = model.site_bodyid[model.wrap_objid[adr]]
         for j in range(model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body]):
-            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
+            if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_SLIDE):
                 out[t] = j
     return out
 
@@ -90,7 +90,8 @@ class HandModel:
         drum_ids = set(drums.values())
         all_joints = _names(m, mujoco.mjtObj.mjOBJ_JOINT, m.njnt)
         candidates = [all_joints[j] for j in range(m.njnt)
-                      if m.jnt_type[j] in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+                      if int(m.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE),
+                                                int(mujoco.mjtJoint.mjJNT_SLIDE))
                       and j not in drum_ids and not all_joints[j].endswith(_DRUM_SUFFIX)]
         order = _custom_text(m, "hand_joint_names")
         self.joint_names: list[str] = order if order else candidates

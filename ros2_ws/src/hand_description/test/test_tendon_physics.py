@@ -1,0 +1,97 @@
+"""In MuJoCo, a tendon only pulls: zero force when slack, k * stretch when taut."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from hand_description import load_hand
+
+
+@pytest.fixture(scope="module")
+def pupin():
+    return load_hand("pupin")
+
+
+def _drum_forces(hand, model, q, drum):
+    data = mujoco.MjData(model)
+    data.qpos[hand.qpos_index] = q
+    data.qpos[hand.drum_qpos_index] = drum
+    mujoco.mj_forward(model, data)
+    dofs = model.jnt_dofadr[[model.joint(n).id for n in hand.drum_joint_names]]
+    stretch = data.ten_length - model.tendon_lengthspring[:, 1]
+    return data, stretch, data.qfrc_spring[dofs]
+
+
+def test_slack_tendon_has_no_force(pupin):
+    model = pupin.make_model()
+    q = pupin.joint_limits.mean(axis=1)
+    drum = pupin.drum_radius * pupin.drum_angle_for_tension(np.zeros(20), q) - 0.002
+    data, stretch, force = _drum_forces(pupin, model, q, drum)
+    assert np.all(stretch < 0)
+    assert force == pytest.approx(np.zeros(20), abs=1e-12)
+    # and the finger joints feel only their return springs
+    own = pupin.joint_stiffness * (q - pupin.joint_springref)
+    assert data.qfrc_spring[pupin.dof_index] == pytest.approx(-own, abs=1e-12)
+
+
+def test_taut_tendon_pulls_with_k_stretch(pupin):
+    model = pupin.make_model()
+    q = pupin.joint_limits.mean(axis=1)
+    f = np.linspace(1.0, 30.0, 20)
+    drum = pupin.drum_radius * pupin.drum_angle_for_tension(f, q)
+    data, stretch, force = _drum_forces(pupin, model, q, drum)
+    assert stretch * pupin.spring_stiffness == pytest.approx(f, rel=1e-6)
+    assert -force == pytest.approx(f, rel=1e-6)  # the drum is pulled back toward the hand
+    # eq. (2): the spring's joint torques are P f (plus the joints' own return springs)
+    own = -pupin.joint_stiffness * (q - pupin.joint_springref)
+    assert data.qfrc_spring[pupin.dof_index] == pytest.approx(pupin.P(q) @ f + own, abs=1e-8)
+
+
+def test_servo_actuators(pupin):
+    model = pupin.make_model()
+    data = mujoco.MjData(model)
+    theta = 1.3
+    data.qpos[pupin.drum_qpos_index[5]] = pupin.drum_radius * theta
+    data.ctrl[5] = theta + 1.0  # a big error saturates at stall torque
+    mujoco.mj_forward(model, data)
+    assert data.actuator_length[5] == pytest.approx(theta)  # actuator length = drum angle
+    assert data.actuator_force[5] == pytest.approx(pupin.servo_torque)
+    drum_dof = model.jnt_dofadr[model.joint(pupin.drum_joint_names[5]).id]
+    assert data.qfrc_actuator[drum_dof] == pytest.approx(pupin.servo_torque / pupin.drum_radius)
+    assert model.actuator_ctrlrange[20:] == pytest.approx(pupin.joint_limits[20:])
+    assert model.actuator_forcerange == pytest.approx(np.tile([-0.89, 0.89], (23, 1)))
+    assert model.dof_frictionloss[model.jnt_dofadr[model.joint("index_mcp").id]] > 0
+    assert model.jnt_stiffness[model.joint("index_mcp").id] > 0
+
+
+def test_fingertip_sensors(pupin):
+    model = pupin.make_model()
+    for f in pupin.finger_names:
+        assert model.sensor(f"{f}_tip_touch").type == mujoco.mjtSensor.mjSENS_TOUCH
+        assert model.sensor(f"{f}_tip_force").type == mujoco.mjtSensor.mjSENS_FORCE
+        assert model.site(f"{f}_tip").id >= 0
+    for body in ["forearm", "palm"] + [f"{f}_{ln}" for f in pupin.finger_names
+                                       for ln in ("proximal", "middle", "distal")]:
+        assert model.body(body).id >= 0
+
+
+def test_closing_is_stable_and_curls_toward_the_palm(pupin):
+    """Drive the drums to a mid-flexion posture at 5 rad/s: no blow-up, fingers curl +z."""
+    model = pupin.make_model()
+    data = mujoco.MjData(model)
+    q_goal = pupin.joint_limits.mean(axis=1)
+    q_goal[20:] = 0.0
+    f = np.where([n.endswith("abd_tendon") for n in pupin.tendon_names], 0.5, 8.0)
+    goal = np.zeros(model.nu)
+    goal[:20] = pupin.drum_angle_for_tension(f, q_goal)
+    step = pupin.servo_speed * model.opt.timestep
+    for _ in range(1500):
+        data.ctrl[:] += np.clip(goal - data.ctrl, -step, step)
+        mujoco.mj_step(model, data)
+    q = data.qpos[pupin.qpos_index]
+    assert np.all(np.isfinite(data.qpos))
+    assert np.all(q >= pupin.joint_limits[:, 0] - 0.05)
+    assert np.all(q <= pupin.joint_limits[:, 1] + 0.05)
+    flex = [i for i, n in enumerate(pupin.joint_names) if n.endswith(("mcp", "pip", "dip"))]
+    assert np.all(q[flex] > 0.2)
+    assert np.all(pupin.tip_positions(q)[1:, 2] > 0.02)
