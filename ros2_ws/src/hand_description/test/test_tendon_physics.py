@@ -95,3 +95,37 @@ def test_closing_is_stable_and_curls_toward_the_palm(pupin):
     flex = [i for i, n in enumerate(pupin.joint_names) if n.endswith(("mcp", "pip", "dip"))]
     assert np.all(q[flex] > 0.2)
     assert np.all(pupin.tip_positions(q)[1:, 2] > 0.02)
+
+
+def test_holds_a_2p75_cm_sphere_with_the_palm_turned_sideways(pupin, tmp_path):
+    """Seed 004's sphere (r = 2.75 cm) placed on the palm, fingers close with 10 N tendons,
+    then the forearm twists 90 deg: the sphere stays in the hand."""
+    r = 0.0275
+    c = pupin.palm_center + pupin.palm_normal * (r + 0.001)
+    xml = (f'<mujoco><include file="{pupin.mjcf_path}"/><worldbody><body name="ball" '
+           f'pos="{c[0]} {c[1]} {c[2]}"><freejoint/><geom type="sphere" size="{r}" mass="0.05" '
+           'condim="4" friction="1 0.005 0.0001" solref="0.005 1"/></body></worldbody></mujoco>')
+    (tmp_path / "grasp.xml").write_text(xml)
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "grasp.xml"))
+    data = mujoco.MjData(model)
+    q_goal = np.zeros(23)
+    for f in ("index", "middle", "ring", "little"):
+        for j, v in (("mcp", 1.2), ("pip", 1.2), ("dip", 0.8)):
+            q_goal[pupin.joint_names.index(f"{f}_{j}")] = v
+    for j, v in (("abd", 0.9), ("mcp", 0.5), ("pip", 0.6), ("dip", 0.5)):
+        q_goal[pupin.joint_names.index(f"thumb_{j}")] = v
+    force = np.array([10.0 if n.startswith("thumb") or not n.endswith("abd_tendon") else 0.5
+                      for n in pupin.tendon_names])
+    roll = pupin.servo_names.index("forearm_roll_servo")
+    step = pupin.servo_speed * model.opt.timestep
+    for i in range(4500):
+        s = min(1.0, i / 2000)
+        goal = np.zeros(model.nu)
+        goal[:20] = pupin.drum_angle_for_tension(force * s, q_goal * s)
+        goal[roll] = np.pi / 2 * min(1.0, max(0.0, (i - 2500) / 1000))
+        data.ctrl[:] += np.clip(goal - data.ctrl, -step, step)
+        mujoco.mj_step(model, data)
+    ball = data.xpos[model.body("ball").id]
+    palm = data.site_xpos[model.site("palm_center").id]
+    assert data.qpos[pupin.qpos_index[20]] > 1.4  # palm now faces sideways
+    assert np.linalg.norm(ball - palm) < 0.06

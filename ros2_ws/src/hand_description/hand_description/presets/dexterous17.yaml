@@ -40,7 +40,7 @@ joint_defaults:
 fingers:
   thumb:
     joints: [abd, mcp, pip, dip]
-    abd_sign: 1
+    abd_sign: -1  # lifts the thumb out of the palm plane (opposition)
     # seed 001 table: thumb 44.8 / 30.2 / 22.4 mm
     links: {proximal: 0.0448, middle: 0.0302, distal: 0.0224}
     # chosen: as the Pupin thumb

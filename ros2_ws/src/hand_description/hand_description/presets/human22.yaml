@@ -43,7 +43,7 @@ joint_defaults:
 fingers:
   thumb:
     joints: [abd, mcp, ip]
-    abd_sign: 1
+    abd_sign: -1  # lifts the thumb out of the palm plane (opposition)
     # chosen (anthropometric): thumb proximal 3.5 cm, distal 2.9 cm
     links: {proximal: 0.035, distal: 0.029}
     base: {pos: [0.025, -0.035, 0.004], x: [0.7071, -0.7071, 0.0], z: [0.5, 0.5, 0.7071]}

@@ -55,7 +55,7 @@ fingers:
   thumb:
     scale: 0.9
     joints: [abd, mcp, pip, dip]
-    abd_sign: 1
+    abd_sign: -1  # lifts the thumb out of the palm plane (opposition)
     # chosen: thumb at the radial base of the palm, pointing forward-radially and rolled
     # so that flexion curls it across the palm toward the other fingertips
     base: {pos: [0.025, -0.035, 0.004], x: [0.7071, -0.7071, 0.0], z: [0.5, 0.5, 0.7071]}

@@ -20,7 +20,7 @@
         <site name="palm_center" pos="0.05525 0 0.01" size="0.005" group="4" rgba="0.9 0.2 0.2 1" />
         <body name="thumb_knuckle" pos="0.022 -0.035 0.004" quat="0.853552543 -0.353555437 0.146447457 -0.353553039">
           <inertial pos="0 0 0" mass="0.00579058" diaginertia="1.48239e-07 1.48239e-07 1.48239e-07" />
-          <joint name="thumb_abd" type="hinge" axis="0 0 1" range="0 1" damping="0.015" armature="0.0001" frictionloss="0.002" />
+          <joint name="thumb_abd" type="hinge" axis="0 0 -1" range="0 1" damping="0.015" armature="0.0001" frictionloss="0.002" />
           <geom name="thumb_knuckle_geom" type="sphere" size="0.008" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
           <body name="thumb_proximal" pos="0 0 0">
             <inertial pos="0.0224 0 0" mass="0.0243205" diaginertia="7.78254e-07 4.4568e-06 4.4568e-06" />

@@ -99,7 +99,7 @@
     <parent link="palm" />
     <child link="thumb_knuckle" />
     <origin xyz="0.025 -0.035 0.004" rpy="-0.785402958 0 -0.785398163" />
-    <axis xyz="0 0 1" />
+    <axis xyz="0 0 -1" />
     <limit lower="0" upper="1.0472" effort="2" velocity="5" />
     <dynamics damping="0.015" friction="0.001" />
   </joint>

@@ -30,7 +30,7 @@
             <site name="marker_wrist_ulnar" pos="0 0.042 0.0125" size="0.006" group="0" rgba="0.1 0.3 1 1" />
             <body name="thumb_knuckle" pos="0.025 -0.035 0.004" quat="0.853552543 -0.353555437 0.146447457 -0.353553039">
               <inertial pos="0 0 0" mass="0.00396972" diaginertia="1.28619e-07 1.28619e-07 1.28619e-07" />
-              <joint name="thumb_abd" type="hinge" axis="0 0 1" range="0 1.0472" damping="0.015" armature="0.0001" frictionloss="0.001" />
+              <joint name="thumb_abd" type="hinge" axis="0 0 -1" range="0 1.0472" damping="0.015" armature="0.0001" frictionloss="0.001" />
               <geom name="thumb_knuckle_geom" type="sphere" size="0.009" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <body name="thumb_proximal" pos="0 0 0">
                 <inertial pos="0.0175 0 0" mass="0.0115783" diaginertia="4.68923e-07 1.41642e-06 1.41642e-06" />

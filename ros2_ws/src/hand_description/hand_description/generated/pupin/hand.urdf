@@ -81,7 +81,7 @@
     <parent link="palm" />
     <child link="thumb_knuckle" />
     <origin xyz="0.025 -0.035 0.004" rpy="-0.785402958 0 -0.785398163" />
-    <axis xyz="0 0 1" />
+    <axis xyz="0 0 -1" />
     <limit lower="0" upper="1" effort="0.15" velocity="5" />
     <dynamics damping="0.002" friction="0.002" />
   </joint>

@@ -31,7 +31,7 @@
             <site name="palm_center" pos="0.058435 0 0.01" size="0.005" group="4" rgba="0.9 0.2 0.2 1" />
             <site name="wrist_center" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="thumb_flexor_guide" pos="0.02825 -0.03175 0.00859617" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
-            <site name="thumb_abd_before" pos="0.0223217 -0.0270717 0.000287672" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+            <site name="thumb_abd_before" pos="0.0170717 -0.0323217 0.00771233" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="index_flexor_guide" pos="0.0899 -0.0285 0.0065" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="index_abd_before" pos="0.0824 -0.03375 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="middle_flexor_guide" pos="0.092 -0.0095 0.0065" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -42,12 +42,12 @@
             <site name="little_abd_before" pos="0.0755 0.03375 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <body name="thumb_knuckle" pos="0.025 -0.035 0.004" quat="0.853552543 -0.353555437 0.146447457 -0.353553039">
               <inertial pos="0 0 0" mass="0.00265938" diaginertia="6.80801e-08 6.80801e-08 6.80801e-08" />
-              <joint name="thumb_abd" type="hinge" axis="0 0 1" range="0 1" damping="0.002" armature="2e-06" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
+              <joint name="thumb_abd" type="hinge" axis="0 0 -1" range="0 1" damping="0.002" armature="2e-06" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
               <geom name="thumb_knuckle_geom" type="sphere" size="0.008" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
-              <geom name="thumb_abd_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 0 1" contype="0" conaffinity="0" mass="0" />
-              <site name="thumb_abd_pass" pos="0.0075 0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
-              <site name="thumb_abd_side" pos="0.00841471 0.00540302 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
-              <site name="thumb_abd_anchor" pos="0.00523685 0.00037137 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+              <geom name="thumb_abd_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 0 -1" contype="0" conaffinity="0" mass="0" />
+              <site name="thumb_abd_pass" pos="0.0075 -0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+              <site name="thumb_abd_side" pos="0.00841471 -0.00540302 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+              <site name="thumb_abd_anchor" pos="0.00523685 -0.00037137 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="thumb_mcp_before" pos="-0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="thumb_proximal" pos="0 0 0">
                 <inertial pos="0.01953 0 0" mass="0.00973831" diaginertia="3.11626e-07 1.39395e-06 1.39395e-06" />
@@ -373,7 +373,7 @@
     <exclude body1="palm" body2="little_proximal" />
   </contact>
   <tendon>
-    <spatial name="thumb_abd_tendon" stiffness="3236.2" springlength="0 0.112144409" frictionloss="0.2" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="thumb_abd_tendon" stiffness="3236.2" springlength="0 0.1144136275" frictionloss="0.2" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="thumb_abd_drum_site" />
       <site site="wrist_center" />
       <site site="thumb_abd_before" />
