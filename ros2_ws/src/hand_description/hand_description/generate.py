@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import hashlib
-import tempfile
+import os
 from pathlib import Path
 
 from .mjcf import hand_xml, scene_xml
@@ -35,7 +35,10 @@ def output_dir(preset: str | Path) -> Path:
     if str(preset) in PRESETS:
         return GENERATED_DIR / str(preset)
     digest = hashlib.sha1(preset_path(preset).read_bytes()).hexdigest()[:12]
-    return Path(tempfile.gettempdir()) / "hand_description" / digest
+    # Not a bare "hand_description" folder in /tmp: scripts run from /tmp would import it
+    # as a namespace package in place of this one.
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return cache / "hand-description" / digest
 
 
 def ensure_generated(preset: str | Path) -> tuple[HandParameters, Path]:

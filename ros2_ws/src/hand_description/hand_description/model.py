@@ -45,7 +45,7 @@ def _drum_joints(model: mujoco.MjModel) -> dict[int, int]:
     return out
 
 
-def _tendon_jacobian(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+def tendon_jacobian(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """Dense dL/dqvel, (ntendon, nv); MuJoCo 4 stores ten_J sparse (structure in the model)."""
     if not hasattr(model, "ten_J_rownnz"):  # MuJoCo 3: dense
         return data.ten_J.reshape(model.ntendon, model.nv)
@@ -224,7 +224,7 @@ class HandModel:
     def P(self, q: np.ndarray) -> np.ndarray:
         """Coupling matrix of seed 003 eq. (2), tau = P f: -dL/dq^T, (n_joints, n_tendons)."""
         self._pose(q)
-        return -_tendon_jacobian(self._model, self._data)[:, self.dof_index].T.copy()
+        return -tendon_jacobian(self._model, self._data)[:, self.dof_index].T.copy()
 
     def alpha(self, q: np.ndarray) -> np.ndarray:
         """Total wrap angle over the pulley cylinders per tendon, rad (capstan, eq. (4))."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -77,7 +78,14 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
         print(f"{executable}: error: {exc}", file=sys.stderr)
         return 2
     finally:
-        if node is not None:
-            node.destroy_node()
-        hand_runtime.try_shutdown()
+        # A second Ctrl-C or SIGTERM (launchers and `timeout` signal whole process
+        # groups) must not interrupt the clean shutdown that the first one started.
+        previous = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            if node is not None:
+                node.destroy_node()
+            hand_runtime.try_shutdown()
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     return 0

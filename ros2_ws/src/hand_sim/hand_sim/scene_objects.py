@@ -1,0 +1,73 @@
+"""Graspable objects added to a scene through mujoco.MjSpec: sphere, cylinder, box."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import mujoco
+
+# seed 004_e10886e0809e0078: prehensile and precision grasps of a sphere of radius 2.75 cm.
+SEED_SPHERE_RADIUS = 0.0275
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """A free rigid body. `size` is as MJCF has it: sphere (r,), cylinder (r, half-length),
+    box (half x, half y, half z), in m; mass in kg; friction (slide, spin, roll)."""
+
+    name: str
+    shape: str
+    size: tuple[float, ...]
+    pos: tuple[float, float, float]
+    mass: float
+    friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    rgba: tuple[float, float, float, float] = (0.85, 0.35, 0.2, 1.0)
+    quat: tuple[float, float, float, float] = field(default=(1.0, 0.0, 0.0, 0.0))
+
+
+_SHAPES = {"sphere": (mujoco.mjtGeom.mjGEOM_SPHERE, 1),
+           "cylinder": (mujoco.mjtGeom.mjGEOM_CYLINDER, 2),
+           "box": (mujoco.mjtGeom.mjGEOM_BOX, 3)}
+
+
+def validate(obj: SceneObject) -> None:
+    if obj.shape not in _SHAPES:
+        raise ValueError(f"object '{obj.name}': shape must be one of {', '.join(_SHAPES)}, "
+                         f"got '{obj.shape}'")
+    need = _SHAPES[obj.shape][1]
+    if len(obj.size) != need or any(s <= 0 for s in obj.size):
+        raise ValueError(f"object '{obj.name}': a {obj.shape} needs {need} positive size "
+                         f"value(s) in m, got {list(obj.size)}")
+    if obj.mass <= 0:
+        raise ValueError(f"object '{obj.name}': mass must be > 0 kg, got {obj.mass}")
+
+
+def add_objects(spec: mujoco.MjSpec, objects: Sequence[SceneObject]) -> None:
+    """Add each object as a free body `<name>` with one geom `<name>_geom`."""
+    for obj in objects:
+        validate(obj)
+        geom_type, _ = _SHAPES[obj.shape]
+        body = spec.worldbody.add_body(name=obj.name, pos=list(obj.pos), quat=list(obj.quat))
+        body.add_freejoint(name=f"{obj.name}_free")
+        size = list(obj.size) + [0.0] * (3 - len(obj.size))
+        body.add_geom(name=f"{obj.name}_geom", type=geom_type, size=size, mass=obj.mass,
+                      friction=list(obj.friction), rgba=list(obj.rgba), condim=4)
+
+
+def parse_objects(specs: Sequence[dict]) -> list[SceneObject]:
+    """Objects from config dicts: {name, shape, size, pos, mass, [friction], [rgba]}."""
+    out = []
+    for i, raw in enumerate(specs):
+        missing = {"name", "shape", "size", "pos", "mass"} - set(raw)
+        if missing:
+            raise ValueError(f"scene object #{i}: missing {', '.join(sorted(missing))}")
+        obj = SceneObject(name=str(raw["name"]), shape=str(raw["shape"]),
+                          size=tuple(float(v) for v in raw["size"]),
+                          pos=tuple(float(v) for v in raw["pos"]), mass=float(raw["mass"]),
+                          friction=tuple(float(v) for v in raw.get("friction", (1.0, 0.005,
+                                                                              0.0001))),
+                          rgba=tuple(float(v) for v in raw.get("rgba", (0.85, 0.35, 0.2, 1.0))))
+        validate(obj)
+        out.append(obj)
+    return out

@@ -1,0 +1,183 @@
+"""The MuJoCo simulation node: steps the hand, publishes its state, takes servo commands.
+
+Publishes /hand/joint_states, /hand/tendon_forces, /hand/actuator_states,
+/hand/<finger>/tip_wrench, /tf, /clock and /diagnostics; subscribes
+/hand/actuator_commands (servo drum angle targets) and /hand/estop; serves
+/hand/sim/reset (std_srvs/Trigger) and /hand/sim/pause (std_srvs/SetBool).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+import hand_runtime as rt
+from hand_description import HandModel, load_hand
+from hand_runtime.command_validation import CommandRejected, CommandValidator
+from hand_sim.scenes import SCENES, scene_objects
+from hand_sim.simulation import HandSimulation
+from hand_sim.state_messages import StateMessages
+
+
+class SimNode(rt.Node):
+    PARAMETERS = [
+        rt.ParameterSpec("preset", "pupin", "hand preset: pupin, dexterous17, human22, or a "
+                         "parameter YAML file"),
+        rt.ParameterSpec("mjcf", "", "path to any MJCF hand (overrides preset); its joint, "
+                         "tendon and actuator names appear on the topics"),
+        rt.ParameterSpec("scene", "empty", f"objects: {', '.join(SCENES)}, or a YAML file "
+                         "'objects: [{name, shape, size, pos, mass}]'"),
+        rt.ParameterSpec("physics_rate", 1000.0, "physics steps per second of sim time, Hz"),
+        rt.ParameterSpec("publish_rate", 250.0, "state topics per second of sim time, Hz"),
+        rt.ParameterSpec("clock_rate", 0.0, "/clock messages per second of sim time, Hz "
+                         "(0: every physics step)"),
+        rt.ParameterSpec("tf_rate", 50.0, "/tf messages per second of sim time, Hz (0: off)"),
+        rt.ParameterSpec("real_time_factor", 1.0, "sim time per wall time (0: as fast as "
+                         "possible)"),
+        rt.ParameterSpec("diagnostics_period", 1.0, "seconds of wall time between "
+                         "/diagnostics messages"),
+    ]
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("hand_sim", **kwargs)
+        self.p = rt.declare_parameters(self, self.PARAMETERS)
+        self.hand = self._load_hand()
+        self.sim = HandSimulation(self.hand, scene_objects(self.p["scene"], self.hand),
+                                  scene=not self.p["mjcf"])
+        self._configure_rates()
+        self.validator = CommandValidator(self.hand.servo_names, self.sim.ctrl_lower,
+                                          self.sim.ctrl_upper)
+        self.out = StateMessages(self, self.hand)
+        self._wire_inputs()
+        self.paused = False
+        self._sync_clock()
+        self._stats = {"wall": time.monotonic(), "sim": self.sim.time, "achieved": 0.0}
+        period = 1.0 / self.p["publish_rate"] if self.p["real_time_factor"] > 0 else 1e-6
+        self.create_timer(period, self._tick)
+        self.create_timer(self.p["diagnostics_period"], self._diagnose)
+        self.get_logger().info(
+            f"simulating '{self.hand.name}' ({self.hand.n_joints} joints, "
+            f"{self.hand.n_tendons} tendons, {len(self.hand.servo_names)} servos), "
+            f"scene '{self.p['scene']}', physics {1.0 / self.sim.timestep:.0f} Hz, "
+            f"real-time factor {self.p['real_time_factor']:g}")
+
+    # -- set-up --------------------------------------------------------------------------
+    def _load_hand(self) -> HandModel:
+        if self.p["mjcf"]:
+            return HandModel.from_mjcf(self.p["mjcf"])
+        return load_hand(self.p["preset"])
+
+    def _configure_rates(self) -> None:
+        for name in ("physics_rate", "publish_rate"):
+            if not self.p[name] > 0:
+                raise ValueError(f"parameter {name} must be > 0 Hz, got {self.p[name]}")
+        if self.p["real_time_factor"] < 0:
+            raise ValueError("parameter real_time_factor must be >= 0")
+        self.sim.model.opt.timestep = 1.0 / self.p["physics_rate"]
+
+        def every(rate: float) -> int:
+            return max(1, round(self.p["physics_rate"] / rate)) if rate > 0 else 1
+
+        self.steps_per_publish = every(self.p["publish_rate"])
+        self.steps_per_clock = every(self.p["clock_rate"])
+        self.steps_per_tf = every(self.p["tf_rate"]) if self.p["tf_rate"] > 0 else 0
+        self.steps = 0
+
+    def _wire_inputs(self) -> None:
+        js = rt.msg_type("sensor_msgs/msg/JointState")
+        self.create_subscription(js, "/hand/actuator_commands", self._on_command, 10)
+        self.create_subscription(rt.msg_type("std_msgs/msg/Bool"), "/hand/estop",
+                                 self._on_estop, rt.qos_profile_latched)
+        self.create_service(rt.srv_type("std_srvs/srv/Trigger"), "/hand/sim/reset",
+                            self._on_reset)
+        self.create_service(rt.srv_type("std_srvs/srv/SetBool"), "/hand/sim/pause",
+                            self._on_pause)
+
+    # -- inputs --------------------------------------------------------------------------
+    def _on_command(self, msg: Any) -> None:
+        try:
+            cmd = self.validator.check(list(msg.name), msg.position)
+        except CommandRejected as exc:
+            self.get_logger().warning(f"ignoring /hand/actuator_commands: {exc}",
+                                      throttle_duration_sec=1.0)
+            return
+        if cmd.clamped:
+            self.get_logger().warning(f"clamped servo targets to their range: "
+                                      f"{', '.join(cmd.clamped)}", throttle_duration_sec=1.0)
+        if self.sim.estopped:
+            self.get_logger().warning("estop active: ignoring /hand/actuator_commands",
+                                      throttle_duration_sec=1.0)
+            return
+        self.sim.set_targets(cmd.indices, cmd.values)
+
+    def _on_estop(self, msg: Any) -> None:
+        if bool(msg.data) != self.sim.estopped:
+            self.get_logger().warning("ESTOP: servos limp" if msg.data else "estop released")
+        self.sim.set_estop(bool(msg.data))
+
+    def _on_reset(self, request: Any, response: Any) -> Any:
+        self.sim.reset()
+        self.steps = 0
+        self._sync_clock()
+        response.success, response.message = True, "simulation reset to its initial state"
+        return response
+
+    def _on_pause(self, request: Any, response: Any) -> Any:
+        self.paused = bool(request.data)
+        self._sync_clock()
+        response.success = True
+        response.message = "paused" if self.paused else "running"
+        return response
+
+    # -- stepping ------------------------------------------------------------------------
+    def _sync_clock(self) -> None:
+        """Anchor sim time to wall time (start, resume, reset, or after falling behind)."""
+        self._wall0, self._sim0 = time.monotonic(), self.sim.time
+
+    def _steps_due(self) -> int:
+        rtf = self.p["real_time_factor"]
+        if rtf == 0:
+            return self.steps_per_publish
+        target = self._sim0 + rtf * (time.monotonic() - self._wall0)
+        due = int((target - self.sim.time) / self.sim.timestep + 1e-9)
+        limit = 25 * self.steps_per_publish
+        if due > limit:  # far behind: do not try to catch up in one burst
+            self._sync_clock()
+            return limit
+        return due
+
+    def _tick(self) -> None:
+        if self.paused:
+            return
+        for _ in range(self._steps_due()):
+            self.sim.step()
+            self.steps += 1
+            if self.steps % self.steps_per_clock == 0:
+                self.out.publish_clock(self.sim.time)
+            if self.steps % self.steps_per_publish == 0:
+                self.out.publish_state(self.sim)
+            if self.steps_per_tf and self.steps % self.steps_per_tf == 0:
+                self.out.publish_tf(self.sim)
+
+    def _diagnose(self) -> None:
+        now = time.monotonic()
+        wall = now - self._stats["wall"]
+        achieved = (self.sim.time - self._stats["sim"]) / wall if wall > 0 else 0.0
+        self._stats.update(wall=now, sim=self.sim.time, achieved=achieved)
+        wanted = self.p["real_time_factor"]
+        behind = wanted > 0 and not self.paused and achieved < 0.9 * wanted
+        if behind:
+            self.get_logger().warning(
+                f"cannot keep up: real-time factor {achieved:.2f} of {wanted:g}",
+                throttle_duration_sec=10.0)
+        self.out.publish_diagnostics(self.sim, achieved, wanted, self.paused, behind)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return rt.run_node(SimNode, executable="sim_node", description=__doc__, argv=argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,263 @@
+"""The simulated hand: MuJoCo stepping, servo models, tendon and contact readouts.
+
+No middleware here: `sim_node` wires this class to topics. Names and orders come from
+`hand_description.HandModel`, so any MJCF hand it can describe can be simulated.
+
+Physics (DESIGN.md, seed 003_9124894946db046b):
+- rigid bodies, eq. (1): MuJoCo;
+- tendons, eq. (2)-(3): each tendon is a MuJoCo spatial tendon with a deadband spring
+  (`springlength="0 L"`), so tension is k * max(0, length - L): only when taut;
+- servos: position actuators with the S3305 torque limit in the model; the 5.00 rad/s
+  no-load speed is enforced here by slewing each servo's set point;
+- capstan friction over the pulleys, eq. (4), is approximated by the model's constant
+  tendon frictionloss (see hand_description's README): a stated approximation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import mujoco
+import numpy as np
+
+from hand_description import HandModel
+from hand_sim.scene_objects import SceneObject, add_objects
+
+
+@dataclass(frozen=True)
+class Transform:
+    parent: str
+    child: str
+    translation: np.ndarray  # (3,) m
+    rotation: np.ndarray  # (4,) quaternion w, x, y, z
+
+
+class HandSimulation:
+    """One MuJoCo model and data of a hand in a scene, plus servo set points."""
+
+    def __init__(self, hand: HandModel, objects: Sequence[SceneObject] = (),
+                 scene: bool = True) -> None:
+        self.hand = hand
+        path = hand.scene_path if scene and hand.scene_path else hand.mjcf_path
+        spec = mujoco.MjSpec.from_file(str(path))
+        add_objects(spec, objects)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.object_names = [o.name for o in objects]
+        self._index_model()
+        self._rest = self._rest_lengths()
+        self.estopped = False
+        self.reset()
+
+    # -- set-up --------------------------------------------------------------------------
+    def _index_model(self) -> None:
+        m, hand = self.model, self.hand
+        jid = [self._id(mujoco.mjtObj.mjOBJ_JOINT, n) for n in hand.joint_names]
+        self.joint_qpos = m.jnt_qposadr[jid]
+        self.joint_dof = m.jnt_dofadr[jid]
+        self.tendon_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_TENDON, n)
+                                    for n in hand.tendon_names], dtype=int)
+        self.actuator_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, n)
+                                      for n in hand.servo_names], dtype=int)
+        drums = [self._id(mujoco.mjtObj.mjOBJ_JOINT, n) if n else -1
+                 for n in hand.drum_joint_names]
+        self.drum_qpos = np.array([m.jnt_qposadr[j] if j >= 0 else -1 for j in drums])
+        self.drum_dof = np.array([m.jnt_dofadr[j] if j >= 0 else -1 for j in drums])
+        self.tip_sites = np.array([self._id(mujoco.mjtObj.mjOBJ_SITE, n)
+                                   for n in hand.tip_site_names], dtype=int)
+        self.tip_bodies = m.site_bodyid[self.tip_sites]
+        lo, hi = m.actuator_ctrlrange[self.actuator_ids].T
+        limited = m.actuator_ctrllimited[self.actuator_ids].astype(bool)
+        self.ctrl_lower = np.where(limited, lo, -np.inf)
+        self.ctrl_upper = np.where(limited, hi, np.inf)
+        # Position servos (gain and bias on the actuator length) are slew-rate limited.
+        self.is_servo = m.actuator_biasprm[self.actuator_ids, 1] < 0
+        ten = self.tendon_ids
+        self.spring_k = m.tendon_stiffness[ten]
+        self.spring_slack = m.tendon_lengthspring[ten, 1]
+        self._tendon_actuators = [np.flatnonzero(
+            (m.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON) & (m.actuator_trnid[:, 0] == t))
+            for t in ten]
+        self._tendon_jac_rows = None
+        if hasattr(m, "ten_J_rownnz"):  # MuJoCo >= 4: ten_J is sparse, structure in model
+            self._tendon_jac_rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
+        self._tf_bodies = self._tf_tree()
+
+    def _id(self, kind: mujoco.mjtObj, name: str) -> int:
+        index = mujoco.mj_name2id(self.model, kind, name)
+        if index < 0:
+            raise ValueError(f"model has no {kind.name[6:].lower()} named '{name}'")
+        return index
+
+    def _tf_tree(self) -> list[tuple[int, int]]:
+        """(body, parent) pairs for /tf: every named body except the servo drums."""
+        out = []
+        for b in range(1, self.model.nbody):
+            name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b) or ""
+            if name and not name.endswith("_drum_body"):
+                out.append((b, int(self.model.body_parentid[b])))
+        return out
+
+    # -- commands ------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the initial state: posture, servos, objects, time."""
+        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_forward(self.model, self.data)
+        self.targets = np.clip(self.actuator_positions(), self.ctrl_lower, self.ctrl_upper)
+        self.data.ctrl[self.actuator_ids] = self.targets
+
+    def set_targets(self, indices: np.ndarray, values: np.ndarray) -> None:
+        """Servo set points (drum angles, rad) for the given servos, clamped to range."""
+        if self.estopped:
+            return
+        self.targets[indices] = np.clip(values, self.ctrl_lower[indices],
+                                        self.ctrl_upper[indices])
+
+    def set_estop(self, stop: bool) -> None:
+        """Stop: actuation off, servos limp, tendons go slack. Release: hold where we are."""
+        self.estopped = bool(stop)
+        if stop:
+            self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+        else:
+            self.model.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+            held = np.clip(self.actuator_positions(), self.ctrl_lower, self.ctrl_upper)
+            self.targets = held
+            self.data.ctrl[self.actuator_ids] = held
+
+    def step(self, n: int = 1) -> None:
+        """Advance n physics steps, slewing each servo toward its target."""
+        dt = self.model.opt.timestep
+        max_move = np.where(self.is_servo, self.hand.servo_speed * dt, np.inf)
+        for _ in range(n):
+            ctrl = self.data.ctrl[self.actuator_ids]
+            ctrl += np.clip(self.targets - ctrl, -max_move, max_move)
+            self.data.ctrl[self.actuator_ids] = ctrl
+            mujoco.mj_step(self.model, self.data)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    # -- readouts ------------------------------------------------------------------------
+    def joint_positions(self) -> np.ndarray:
+        return self.data.qpos[self.joint_qpos].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        return self.data.qvel[self.joint_dof].copy()
+
+    def joint_efforts(self) -> np.ndarray:
+        """Torque driving each joint, N·m: tendons (tau = P f) plus direct actuators."""
+        tau = self.data.qfrc_actuator.copy()
+        if self.model.ntendon:
+            tau -= self._tendon_jacobian().T @ self._all_tendon_tensions()
+        return tau[self.joint_dof]
+
+    def _tendon_jacobian(self) -> np.ndarray:
+        m = self.model
+        if self._tendon_jac_rows is None:
+            return self.data.ten_J.reshape(m.ntendon, m.nv)
+        jac = np.zeros((m.ntendon, m.nv))
+        jac[self._tendon_jac_rows, m.ten_J_colind[:len(self._tendon_jac_rows)]] = \
+            self.data.ten_J[:len(self._tendon_jac_rows)]
+        return jac
+
+    def _all_tendon_tensions(self) -> np.ndarray:
+        full = np.zeros(self.model.ntendon)
+        full[self.tendon_ids] = self.tendon_tensions()
+        return full
+
+    def tendon_tensions(self) -> np.ndarray:
+        """Tension, N >= 0: the series spring when taut, plus any tendon actuator's pull."""
+        length = self.data.ten_length[self.tendon_ids]
+        spring = self.spring_k * np.maximum(length - self.spring_slack, 0.0)
+        for i, acts in enumerate(self._tendon_actuators):
+            if len(acts):
+                pull = -(self.data.actuator_force[acts] * self.model.actuator_gear[acts, 0])
+                spring[i] += max(0.0, float(pull.sum()))
+        return spring
+
+    def tendon_excursions(self) -> np.ndarray:
+        """Cable pulled in at the joints relative to the initial posture, m (delta_h)."""
+        drum = np.where(self.drum_qpos >= 0, self.data.qpos[self.drum_qpos], 0.0)
+        return self._rest + drum - self.data.ten_length[self.tendon_ids]
+
+    def tendon_rates(self) -> np.ndarray:
+        drum = np.where(self.drum_dof >= 0, self.data.qvel[self.drum_dof], 0.0)
+        return drum - self.data.ten_velocity[self.tendon_ids]
+
+    def _rest_lengths(self) -> np.ndarray:
+        """Path lengths in the initial posture, drums excluded: where excursion is 0."""
+        probe = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, probe)
+        drum = np.where(self.drum_qpos >= 0, probe.qpos[self.drum_qpos], 0.0)
+        return probe.ten_length[self.tendon_ids] - drum
+
+    def actuator_positions(self) -> np.ndarray:
+        """Servo drum angles, rad (actuator length: the model's gear maps slide to angle)."""
+        return self.data.actuator_length[self.actuator_ids].copy()
+
+    def actuator_velocities(self) -> np.ndarray:
+        return self.data.actuator_velocity[self.actuator_ids].copy()
+
+    def actuator_efforts(self) -> np.ndarray:
+        """Servo torque, N·m (zero when estopped: actuation is off)."""
+        if self.estopped:
+            return np.zeros(len(self.actuator_ids))
+        return self.data.actuator_force[self.actuator_ids].copy()
+
+    def tip_wrenches(self) -> np.ndarray:
+        """(n_fingers, 6) force N and torque N·m that contacts exert on each fingertip
+        (distal link), expressed in the `<finger>_tip` site frame, torque about the site."""
+        out = np.zeros((len(self.tip_sites), 6))
+        d = self.data
+        force6 = np.zeros(6)
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            b1 = self.model.geom_bodyid[contact.geom1]
+            b2 = self.model.geom_bodyid[contact.geom2]
+            for finger, body in enumerate(self.tip_bodies):
+                if body not in (b1, b2) or b1 == b2:
+                    continue
+                mujoco.mj_contactForce(self.model, d, i, force6)
+                frame = contact.frame.reshape(3, 3)  # rows: normal, tangents (world)
+                world = frame.T @ force6[:3]  # force of geom1 on geom2
+                if body == b1:
+                    world = -world
+                site = self.tip_sites[finger]
+                rot = d.site_xmat[site].reshape(3, 3)
+                arm = contact.pos - d.site_xpos[site]
+                out[finger, :3] += rot.T @ world
+                out[finger, 3:] += rot.T @ np.cross(arm, world)
+        return out
+
+    def transforms(self) -> list[Transform]:
+        """Each body's pose in its parent's frame, and each fingertip site in its link."""
+        d, m = self.data, self.model
+        out = []
+        for body, parent in self._tf_bodies:
+            rot_p = d.xmat[parent].reshape(3, 3)
+            trans = rot_p.T @ (d.xpos[body] - d.xpos[parent])
+            quat = np.zeros(4)
+            conj = np.zeros(4)
+            mujoco.mju_negQuat(conj, d.xquat[parent])
+            mujoco.mju_mulQuat(quat, conj, d.xquat[body])
+            out.append(Transform(self._body_name(parent), self._body_name(body), trans, quat))
+        for site, name in zip(self.tip_sites, self.hand.tip_site_names):
+            body = m.site_bodyid[site]
+            out.append(Transform(self._body_name(body), name, m.site_pos[site].copy(),
+                                 m.site_quat[site].copy()))
+        return out
+
+    def _body_name(self, body: int) -> str:
+        return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, body) or "world"
+
+    def object_position(self, name: str) -> np.ndarray:
+        return self.data.xpos[self._id(mujoco.mjtObj.mjOBJ_BODY, name)].copy()
+
+    def site_position(self, name: str) -> np.ndarray:
+        return self.data.site_xpos[self._id(mujoco.mjtObj.mjOBJ_SITE, name)].copy()
