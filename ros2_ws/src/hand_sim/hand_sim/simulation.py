@@ -25,6 +25,9 @@ from hand_description import HandModel
 from hand_sim.scene_objects import SceneObject, add_objects
 
 
+LIMP_DAMPING_FRACTION = 0.02
+
+
 @dataclass(frozen=True)
 class Transform:
     parent: str
@@ -83,6 +86,7 @@ class HandSimulation:
         if hasattr(m, "ten_J_rownnz"):  # MuJoCo >= 4: ten_J is sparse, structure in model
             self._tendon_jac_rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
         self._tf_bodies = self._tf_tree()
+        self._drum_damping = m.dof_damping[self.drum_dof[self.drum_dof >= 0]].copy()
 
     def _id(self, kind: mujoco.mjtObj, name: str) -> int:
         index = mujoco.mj_name2id(self.model, kind, name)
@@ -117,10 +121,15 @@ class HandSimulation:
     def set_estop(self, stop: bool) -> None:
         """Stop: actuation off, servos limp, tendons go slack. Release: hold where we are."""
         self.estopped = bool(stop)
+        drums = self.drum_dof[self.drum_dof >= 0]
         if stop:
             self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+            # The drum damping models the powered motor's torque-speed line; an unpowered
+            # servo back-drives through its gearbox alone (chosen: 2% of it).
+            self.model.dof_damping[drums] = LIMP_DAMPING_FRACTION * self._drum_damping
         else:
             self.model.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+            self.model.dof_damping[drums] = self._drum_damping
             held = np.clip(self.actuator_positions(), self.ctrl_lower, self.ctrl_upper)
             self.targets = held
             self.data.ctrl[self.actuator_ids] = held

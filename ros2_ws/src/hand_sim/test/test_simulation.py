@@ -1,0 +1,154 @@
+"""The simulation core on the real pupin model (no middleware)."""
+
+import numpy as np
+import pytest
+
+from hand_description import HandModel, load_hand
+from hand_sim.scenes import palm_frame, scene_objects
+from hand_sim.simulation import HandSimulation
+
+from hand_sim.scripted_grasp import closing_targets
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return load_hand("pupin")
+
+
+@pytest.fixture
+def sim(hand):
+    return HandSimulation(hand)
+
+
+def servo(hand, name):
+    return np.array([hand.servo_names.index(name)])
+
+
+def test_drum_target_flexes_the_index_finger(hand, sim):
+    mcp = hand.joint_names.index("index_mcp")
+    sim.set_targets(servo(hand, "index_mcp_servo"), np.array([2.0]))
+    sim.step(1000)
+    assert sim.joint_positions()[mcp] > 0.5
+    assert sim.joint_efforts()[mcp] > 0  # the tendon drives the flexion
+
+
+def test_servo_speed_is_limited_to_s3305(hand, sim):
+    i = servo(hand, "index_pip_servo")
+    sim.set_targets(i, np.array([4.0]))
+    sim.step(100)  # 0.1 s at 5.00 rad/s (seed 003) is at most 0.5 rad of set point
+    assert sim.data.ctrl[sim.actuator_ids[i]][0] == pytest.approx(0.5, abs=1e-6)
+
+
+def test_tension_is_k_times_stretch_only_when_taut(hand, sim):
+    sim.set_targets(servo(hand, "index_mcp_servo"), np.array([1.5]))
+    sim.step(800)
+    theta = sim.actuator_positions()[: hand.n_tendons]
+    stretch = hand.drum_radius * theta - sim.tendon_excursions()
+    tension = sim.tendon_tensions()
+    assert np.all(tension >= 0)
+    taut = stretch > 1e-4
+    assert taut[hand.tendon_names.index("index_mcp_tendon")]
+    np.testing.assert_allclose(tension[taut], hand.spring_stiffness * stretch[taut], rtol=0.01)
+    assert np.all(tension[stretch < 0] == 0)  # slack tendons carry nothing
+
+
+def test_estop_relaxes_the_hand(hand, sim):
+    sim.set_targets(np.arange(hand.n_tendons), np.full(hand.n_tendons, 2.0))
+    sim.step(1000)
+    flexed = sim.joint_positions()[: hand.n_tendons].sum()
+    sim.set_estop(True)
+    sim.step(3000)
+    assert sim.joint_positions()[: hand.n_tendons].sum() < 0.3 * flexed
+    assert sim.tendon_tensions().max() < 1.0 and np.all(sim.actuator_efforts() == 0)
+    sim.set_targets(np.arange(3), np.ones(3))  # ignored while stopped
+    assert np.all(sim.targets[:3] != 1.0)
+
+
+def test_reset_restores_initial_state(hand):
+    sim = HandSimulation(hand, scene_objects("sphere", hand))
+    q0, ball0 = sim.joint_positions(), sim.object_position("sphere")
+    sim.set_targets(np.arange(hand.n_tendons), np.full(hand.n_tendons, 2.5))
+    sim.step(1500)
+    assert not np.allclose(sim.joint_positions(), q0, atol=1e-3)
+    sim.reset()
+    np.testing.assert_array_equal(sim.joint_positions(), q0)
+    np.testing.assert_array_equal(sim.object_position("sphere"), ball0)
+    assert sim.time == 0.0
+
+
+def test_sphere_grasp_holds_for_two_seconds(hand):
+    """Seed 004's 2.75 cm sphere in the palm; scripted closing; gravity on."""
+    sim = HandSimulation(hand, scene_objects("sphere", hand))
+    palm, _ = palm_frame(hand)
+    sim.set_targets(np.arange(len(hand.servo_names)), closing_targets(hand))
+    sim.step(1000)  # closing: ~0.5 s of servo travel at 5 rad/s, then settling
+    held_at = sim.object_position("sphere")
+    touching = set()
+    for _ in range(20):  # 2 s of simulated time
+        sim.step(100)
+        force = np.linalg.norm(sim.tip_wrenches()[:, :3], axis=1)
+        touching |= {f for f, n in zip(hand.finger_names, force) if n > 0.5}
+    ball = sim.object_position("sphere")
+    assert np.linalg.norm(ball - held_at) < 0.01  # did not slip out
+    assert np.linalg.norm(ball - palm) < 0.08  # still in the hand
+    assert len(touching) >= 3, touching
+    assert sim.tendon_tensions().max() <= hand.rated_tension
+
+
+def test_tip_wrench_is_zero_without_contact(hand, sim):
+    sim.step(10)
+    assert np.all(sim.tip_wrenches() == 0)
+
+
+def test_transforms_cover_links_and_tips(hand, sim):
+    frames = {t.child: t for t in sim.transforms()}
+    assert {"forearm", "index_distal", "index_tip"} <= set(frames)
+    assert frames["index_tip"].parent == "index_distal"
+    for t in frames.values():
+        assert np.isclose(np.linalg.norm(t.rotation), 1.0)
+
+
+def test_a_foreign_mjcf_finger_runs(tmp_path):
+    path = tmp_path / "finger.xml"
+    path.write_text(FINGER_MJCF)
+    finger = HandModel.from_mjcf(path)
+    sim = HandSimulation(finger, scene=False)
+    assert finger.joint_names == ["knuckle", "middle_joint"]
+    assert finger.tendon_names == ["flexor"] and finger.servo_names == ["flexor_motor"]
+    sim.set_targets(np.array([0]), np.array([-5.0]))  # the motor pulls the tendon
+    sim.step(500)
+    assert sim.tendon_tensions()[0] > 0
+    assert sim.joint_positions().sum() > 0.3  # the finger curls
+
+
+FINGER_MJCF = """
+<mujoco model="two_link_finger">
+  <option timestep="0.001"/>
+  <worldbody>
+    <body name="base">
+      <site name="anchor" pos="0 0 -0.02"/>
+      <body name="link1" pos="0 0 0">
+        <joint name="knuckle" type="hinge" axis="0 1 0" range="0 1.5" limited="true"
+               stiffness="0.01" damping="0.01"/>
+        <geom type="capsule" fromto="0 0 0 0.05 0 0" size="0.008" mass="0.02"/>
+        <site name="s1" pos="0.03 0 -0.01"/>
+        <body name="link2" pos="0.05 0 0">
+          <joint name="middle_joint" type="hinge" axis="0 1 0" range="0 1.5" limited="true"
+                 stiffness="0.01" damping="0.01"/>
+          <geom type="capsule" fromto="0 0 0 0.04 0 0" size="0.007" mass="0.015"/>
+          <site name="s2" pos="0.03 0 -0.008"/>
+          <site name="finger_tip" pos="0.045 0 0"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="flexor" width="0.001">
+      <site site="anchor"/><site site="s1"/><site site="s2"/>
+    </spatial>
+  </tendon>
+  <actuator>
+    <motor name="flexor_motor" tendon="flexor" gear="1" ctrlrange="-5 0" ctrllimited="true"/>
+  </actuator>
+</mujoco>
+"""
