@@ -1,5 +1,7 @@
 """The simulation core on the real pupin model (no middleware)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -8,6 +10,10 @@ from hand_sim.scenes import palm_frame, scene_objects
 from hand_sim.simulation import HandSimulation
 
 from hand_sim.scripted_grasp import closing_targets
+
+
+# A tendon-driven finger that is not ours: joints, a spatial tendon, a tendon motor.
+FINGER_MJCF = Path(__file__).with_name("two_link_finger.xml")
 
 
 @pytest.fixture(scope="module")
@@ -108,10 +114,8 @@ def test_transforms_cover_links_and_tips(hand, sim):
         assert np.isclose(np.linalg.norm(t.rotation), 1.0)
 
 
-def test_a_foreign_mjcf_finger_runs(tmp_path):
-    path = tmp_path / "finger.xml"
-    path.write_text(FINGER_MJCF)
-    finger = HandModel.from_mjcf(path)
+def test_a_foreign_mjcf_finger_runs():
+    finger = HandModel.from_mjcf(FINGER_MJCF)
     sim = HandSimulation(finger, scene=False)
     assert finger.joint_names == ["knuckle", "middle_joint"]
     assert finger.tendon_names == ["flexor"] and finger.servo_names == ["flexor_motor"]
@@ -119,36 +123,3 @@ def test_a_foreign_mjcf_finger_runs(tmp_path):
     sim.step(500)
     assert sim.tendon_tensions()[0] > 0
     assert sim.joint_positions().sum() > 0.3  # the finger curls
-
-
-FINGER_MJCF = """
-<mujoco model="two_link_finger">
-  <option timestep="0.001"/>
-  <worldbody>
-    <body name="base">
-      <site name="anchor" pos="0 0 -0.02"/>
-      <body name="link1" pos="0 0 0">
-        <joint name="knuckle" type="hinge" axis="0 1 0" range="0 1.5" limited="true"
-               stiffness="0.01" damping="0.01"/>
-        <geom type="capsule" fromto="0 0 0 0.05 0 0" size="0.008" mass="0.02"/>
-        <site name="s1" pos="0.03 0 -0.01"/>
-        <body name="link2" pos="0.05 0 0">
-          <joint name="middle_joint" type="hinge" axis="0 1 0" range="0 1.5" limited="true"
-                 stiffness="0.01" damping="0.01"/>
-          <geom type="capsule" fromto="0 0 0 0.04 0 0" size="0.007" mass="0.015"/>
-          <site name="s2" pos="0.03 0 -0.008"/>
-          <site name="finger_tip" pos="0.045 0 0"/>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-  <tendon>
-    <spatial name="flexor" width="0.001">
-      <site site="anchor"/><site site="s1"/><site site="s2"/>
-    </spatial>
-  </tendon>
-  <actuator>
-    <motor name="flexor_motor" tendon="flexor" gear="1" ctrlrange="-5 0" ctrllimited="true"/>
-  </actuator>
-</mujoco>
-"""

@@ -1,0 +1,113 @@
+"""sim_node in its own process, driven and observed over real DDS on loopback."""
+
+import numpy as np
+import pytest
+
+import hand_runtime as rt
+from hand_description import load_hand
+from hand_runtime.testing import spin_until
+
+HAND = load_hand("pupin")
+
+
+@pytest.fixture(scope="module")
+def sim(start_sim):
+    with start_sim("scene:=empty") as proc:
+        yield proc
+    assert proc.proc.returncode == 0, proc.output[-3000:]
+
+
+@pytest.fixture
+def probe(sim, rt_node, make_probe):
+    probe = make_probe(rt_node)
+    assert spin_until(rt_node, lambda: "/hand/joint_states" in probe.latest, 30), sim.output
+    assert probe.reset.wait_for_service(10)
+    assert probe.reset.call(rt.srv_type("std_srvs/srv/Trigger").Request(), 10).success
+    probe.wait(0.3)  # drain what was in flight before the reset
+    probe.history.clear()
+    return probe
+
+
+def test_names_and_rates(probe):
+    probe.wait(1.0)
+    states = probe.history["/hand/joint_states"]
+    assert list(states[-1].name) == HAND.joint_names
+    assert list(probe.latest["/hand/tendon_forces"].name) == HAND.tendon_names
+    assert list(probe.latest["/hand/actuator_states"].name) == HAND.servo_names
+    assert 150 < len(states) < 300  # 250 Hz publishing at real time
+    stamps = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in states]
+    np.testing.assert_allclose(np.diff(stamps), 0.004, atol=1e-6)  # sim-time stamps
+
+
+def test_drum_targets_flex_the_index_finger(probe):
+    before = probe.joints()["index_mcp"]
+    probe.command(["index_mcp_servo", "index_pip_servo"], [2.0, 1.5])
+    probe.wait(1.5)
+    assert probe.joints()["index_mcp"] > before + 0.5
+    assert probe.joints()["index_pip"] > 0.1
+
+
+def test_tensions_are_k_times_stretch_and_zero_when_slack(probe):
+    probe.command(["index_mcp_servo"], [1.5])
+    probe.wait(1.5)
+    servos = {s.header.stamp.nanosec + 10**9 * s.header.stamp.sec: s
+              for s in probe.history["/hand/actuator_states"][-50:]}
+    tendon = probe.history["/hand/tendon_forces"][-1]
+    stamp = tendon.header.stamp.nanosec + 10**9 * tendon.header.stamp.sec
+    theta = np.asarray(servos[stamp].position[: HAND.n_tendons])  # same sim step
+    stretch = HAND.drum_radius * theta - np.asarray(tendon.position)
+    tension = np.asarray(tendon.effort)
+    assert np.all(tension >= 0)
+    taut = stretch > 1e-4
+    assert taut[HAND.tendon_names.index("index_mcp_tendon")]
+    np.testing.assert_allclose(tension[taut], HAND.spring_stiffness * stretch[taut], rtol=0.01)
+    assert np.all(tension[stretch < 0] == 0)
+
+
+def test_estop_relaxes_the_hand(probe):
+    probe.command(HAND.servo_names[:20], [2.0] * 20)
+    probe.wait(1.5)
+    flexed = sum(probe.joints()[n] for n in HAND.joint_names[:20])
+    probe.estop.publish(rt.msg_type("std_msgs/msg/Bool")(data=True))
+    probe.wait(3.0)
+    relaxed = sum(probe.joints()[n] for n in HAND.joint_names[:20])
+    servos = probe.latest["/hand/actuator_states"]
+    probe.estop.publish(rt.msg_type("std_msgs/msg/Bool")(data=False))
+    probe.wait(0.3)
+    assert relaxed < 0.3 * flexed
+    assert np.all(np.asarray(servos.effort) == 0)  # limp
+
+
+def test_reset_restores_the_initial_posture(probe):
+    initial = probe.joints()
+    probe.command(HAND.servo_names[:20], [2.5] * 20)
+    probe.wait(1.0)
+    assert probe.joints()["middle_mcp"] > initial["middle_mcp"] + 0.3
+    reply = probe.reset.call(rt.srv_type("std_srvs/srv/Trigger").Request(), 10)
+    assert reply.success
+    probe.wait(0.1)
+    clock = probe.latest["/clock"].clock
+    assert clock.sec == 0 and clock.nanosec < 200_000_000
+    now = probe.joints()
+    assert max(abs(now[n] - initial[n]) for n in HAND.joint_names) < 0.02
+
+
+def test_bad_commands_change_nothing(probe, sim):
+    probe.wait(0.5)
+    before = np.asarray(probe.latest["/hand/actuator_states"].position)
+    probe.command(["index_mcp_servo"], [float("nan")])
+    probe.command(["no_such_servo"], [1.0])
+    probe.command(["index_mcp_servo", "index_pip_servo"], [1.0])  # wrong length
+    probe.wait(1.0)
+    after = np.asarray(probe.latest["/hand/actuator_states"].position)
+    np.testing.assert_allclose(after, before, atol=1e-3)
+
+
+def test_pause_stops_sim_time(probe):
+    request = rt.srv_type("std_srvs/srv/SetBool").Request(data=True)
+    assert probe.pause.call(request, 10).message == "paused"
+    probe.wait(0.3)
+    t0 = probe.latest["/clock"].clock.nanosec
+    probe.wait(0.5)
+    assert probe.latest["/clock"].clock.nanosec == t0
+    assert probe.pause.call(rt.srv_type("std_srvs/srv/SetBool").Request(data=False), 10).success

@@ -1,0 +1,66 @@
+"""sim_node processes with their own scenes and models (each test starts its own)."""
+
+from pathlib import Path
+
+import numpy as np
+
+import hand_runtime as rt
+
+from hand_runtime.testing import spin_until
+from hand_description import load_hand
+from hand_sim.scripted_grasp import closing_targets
+
+HAND = load_hand("pupin")
+FINGER_MJCF = Path(__file__).with_name("two_link_finger.xml")  # not one of our hands
+
+
+
+def test_sphere_grasp_contact_wrenches(rt_node, start_sim, make_probe):
+    with start_sim("scene:=sphere") as proc:
+        probe = make_probe(rt_node)
+        assert spin_until(rt_node, lambda: "/hand/joint_states" in probe.latest, 30)
+        # Paused and reset, so the sphere has not rolled while discovery took its time.
+        assert probe.pause.wait_for_service(10)
+        probe.pause.call(rt.srv_type("std_srvs/srv/SetBool").Request(data=True), 10)
+        probe.reset.call(rt.srv_type("std_srvs/srv/Trigger").Request(), 10)
+        probe.command(HAND.servo_names, closing_targets(HAND))
+        probe.wait(0.2)
+        probe.pause.call(rt.srv_type("std_srvs/srv/SetBool").Request(data=False), 10)
+        probe.wait(1.2)
+        start = _sphere(probe)
+        probe.wait(2.0)
+        forces = {f: probe.latest[f"/hand/{f}/tip_wrench"].wrench.force for f in HAND.finger_names}
+        touching = [f for f, v in forces.items() if np.linalg.norm([v.x, v.y, v.z]) > 0.5]
+        assert len(touching) >= 3, (forces, proc.output)
+        assert probe.latest["/hand/index/tip_wrench"].header.frame_id == "index_tip"
+        assert np.linalg.norm(_sphere(probe) - start) < 0.01  # held, not slipping
+
+
+def _sphere(probe):
+    for t in probe.latest["/tf"].transforms:
+        if t.child_frame_id == "sphere":
+            return np.array([t.transform.translation.x, t.transform.translation.y,
+                             t.transform.translation.z])
+    raise AssertionError("no sphere on /tf")
+
+
+def test_node_runs_a_foreign_mjcf(rt_node, start_sim, make_probe):
+    with start_sim(f"mjcf:={FINGER_MJCF}") as proc:
+        probe = make_probe(rt_node)
+        assert spin_until(rt_node, lambda: "/hand/tendon_forces" in probe.latest, 30), proc.output
+        probe.wait(0.3)
+        assert list(probe.latest["/hand/joint_states"].name) == ["knuckle", "middle_joint"]
+        assert list(probe.latest["/hand/tendon_forces"].name) == ["flexor"]
+        assert list(probe.latest["/hand/actuator_states"].name) == ["flexor_motor"]
+        probe.command(["flexor_motor"], [-5.0])
+        probe.wait(1.0)
+        assert probe.latest["/hand/tendon_forces"].effort[0] > 0
+
+
+def test_bad_parameters_exit_2(start_sim):
+    with start_sim("scene:=teapot") as proc:
+        proc.proc.wait(timeout=60)
+    assert proc.proc.returncode == 2 and "teapot" in proc.output
+    with start_sim("physics_rate:=-5.0") as proc:
+        proc.proc.wait(timeout=60)
+    assert proc.proc.returncode == 2 and "physics_rate" in proc.output
