@@ -204,9 +204,11 @@ def cmd_hz(args: argparse.Namespace) -> int:
             print(f"hand topic hz: no publisher of '{topic}' seen", file=sys.stderr)
             return 1
         stamps: list[float] = []
+        # Best effort like `ros2 topic hz` (sensor-data QoS): measuring must not slow
+        # the publisher down with acknowledgements.
         node.create_subscription(_msg_class(type_name), topic,
                                  lambda _m: stamps.append(time.monotonic()),
-                                 _echo_qos(node, topic), raw=True)
+                                 rt.qos_profile_sensor_data, raw=True)
         start = last_report = time.monotonic()
         while rt.ok():
             rt.spin_once(node, timeout_sec=0.05)

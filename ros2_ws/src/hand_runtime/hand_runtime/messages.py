@@ -9,6 +9,7 @@ No middleware import here: both backends and the tools share this module.
 from __future__ import annotations
 
 import keyword
+import struct
 from functools import lru_cache
 from typing import Any, ClassVar
 
@@ -76,12 +77,6 @@ class Message:
             else:
                 object.__setattr__(self, name, self._defaults[name]())
 
-    def __setattr__(self, name: str, value: Any) -> None:
-        dtype = self._arrays.get(name)
-        if dtype is not None and not (isinstance(value, np.ndarray) and value.dtype == dtype):
-            value = _to_array(value, dtype)
-        object.__setattr__(self, name, value)
-
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
@@ -95,6 +90,19 @@ class Message:
     def get_fields_and_field_types(cls) -> dict[str, str]:
         """Field names and ROS type strings, as rclpy messages offer."""
         return dict(cls._field_types)  # type: ignore[attr-defined]
+
+
+class ArrayMessage(Message):
+    """A message with numeric array fields: assigned lists become numpy arrays, as
+    rclpy turns them into array.array. (Other messages keep plain, fast attributes.)"""
+
+    __slots__ = ()
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        dtype = self._arrays.get(name)
+        if dtype is not None and not (isinstance(value, np.ndarray) and value.dtype == dtype):
+            value = _to_array(value, dtype)
+        object.__setattr__(self, name, value)
 
 
 def _to_array(value: Any, dtype: Any) -> np.ndarray:
@@ -151,7 +159,8 @@ class _Registry:
             __slots__=names, __msgtype__=name, _fields=names, _arrays=arrays,
             _defaults=defaults, _field_types={f: _type_string(d) for f, d in fields},
         )
-        return type(name.rsplit("/", 1)[-1], (Message,), attrs)
+        base = ArrayMessage if arrays else Message
+        return type(name.rsplit("/", 1)[-1], (base,), attrs)
 
     def _default(self, owner: str, field: str, desc: Any) -> tuple[Any, Any]:
         kind, rest = desc
@@ -262,13 +271,33 @@ def dds_type_name(ros_type: str) -> str:
 
 def serialize(msg: Message) -> bytes:
     """CDR little-endian with encapsulation header, as ROS 2 puts it on the wire."""
-    return bytes(registry().store.serialize_cdr(msg, msg.__msgtype__, little_endian=True))
+    store = registry().store
+    msgdef = _msgdef(msg.__msgtype__)
+    size = 4 + msgdef.getsize_cdr(0, msg, store)
+    buffer = bytearray(size)
+    buffer[1] = 1  # encapsulation 00 01 00 00: CDR little-endian
+    msgdef.serialize_cdr_le(memoryview(buffer)[4:], 0, msg, store)
+    return bytes(buffer)
 
 
 def deserialize(data: bytes | memoryview, ros_type: str) -> Message:
     """Decode CDR bytes into an instance of the generated class for `ros_type`."""
+    if len(data) < 4 or bytes(data[:2]) not in (b"\x00\x00", b"\x00\x01"):
+        raise MessageError(f"not CDR data for {ros_type} (bad encapsulation header)")
+    msgdef = _msgdef(ros_type)
+    decode = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
+    try:
+        message, _ = decode(memoryview(data)[4:], 0, msgdef.cls, registry().store)
+    except (struct.error, UnicodeDecodeError, ValueError, IndexError) as exc:
+        raise MessageError(f"could not decode {ros_type}: {exc}") from None
+    return message
+
+
+@lru_cache(maxsize=None)
+def _msgdef(ros_type: str) -> Any:
+    """rosbags' generated codec for a type, looked up once (the hot path of every publish)."""
     registry().get(ros_type)
-    return registry().store.deserialize_cdr(data, ros_type)  # type: ignore[return-value]
+    return registry().store.get_msgdef(ros_type)
 
 
 def type_hash(ros_type: str) -> str:

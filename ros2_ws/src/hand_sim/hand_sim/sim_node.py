@@ -49,7 +49,7 @@ class SimNode(rt.Node):
         self._configure_rates()
         self.validator = CommandValidator(self.hand.servo_names, self.sim.ctrl_lower,
                                           self.sim.ctrl_upper)
-        self.out = StateMessages(self, self.hand)
+        self.out = StateMessages(self, self.hand, self.sim.tf_frames)
         self._wire_inputs()
         self.paused = False
         self._sync_clock()

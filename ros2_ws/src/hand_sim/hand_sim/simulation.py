@@ -15,7 +15,6 @@ Physics (DESIGN.md, seed 003_9124894946db046b):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Sequence
 
 import mujoco
@@ -28,12 +27,14 @@ from hand_sim.scene_objects import SceneObject, add_objects
 LIMP_DAMPING_FRACTION = 0.02
 
 
-@dataclass(frozen=True)
-class Transform:
-    parent: str
-    child: str
-    translation: np.ndarray  # (3,) m
-    rotation: np.ndarray  # (4,) quaternion w, x, y, z
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise Hamilton product of (n, 4) quaternions w, x, y, z."""
+    aw, ax, ay, az = a.T
+    bw, bx, by, bz = b.T
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=1)
 
 
 class HandSimulation:
@@ -79,9 +80,11 @@ class HandSimulation:
         ten = self.tendon_ids
         self.spring_k = m.tendon_stiffness[ten]
         self.spring_slack = m.tendon_lengthspring[ten, 1]
-        self._tendon_actuators = [np.flatnonzero(
-            (m.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON) & (m.actuator_trnid[:, 0] == t))
-            for t in ten]
+        # gear of each tendon actuator on each of our tendons (none on the pupin hand)
+        on_tendon = (m.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON)[None, :] & (
+            m.actuator_trnid[None, :, 0] == ten[:, None])
+        self._tendon_gear = np.where(on_tendon, m.actuator_gear[None, :, 0], 0.0)
+        self._has_tendon_actuators = bool(on_tendon.any())
         self._tendon_jac_rows = None
         if hasattr(m, "ten_J_rownnz"):  # MuJoCo >= 4: ten_J is sparse, structure in model
             self._tendon_jac_rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
@@ -94,14 +97,21 @@ class HandSimulation:
             raise ValueError(f"model has no {kind.name[6:].lower()} named '{name}'")
         return index
 
-    def _tf_tree(self) -> list[tuple[int, int]]:
-        """(body, parent) pairs for /tf: every named body except the servo drums."""
-        out = []
-        for b in range(1, self.model.nbody):
-            name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b) or ""
+    def _tf_tree(self) -> np.ndarray:
+        """(body, parent) rows for /tf: every named body except the servo drums."""
+        m = self.model
+        rows = []
+        for b in range(1, m.nbody):
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b)
             if name and not name.endswith("_drum_body"):
-                out.append((b, int(self.model.body_parentid[b])))
-        return out
+                rows.append((b, int(m.body_parentid[b])))
+        tips = list(zip(self.tip_sites, self.hand.tip_site_names))
+        self.tf_frames = [(self._body_name(p), self._body_name(b)) for b, p in rows] + [
+            (self._body_name(m.site_bodyid[s]), name) for s, name in tips]
+        # Fingertip sites are fixed in their links: their poses never change.
+        quat = m.site_quat[self.tip_sites]
+        self._tip_poses = np.hstack([m.site_pos[self.tip_sites], quat[:, 1:], quat[:, :1]])
+        return np.array(rows, dtype=int).reshape(-1, 2)
 
     # -- commands ------------------------------------------------------------------------
     def reset(self) -> None:
@@ -110,6 +120,7 @@ class HandSimulation:
         mujoco.mj_forward(self.model, self.data)
         self.targets = np.clip(self.actuator_positions(), self.ctrl_lower, self.ctrl_upper)
         self.data.ctrl[self.actuator_ids] = self.targets
+        self._slewing = False
 
     def set_targets(self, indices: np.ndarray, values: np.ndarray) -> None:
         """Servo set points (drum angles, rad) for the given servos, clamped to range."""
@@ -117,6 +128,7 @@ class HandSimulation:
             return
         self.targets[indices] = np.clip(values, self.ctrl_lower[indices],
                                         self.ctrl_upper[indices])
+        self._slewing = True
 
     def set_estop(self, stop: bool) -> None:
         """Stop: actuation off, servos limp, tendons go slack. Release: hold where we are."""
@@ -136,13 +148,21 @@ class HandSimulation:
 
     def step(self, n: int = 1) -> None:
         """Advance n physics steps, slewing each servo toward its target."""
-        dt = self.model.opt.timestep
-        max_move = np.where(self.is_servo, self.hand.servo_speed * dt, np.inf)
-        for _ in range(n):
-            ctrl = self.data.ctrl[self.actuator_ids]
-            ctrl += np.clip(self.targets - ctrl, -max_move, max_move)
-            self.data.ctrl[self.actuator_ids] = ctrl
+        while n > 0:
+            if not self._slewing:  # every set point reached: step in one call
+                mujoco.mj_step(self.model, self.data, nstep=n)
+                return
+            self._slew()
             mujoco.mj_step(self.model, self.data)
+            n -= 1
+
+    def _slew(self) -> None:
+        """Move each servo's set point toward its target by at most speed * dt."""
+        max_move = np.where(self.is_servo, self.hand.servo_speed * self.timestep, np.inf)
+        ctrl = self.data.ctrl[self.actuator_ids]
+        ctrl += np.clip(self.targets - ctrl, -max_move, max_move)
+        self.data.ctrl[self.actuator_ids] = ctrl
+        self._slewing = not np.array_equal(ctrl, self.targets)
 
     @property
     def time(self) -> float:
@@ -159,11 +179,14 @@ class HandSimulation:
     def joint_velocities(self) -> np.ndarray:
         return self.data.qvel[self.joint_dof].copy()
 
-    def joint_efforts(self) -> np.ndarray:
-        """Torque driving each joint, N·m: tendons (tau = P f) plus direct actuators."""
+    def joint_efforts(self, tensions: np.ndarray | None = None) -> np.ndarray:
+        """Torque driving each joint, N·m: tendons (tau = P f) plus direct actuators.
+        `tensions` (from tendon_tensions() this step) saves computing them again."""
         tau = self.data.qfrc_actuator.copy()
         if self.model.ntendon:
-            tau -= self._tendon_jacobian().T @ self._all_tendon_tensions()
+            full = np.zeros(self.model.ntendon)
+            full[self.tendon_ids] = self.tendon_tensions() if tensions is None else tensions
+            tau -= self._tendon_jacobian().T @ full
         return tau[self.joint_dof]
 
     def _tendon_jacobian(self) -> np.ndarray:
@@ -175,19 +198,12 @@ class HandSimulation:
             self.data.ten_J[:len(self._tendon_jac_rows)]
         return jac
 
-    def _all_tendon_tensions(self) -> np.ndarray:
-        full = np.zeros(self.model.ntendon)
-        full[self.tendon_ids] = self.tendon_tensions()
-        return full
-
     def tendon_tensions(self) -> np.ndarray:
         """Tension, N >= 0: the series spring when taut, plus any tendon actuator's pull."""
         length = self.data.ten_length[self.tendon_ids]
         spring = self.spring_k * np.maximum(length - self.spring_slack, 0.0)
-        for i, acts in enumerate(self._tendon_actuators):
-            if len(acts):
-                pull = -(self.data.actuator_force[acts] * self.model.actuator_gear[acts, 0])
-                spring[i] += max(0.0, float(pull.sum()))
+        if self._has_tendon_actuators:  # a motor on the tendon pulls with negative force
+            spring += np.maximum(-(self._tendon_gear @ self.data.actuator_force), 0.0)
         return spring
 
     def tendon_excursions(self) -> np.ndarray:
@@ -244,23 +260,16 @@ class HandSimulation:
                 out[finger, 3:] += rot.T @ np.cross(arm, world)
         return out
 
-    def transforms(self) -> list[Transform]:
-        """Each body's pose in its parent's frame, and each fingertip site in its link."""
-        d, m = self.data, self.model
-        out = []
-        for body, parent in self._tf_bodies:
-            rot_p = d.xmat[parent].reshape(3, 3)
-            trans = rot_p.T @ (d.xpos[body] - d.xpos[parent])
-            quat = np.zeros(4)
-            conj = np.zeros(4)
-            mujoco.mju_negQuat(conj, d.xquat[parent])
-            mujoco.mju_mulQuat(quat, conj, d.xquat[body])
-            out.append(Transform(self._body_name(parent), self._body_name(body), trans, quat))
-        for site, name in zip(self.tip_sites, self.hand.tip_site_names):
-            body = m.site_bodyid[site]
-            out.append(Transform(self._body_name(body), name, m.site_pos[site].copy(),
-                                 m.site_quat[site].copy()))
-        return out
+    def tf_poses(self) -> np.ndarray:
+        """(len(tf_frames), 7): each frame in its parent, x y z then quaternion x y z w
+        (ROS order): every named body but the drums, then the fingertip sites."""
+        d = self.data
+        bodies, parents = self._tf_bodies[:, 0], self._tf_bodies[:, 1]
+        rot_p = d.xmat[parents].reshape(-1, 3, 3)
+        trans = np.einsum("nji,nj->ni", rot_p, d.xpos[bodies] - d.xpos[parents])
+        quat = _quat_mul(d.xquat[parents] * [1.0, -1.0, -1.0, -1.0], d.xquat[bodies])
+        moving = np.hstack([trans, quat[:, 1:], quat[:, :1]])
+        return np.vstack([moving, self._tip_poses])
 
     def _body_name(self, body: int) -> str:
         return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, body) or "world"

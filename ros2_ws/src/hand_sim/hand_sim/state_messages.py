@@ -8,73 +8,64 @@ import numpy as np
 
 import hand_runtime as rt
 from hand_description import HandModel
+from hand_runtime.fixed_layout_encoders import (
+    JointStateEncoder, TFMessageEncoder, WrenchStampedEncoder, encode_clock,
+)
 from hand_sim.simulation import HandSimulation
 
 
+def _split(seconds: float) -> tuple[int, int]:
+    """Sim time as (sec, nanosec) for a builtin_interfaces/Time."""
+    return divmod(int(round(seconds * 1e9)), 1_000_000_000)
+
+
 def _stamp(msg_time: Any, seconds: float) -> None:
-    ns = int(round(seconds * 1e9))
-    msg_time.sec, msg_time.nanosec = divmod(ns, 1_000_000_000)
+    msg_time.sec, msg_time.nanosec = _split(seconds)
 
 
 class StateMessages:
-    def __init__(self, node: Any, hand: HandModel) -> None:
+    def __init__(self, node: Any, hand: HandModel, sim_frames: list[tuple[str, str]]) -> None:
         js = rt.msg_type("sensor_msgs/msg/JointState")
         wrench = rt.msg_type("geometry_msgs/msg/WrenchStamped")
         self._js = {
             "joints": (node.create_publisher(js, "/hand/joint_states", 10),
-                       js(name=list(hand.joint_names))),
+                       JointStateEncoder(hand.joint_names)),
             "tendons": (node.create_publisher(js, "/hand/tendon_forces", 10),
-                        js(name=list(hand.tendon_names))),
+                        JointStateEncoder(hand.tendon_names)),
             "servos": (node.create_publisher(js, "/hand/actuator_states", 10),
-                       js(name=list(hand.servo_names))),
+                       JointStateEncoder(hand.servo_names)),
         }
-        self._wrenches = []
-        for finger, tip in zip(hand.finger_names, hand.tip_site_names):
-            msg = wrench()
-            msg.header.frame_id = tip
-            self._wrenches.append(
-                (node.create_publisher(wrench, f"/hand/{finger}/tip_wrench", 10), msg))
+        self._wrenches = [
+            (node.create_publisher(wrench, f"/hand/{finger}/tip_wrench", 10),
+             WrenchStampedEncoder(tip))
+            for finger, tip in zip(hand.finger_names, hand.tip_site_names)]
         self._clock_pub = node.create_publisher(rt.msg_type("rosgraph_msgs/msg/Clock"),
                                                 "/clock", 10)
-        self._clock = rt.msg_type("rosgraph_msgs/msg/Clock")()
+        self._tf = TFMessageEncoder(sim_frames)
         self._tf_pub = node.create_publisher(rt.msg_type("tf2_msgs/msg/TFMessage"), "/tf", 10)
         self._diag_pub = node.create_publisher(
             rt.msg_type("diagnostic_msgs/msg/DiagnosticArray"), "/diagnostics", 10)
         self._node = node
 
     def publish_clock(self, sim_time: float) -> None:
-        _stamp(self._clock.clock, sim_time)
-        self._clock_pub.publish(self._clock)
+        self._clock_pub.publish(encode_clock(*_split(sim_time)))
 
     def publish_state(self, sim: HandSimulation) -> None:
+        tensions = sim.tendon_tensions()
         readouts = {
-            "joints": (sim.joint_positions(), sim.joint_velocities(), sim.joint_efforts()),
-            "tendons": (sim.tendon_excursions(), sim.tendon_rates(), sim.tendon_tensions()),
+            "joints": (sim.joint_positions(), sim.joint_velocities(), sim.joint_efforts(tensions)),
+            "tendons": (sim.tendon_excursions(), sim.tendon_rates(), tensions),
             "servos": (sim.actuator_positions(), sim.actuator_velocities(),
                        sim.actuator_efforts()),
         }
-        for key, (pub, msg) in self._js.items():
-            _stamp(msg.header.stamp, sim.time)
-            msg.position, msg.velocity, msg.effort = readouts[key]
-            pub.publish(msg)
-        for (pub, msg), w in zip(self._wrenches, sim.tip_wrenches()):
-            _stamp(msg.header.stamp, sim.time)
-            f, t = msg.wrench.force, msg.wrench.torque
-            f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
-            pub.publish(msg)
+        sec, nanosec = _split(sim.time)
+        for key, (pub, encoder) in self._js.items():
+            pub.publish(encoder.encode(sec, nanosec, *readouts[key]))
+        for (pub, encoder), wrench in zip(self._wrenches, sim.tip_wrenches()):
+            pub.publish(encoder.encode(sec, nanosec, wrench.tolist()))
 
     def publish_tf(self, sim: HandSimulation) -> None:
-        ts = rt.msg_type("geometry_msgs/msg/TransformStamped")
-        msg = rt.msg_type("tf2_msgs/msg/TFMessage")()
-        for tf in sim.transforms():
-            item = ts()
-            _stamp(item.header.stamp, sim.time)
-            item.header.frame_id, item.child_frame_id = tf.parent, tf.child
-            tr, rot = item.transform.translation, item.transform.rotation
-            tr.x, tr.y, tr.z = (float(v) for v in tf.translation)
-            rot.w, rot.x, rot.y, rot.z = (float(v) for v in tf.rotation)
-            msg.transforms.append(item)
-        self._tf_pub.publish(msg)
+        self._tf_pub.publish(self._tf.encode(*_split(sim.time), sim.tf_poses()))
 
     def publish_diagnostics(self, sim: HandSimulation, achieved: float, wanted: float,
                             paused: bool, behind: bool) -> None:

@@ -106,12 +106,32 @@ def test_tip_wrench_is_zero_without_contact(hand, sim):
     assert np.all(sim.tip_wrenches() == 0)
 
 
-def test_transforms_cover_links_and_tips(hand, sim):
-    frames = {t.child: t for t in sim.transforms()}
-    assert {"forearm", "index_distal", "index_tip"} <= set(frames)
-    assert frames["index_tip"].parent == "index_distal"
-    for t in frames.values():
-        assert np.isclose(np.linalg.norm(t.rotation), 1.0)
+def test_tf_covers_links_and_tips_with_unit_quaternions(hand, sim):
+    parents = {child: parent for parent, child in sim.tf_frames}
+    assert {"forearm", "index_distal", "index_tip"} <= set(parents)
+    assert parents["index_tip"] == "index_distal" and parents["forearm"] == "world"
+    poses = sim.tf_poses()
+    np.testing.assert_allclose(np.linalg.norm(poses[:, 3:], axis=1), 1.0)
+
+
+def test_tf_poses_compose_to_mujoco_world_poses(hand, sim):
+    """Chaining parent->child transforms from the world reproduces MuJoCo's xpos."""
+    from scipy.spatial.transform import Rotation
+    sim.set_targets(np.arange(hand.n_tendons), np.full(hand.n_tendons, 1.5))
+    sim.step(500)
+    pose = dict(zip([c for _, c in sim.tf_frames], sim.tf_poses()))
+    parents = {child: parent for parent, child in sim.tf_frames}
+
+    def world(frame):
+        if frame == "world":
+            return np.zeros(3), Rotation.identity()
+        p, r = world(parents[frame])
+        return p + r.apply(pose[frame][:3]), r * Rotation.from_quat(pose[frame][3:])
+
+    import mujoco
+    body = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, "index_distal")
+    np.testing.assert_allclose(world("index_distal")[0], sim.data.xpos[body], atol=1e-9)
+    np.testing.assert_allclose(world("index_tip")[0], sim.site_position("index_tip"), atol=1e-9)
 
 
 def test_a_foreign_mjcf_finger_runs():

@@ -96,6 +96,8 @@ class RawReader:
 
     def take(self, limit: int = 64) -> list[tuple[bytes, Any]]:
         """Up to `limit` (payload, sample info) pairs; invalid samples are skipped."""
+        if not self.condition._triggered(self.condition._ref):
+            return []  # a cheap C check; a take that finds nothing costs far more
         ret = ddspy_take(self.reader._ref, _ANY, limit)
         if isinstance(ret, int):
             raise RuntimeError(f"DDS take failed on '{self.reader.topic.name}' (code {ret})")

@@ -1,0 +1,86 @@
+"""Simulation throughput: sim_node against raw mujoco.mj_step on the same model.
+
+1. raw: `mujoco.mj_step` in a loop on the node's own compiled model;
+2. node, as fast as possible (real_time_factor 0), publishing every topic at 250 Hz of
+   sim time (clock every step), with a subscriber process listening;
+3. node at real time, 1 kHz physics, publishing on: the achieved real-time factor.
+
+Goals (issue: hand_sim): node/raw steps per second >= 0.5; real-time factor >= 1.0.
+
+    python bench/sim_throughput.py [--seconds 5] [--scene empty]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+import mujoco  # noqa: E402
+
+import hand_runtime as rt  # noqa: E402
+from hand_sim.sim_node import SimNode  # noqa: E402
+
+
+def raw_rate(model: mujoco.MjModel, seconds: float) -> float:
+    data = mujoco.MjData(model)
+    steps, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for _ in range(100):
+            mujoco.mj_step(model, data)
+        steps += 100
+    return steps / (time.perf_counter() - t0)
+
+
+def node_run(seconds: float, params: list[str]) -> tuple[SimNode, float, float]:
+    """Spin an in-process SimNode; (node, steps per wall second, sim s per wall s)."""
+    rt.init(args=["--ros-args", *[a for p in params for a in ("-p", p)]])
+    node = SimNode()
+    try:
+        for _ in range(50):  # let discovery with the listener settle
+            rt.spin_once(node, timeout_sec=0.01)
+        steps0, sim0, t0 = node.steps, node.sim.time, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            rt.spin_once(node, timeout_sec=0.01)
+        wall = time.perf_counter() - t0
+        return node, (node.steps - steps0) / wall, (node.sim.time - sim0) / wall
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--scene", default="empty")
+    args = parser.parse_args()
+    listener = subprocess.Popen([sys.executable, "-m", "hand_bringup", "topic", "hz",
+                                 "/hand/joint_states", "--duration", str(4 * args.seconds + 30)],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        common = [f"scene:={args.scene}", "publish_rate:=250.0", "clock_rate:=0.0"]
+        node, node_steps, _ = node_run(args.seconds, [*common, "real_time_factor:=0.0"])
+        raw = raw_rate(node.sim.model, args.seconds)
+        _, _, rtf = node_run(args.seconds, [*common, "real_time_factor:=1.0"])
+    finally:
+        listener.terminate()
+        listener.wait(timeout=10)
+    ratio = node_steps / raw
+    print(f"raw mj_step:                 {raw:9.0f} steps/s")
+    print(f"sim_node, as fast as it can: {node_steps:9.0f} steps/s (publishing at 250 Hz "
+          "of sim time, /clock every step)")
+    print(f"ratio node/raw: {ratio:.2f} (goal >= 0.50: {'met' if ratio >= 0.5 else 'NOT met'})")
+    print(f"real-time factor at 1 kHz physics, publishing on: {rtf:.3f} "
+          f"(goal >= 1.0: {'met' if rtf >= 0.99 else 'NOT met'}); headroom "
+          f"{node_steps / 1000:.2f}x real time")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
