@@ -151,15 +151,22 @@ class SimNode(rt.Node):
     def _tick(self) -> None:
         if self.paused:
             return
-        for _ in range(self._steps_due()):
-            self.sim.step()
-            self.steps += 1
+        sim, out = self.sim, self.out
+        events = [n for n in (self.steps_per_clock, self.steps_per_publish, self.steps_per_tf)
+                  if n]
+        remaining = self._steps_due()
+        while remaining > 0:
+            # Step straight to the next step that publishes something.
+            chunk = min(remaining, *(n - self.steps % n for n in events))
+            sim.step(chunk)
+            self.steps += chunk
+            remaining -= chunk
             if self.steps % self.steps_per_clock == 0:
-                self.out.publish_clock(self.sim.time)
+                out.publish_clock(sim.time)
             if self.steps % self.steps_per_publish == 0:
-                self.out.publish_state(self.sim)
+                out.publish_state(sim)
             if self.steps_per_tf and self.steps % self.steps_per_tf == 0:
-                self.out.publish_tf(self.sim)
+                out.publish_tf(sim)
 
     def _diagnose(self) -> None:
         now = time.monotonic()

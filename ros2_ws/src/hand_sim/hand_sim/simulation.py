@@ -186,17 +186,17 @@ class HandSimulation:
         if self.model.ntendon:
             full = np.zeros(self.model.ntendon)
             full[self.tendon_ids] = self.tendon_tensions() if tensions is None else tensions
-            tau -= self._tendon_jacobian().T @ full
+            tau -= self._tendon_forces(full)
         return tau[self.joint_dof]
 
-    def _tendon_jacobian(self) -> np.ndarray:
-        m = self.model
-        if self._tendon_jac_rows is None:
-            return self.data.ten_J.reshape(m.ntendon, m.nv)
-        jac = np.zeros((m.ntendon, m.nv))
-        jac[self._tendon_jac_rows, m.ten_J_colind[:len(self._tendon_jac_rows)]] = \
-            self.data.ten_J[:len(self._tendon_jac_rows)]
-        return jac
+    def _tendon_forces(self, tensions: np.ndarray) -> np.ndarray:
+        """J^T f over all dofs: the generalized force of tendon tensions (pulling)."""
+        m, d = self.model, self.data
+        if self._tendon_jac_rows is None:  # MuJoCo 3: dense ten_J
+            return d.ten_J.reshape(m.ntendon, m.nv).T @ tensions
+        nnz = len(self._tendon_jac_rows)
+        return np.bincount(m.ten_J_colind[:nnz], weights=d.ten_J[:nnz] *
+                           tensions[self._tendon_jac_rows], minlength=m.nv)
 
     def tendon_tensions(self) -> np.ndarray:
         """Tension, N >= 0: the series spring when taut, plus any tendon actuator's pull."""

@@ -143,3 +143,13 @@ def test_a_foreign_mjcf_finger_runs():
     sim.step(500)
     assert sim.tendon_tensions()[0] > 0
     assert sim.joint_positions().sum() > 0.3  # the finger curls
+
+
+def test_joint_efforts_are_P_times_tension(hand, sim):
+    """Reported finger-joint torques are eq. (2), tau = P(q) f, with hand_description's P."""
+    sim.set_targets(np.arange(hand.n_tendons), np.full(hand.n_tendons, 1.8))
+    sim.step(800)
+    tension = sim.tendon_tensions()
+    assert tension.max() > 1.0
+    expected = hand.P(sim.joint_positions()) @ tension
+    np.testing.assert_allclose(sim.joint_efforts()[:20], expected[:20], atol=1e-9)
