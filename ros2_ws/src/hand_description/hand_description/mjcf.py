@@ -45,9 +45,17 @@ def _geom(parent: ET.Element, g: Geom, contact: dict) -> None:
     _sub(parent, "geom", **attrs)
 
 
+# chosen: stiff joint stops. MuJoCo's default limit (20 ms time constant, impedance 0.9)
+# let a 40 N tendon push the light distal phalanges ~1 rad past their stops; 5 ms (as
+# the contacts) with impedance 0.99 keeps it to hundredths of a radian.
+LIMIT_SOLREF = (0.005, 1.0)
+LIMIT_SOLIMP = (0.99, 0.999, 0.001)
+
+
 def _joint(parent: ET.Element, j: Joint) -> None:
     attrs = {"name": j.name, "type": j.type, "axis": fmt(j.axis), "range": fmt([j.lower, j.upper]),
-             "damping": fmt(j.damping), "armature": fmt(j.armature)}
+             "damping": fmt(j.damping), "armature": fmt(j.armature),
+             "solreflimit": fmt(LIMIT_SOLREF), "solimplimit": fmt(LIMIT_SOLIMP)}
     if j.stiffness > 0:
         attrs.update(stiffness=fmt(j.stiffness), springref=fmt(j.springref))
     if j.frictionloss > 0:

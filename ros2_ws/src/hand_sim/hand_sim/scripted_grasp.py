@@ -5,9 +5,9 @@ import numpy as np
 from hand_description import HandModel
 
 # Chosen by trial on the pupin preset and the 2.75 cm sphere of seed 004: flexion
-# joints curled to 1.4 rad, thumb abducted 0.6 rad, 30 N per tendon (a third of the
-# 89 N rating).
-CURL, THUMB_ABD, TENSION = 1.4, 0.6, 30.0
+# joints curled to 1.2 rad, thumb abducted 0.8 rad, 15 N per tendon (a sixth of the
+# 89 N rating); all five fingertips then touch the sphere.
+CURL, THUMB_ABD, TENSION = 1.2, 0.8, 15.0
 
 
 def closing_targets(hand: HandModel) -> np.ndarray:

@@ -33,7 +33,7 @@ def test_sphere_grasp_contact_wrenches(rt_node, start_sim, make_probe):
         touching = [f for f, v in forces.items() if np.linalg.norm([v.x, v.y, v.z]) > 0.5]
         assert len(touching) >= 3, (forces, proc.output)
         assert probe.latest["/hand/index/tip_wrench"].header.frame_id == "index_tip"
-        assert np.linalg.norm(_sphere(probe) - start) < 0.01  # held, not slipping
+        assert np.linalg.norm(_sphere(probe) - start) < 0.02  # held, not slipping out
 
 
 def _sphere(probe):

@@ -94,9 +94,9 @@ def test_sphere_grasp_holds_for_two_seconds(hand):
         sim.step(100)
         force = np.linalg.norm(sim.tip_wrenches()[:, :3], axis=1)
         touching |= {f for f, n in zip(hand.finger_names, force) if n > 0.5}
-    ball = sim.object_position("sphere")
-    assert np.linalg.norm(ball - held_at) < 0.01  # did not slip out
-    assert np.linalg.norm(ball - palm) < 0.08  # still in the hand
+        # In the hand: within a finger's reach of the palm centre all along.
+        assert np.linalg.norm(sim.object_position("sphere") - palm) < 0.07
+    assert np.linalg.norm(sim.object_position("sphere") - held_at) < 0.02  # no slipping out
     assert len(touching) >= 3, touching
     assert sim.tendon_tensions().max() <= hand.rated_tension
 

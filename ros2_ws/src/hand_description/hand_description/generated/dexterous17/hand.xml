@@ -15,24 +15,24 @@
       <geom name="forearm_geom" type="box" size="0.06 0.04 0.025" pos="-0.08 0 0" rgba="0.4 0.4 0.45 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
       <body name="palm" pos="0 0 0">
         <inertial pos="0.0425 0 0" mass="0.3672" diaginertia="0.00020808 0.000233325 0.000416925" />
-        <joint name="wrist_pitch" type="hinge" axis="0 -1 0" range="-1.05 1.05" damping="0.05" armature="0.001" frictionloss="0.002" />
+        <joint name="wrist_pitch" type="hinge" axis="0 -1 0" range="-1.05 1.05" damping="0.05" armature="0.001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
         <geom name="palm_geom" type="box" size="0.0425 0.04 0.01" pos="0.0425 0 0" rgba="0.8 0.8 0.75 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
         <site name="palm_center" pos="0.05525 0 0.01" size="0.005" group="4" rgba="0.9 0.2 0.2 1" />
         <body name="thumb_knuckle" pos="0.022 -0.035 0.004" quat="0.853552543 -0.353555437 0.146447457 -0.353553039">
           <inertial pos="0 0 0" mass="0.00579058" diaginertia="1.48239e-07 1.48239e-07 1.48239e-07" />
-          <joint name="thumb_abd" type="hinge" axis="0 0 -1" range="0 1" damping="0.015" armature="0.0001" frictionloss="0.002" />
+          <joint name="thumb_abd" type="hinge" axis="0 0 -1" range="0 1" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
           <geom name="thumb_knuckle_geom" type="sphere" size="0.008" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
           <body name="thumb_proximal" pos="0 0 0">
             <inertial pos="0.0224 0 0" mass="0.0243205" diaginertia="7.78254e-07 4.4568e-06 4.4568e-06" />
-            <joint name="thumb_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" frictionloss="0.002" />
+            <joint name="thumb_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
             <geom name="thumb_proximal_geom" type="capsule" size="0.008 0.0224" pos="0.0224 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
             <body name="thumb_middle" pos="0.0448 0 0">
               <inertial pos="0.0151 0 0" mass="0.0144093" diaginertia="4.05262e-07 1.29779e-06 1.29779e-06" />
-              <joint name="thumb_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" frictionloss="0.002" />
+              <joint name="thumb_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
               <geom name="thumb_middle_geom" type="capsule" size="0.0075 0.0151" pos="0.0151 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <body name="thumb_distal" pos="0.0302 0 0">
                 <inertial pos="0.0112 0 0" mass="0.00931017" diaginertia="2.28099e-07 5.03339e-07 5.03339e-07" />
-                <joint name="thumb_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.015" armature="0.0001" frictionloss="0.002" />
+                <joint name="thumb_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
                 <geom name="thumb_distal_geom" type="capsule" size="0.007 0.0077" pos="0.0077 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <site name="thumb_tip" pos="0.0224 0 0" size="0.0224" group="4" rgba="0.2 0.9 0.2 0.3" />
               </body>
@@ -41,15 +41,15 @@
         </body>
         <body name="index_proximal" pos="0.085 -0.0285 0">
           <inertial pos="0.0174 0 0" mass="0.0188918" diaginertia="6.04537e-07 2.20883e-06 2.20883e-06" />
-          <joint name="index_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" frictionloss="0.002" />
+          <joint name="index_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
           <geom name="index_proximal_geom" type="capsule" size="0.008 0.0174" pos="0.0174 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
           <body name="index_middle" pos="0.0348 0 0">
             <inertial pos="0.01175 0 0" mass="0.0112125" diaginertia="3.15353e-07 6.73687e-07 6.73687e-07" />
-            <joint name="index_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" frictionloss="0.002" />
+            <joint name="index_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
             <geom name="index_middle_geom" type="capsule" size="0.0075 0.01175" pos="0.01175 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
             <body name="index_distal" pos="0.0235 0 0">
               <inertial pos="0.0087 0 0" mass="0.00723201" diaginertia="1.77184e-07 2.71056e-07 2.71056e-07" />
-              <joint name="index_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.015" armature="0.0001" frictionloss="0.002" />
+              <joint name="index_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
               <geom name="index_distal_geom" type="capsule" size="0.007 0.0052" pos="0.0052 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <site name="index_tip" pos="0.0174 0 0" size="0.0174" group="4" rgba="0.2 0.9 0.2 0.3" />
             </body>
@@ -57,15 +57,15 @@
         </body>
         <body name="middle_proximal" pos="0.087 -0.0095 0">
           <inertial pos="0.0174 0 0" mass="0.0188918" diaginertia="6.04537e-07 2.20883e-06 2.20883e-06" />
-          <joint name="middle_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" frictionloss="0.002" />
+          <joint name="middle_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
           <geom name="middle_proximal_geom" type="capsule" size="0.008 0.0174" pos="0.0174 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
           <body name="middle_middle" pos="0.0348 0 0">
             <inertial pos="0.01175 0 0" mass="0.0112125" diaginertia="3.15353e-07 6.73687e-07 6.73687e-07" />
-            <joint name="middle_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" frictionloss="0.002" />
+            <joint name="middle_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
             <geom name="middle_middle_geom" type="capsule" size="0.0075 0.01175" pos="0.01175 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
             <body name="middle_distal" pos="0.0235 0 0">
               <inertial pos="0.0087 0 0" mass="0.00723201" diaginertia="1.77184e-07 2.71056e-07 2.71056e-07" />
-              <joint name="middle_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.015" armature="0.0001" frictionloss="0.002" />
+              <joint name="middle_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
               <geom name="middle_distal_geom" type="capsule" size="0.007 0.0052" pos="0.0052 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <site name="middle_tip" pos="0.0174 0 0" size="0.0174" group="4" rgba="0.2 0.9 0.2 0.3" />
             </body>
@@ -73,15 +73,15 @@
         </body>
         <body name="ring_proximal" pos="0.084 0.0095 0">
           <inertial pos="0.0174 0 0" mass="0.0188918" diaginertia="6.04537e-07 2.20883e-06 2.20883e-06" />
-          <joint name="ring_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" frictionloss="0.002" />
+          <joint name="ring_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
           <geom name="ring_proximal_geom" type="capsule" size="0.008 0.0174" pos="0.0174 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
           <body name="ring_middle" pos="0.0348 0 0">
             <inertial pos="0.01175 0 0" mass="0.0112125" diaginertia="3.15353e-07 6.73687e-07 6.73687e-07" />
-            <joint name="ring_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" frictionloss="0.002" />
+            <joint name="ring_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
             <geom name="ring_middle_geom" type="capsule" size="0.0075 0.01175" pos="0.01175 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
             <body name="ring_distal" pos="0.0235 0 0">
               <inertial pos="0.0087 0 0" mass="0.00723201" diaginertia="1.77184e-07 2.71056e-07 2.71056e-07" />
-              <joint name="ring_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.015" armature="0.0001" frictionloss="0.002" />
+              <joint name="ring_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
               <geom name="ring_distal_geom" type="capsule" size="0.007 0.0052" pos="0.0052 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <site name="ring_tip" pos="0.0174 0 0" size="0.0174" group="4" rgba="0.2 0.9 0.2 0.3" />
             </body>
@@ -89,15 +89,15 @@
         </body>
         <body name="little_proximal" pos="0.078 0.0285 0">
           <inertial pos="0.0174 0 0" mass="0.0188918" diaginertia="6.04537e-07 2.20883e-06 2.20883e-06" />
-          <joint name="little_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" frictionloss="0.002" />
+          <joint name="little_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
           <geom name="little_proximal_geom" type="capsule" size="0.008 0.0174" pos="0.0174 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
           <body name="little_middle" pos="0.0348 0 0">
             <inertial pos="0.01175 0 0" mass="0.0112125" diaginertia="3.15353e-07 6.73687e-07 6.73687e-07" />
-            <joint name="little_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" frictionloss="0.002" />
+            <joint name="little_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
             <geom name="little_middle_geom" type="capsule" size="0.0075 0.01175" pos="0.01175 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
             <body name="little_distal" pos="0.0235 0 0">
               <inertial pos="0.0087 0 0" mass="0.00723201" diaginertia="1.77184e-07 2.71056e-07 2.71056e-07" />
-              <joint name="little_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.015" armature="0.0001" frictionloss="0.002" />
+              <joint name="little_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
               <geom name="little_distal_geom" type="capsule" size="0.007 0.0052" pos="0.0052 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <site name="little_tip" pos="0.0174 0 0" size="0.0174" group="4" rgba="0.2 0.9 0.2 0.3" />
             </body>

@@ -16,13 +16,13 @@
       <geom name="forearm_geom" type="box" size="0.125 0.035 0.03" pos="-0.145 0 0" rgba="0.4 0.4 0.45 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
       <body name="wrist_roll_link" pos="0 0 0">
         <inertial pos="0 0 0" mass="0.01" diaginertia="4e-07 4e-07 4e-07" />
-        <joint name="forearm_roll" type="hinge" axis="1 0 0" range="-1.4835 1.4835" damping="0.05" armature="0.001" frictionloss="0.001" />
+        <joint name="forearm_roll" type="hinge" axis="1 0 0" range="-1.4835 1.4835" damping="0.05" armature="0.001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
         <body name="wrist_yaw_link" pos="0 0 0">
           <inertial pos="0 0 0" mass="0.01" diaginertia="4e-07 4e-07 4e-07" />
-          <joint name="wrist_yaw" type="hinge" axis="0 0 1" range="-0.3491 0.5236" damping="0.05" armature="0.001" frictionloss="0.001" />
+          <joint name="wrist_yaw" type="hinge" axis="0 0 1" range="-0.3491 0.5236" damping="0.05" armature="0.001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
           <body name="palm" pos="0 0 0">
             <inertial pos="0.04495 0 0" mass="0.245427" diaginertia="0.000157094 0.000178078 0.000309606" />
-            <joint name="wrist_pitch" type="hinge" axis="0 -1 0" range="-1.2217 1.3963" damping="0.05" armature="0.001" frictionloss="0.001" />
+            <joint name="wrist_pitch" type="hinge" axis="0 -1 0" range="-1.2217 1.3963" damping="0.05" armature="0.001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
             <geom name="palm_geom" type="box" size="0.04495 0.042 0.0125" pos="0.04495 0 0" rgba="0.8 0.8 0.75 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
             <site name="palm_center" pos="0.058435 0 0.0125" size="0.005" group="4" rgba="0.9 0.2 0.2 1" />
             <site name="marker_wrist_radial" pos="0 -0.042 0.0125" size="0.006" group="0" rgba="0.1 0.3 1 1" />
@@ -30,16 +30,16 @@
             <site name="marker_wrist_ulnar" pos="0 0.042 0.0125" size="0.006" group="0" rgba="0.1 0.3 1 1" />
             <body name="thumb_knuckle" pos="0.025 -0.035 0.004" quat="0.853552543 -0.353555437 0.146447457 -0.353553039">
               <inertial pos="0 0 0" mass="0.00396972" diaginertia="1.28619e-07 1.28619e-07 1.28619e-07" />
-              <joint name="thumb_abd" type="hinge" axis="0 0 -1" range="0 1.0472" damping="0.015" armature="0.0001" frictionloss="0.001" />
+              <joint name="thumb_abd" type="hinge" axis="0 0 -1" range="0 1.0472" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
               <geom name="thumb_knuckle_geom" type="sphere" size="0.009" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <body name="thumb_proximal" pos="0 0 0">
                 <inertial pos="0.0175 0 0" mass="0.0115783" diaginertia="4.68923e-07 1.41642e-06 1.41642e-06" />
-                <joint name="thumb_mcp" type="hinge" axis="0 -1 0" range="0 1.0472" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                <joint name="thumb_mcp" type="hinge" axis="0 -1 0" range="0 1.0472" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                 <geom name="thumb_proximal_geom" type="capsule" size="0.009 0.0175" pos="0.0175 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <site name="marker_thumb_mcp" pos="0 0 0.009" size="0.006" group="0" rgba="0.1 0.9 0.1 1" />
                 <body name="thumb_distal" pos="0.035 0 0">
                   <inertial pos="0.0145 0 0" mass="0.00580346" diaginertia="1.42185e-07 4.77819e-07 4.77819e-07" />
-                  <joint name="thumb_ip" type="hinge" axis="0 -1 0" range="0 1.3963" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                  <joint name="thumb_ip" type="hinge" axis="0 -1 0" range="0 1.3963" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                   <geom name="thumb_distal_geom" type="capsule" size="0.007 0.011" pos="0.011 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                   <site name="thumb_tip" pos="0.029 0 0" size="0.029" group="4" rgba="0.2 0.9 0.2 0.3" />
                   <site name="marker_thumb_tip" pos="0.029 0 0.007" size="0.006" group="0" rgba="1 0.1 0.1 1" />
@@ -49,21 +49,21 @@
             </body>
             <body name="index_knuckle" pos="0.0899 -0.0285 0">
               <inertial pos="0 0 0" mass="0.00396972" diaginertia="1.28619e-07 1.28619e-07 1.28619e-07" />
-              <joint name="index_abd" type="hinge" axis="0 0 -1" range="-0.2618 0.2618" damping="0.015" armature="0.0001" frictionloss="0.001" />
+              <joint name="index_abd" type="hinge" axis="0 0 -1" range="-0.2618 0.2618" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
               <geom name="index_knuckle_geom" type="sphere" size="0.009" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <body name="index_proximal" pos="0 0 0">
                 <inertial pos="0.0217 0 0" mass="0.0143571" diaginertia="5.81464e-07 2.54428e-06 2.54428e-06" />
-                <joint name="index_mcp" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                <joint name="index_mcp" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                 <geom name="index_proximal_geom" type="capsule" size="0.009 0.0217" pos="0.0217 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <site name="marker_index_mcp" pos="0 0 0.009" size="0.006" group="0" rgba="0.1 0.9 0.1 1" />
                 <body name="index_middle" pos="0.0434 0 0">
                   <inertial pos="0.01355 0 0" mass="0.00708341" diaginertia="2.26669e-07 5.46845e-07 5.46845e-07" />
-                  <joint name="index_pip" type="hinge" axis="0 -1 0" range="0 1.9199" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                  <joint name="index_pip" type="hinge" axis="0 -1 0" range="0 1.9199" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                   <geom name="index_middle_geom" type="capsule" size="0.008 0.01355" pos="0.01355 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                   <site name="marker_index_pip" pos="0 0 0.008" size="0.006" group="0" rgba="0.1 0.9 0.1 1" />
                   <body name="index_distal" pos="0.0271 0 0">
                     <inertial pos="0.0121 0 0" mass="0.00484289" diaginertia="1.18651e-07 2.95675e-07 2.95675e-07" />
-                    <joint name="index_dip" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                    <joint name="index_dip" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                     <geom name="index_distal_geom" type="capsule" size="0.007 0.0086" pos="0.0086 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                     <site name="index_tip" pos="0.0242 0 0" size="0.0242" group="4" rgba="0.2 0.9 0.2 0.3" />
                     <site name="marker_index_tip" pos="0.0242 0 0.007" size="0.006" group="0" rgba="1 0.1 0.1 1" />
@@ -74,21 +74,21 @@
             </body>
             <body name="middle_knuckle" pos="0.092 -0.0095 0">
               <inertial pos="0 0 0" mass="0.00396972" diaginertia="1.28619e-07 1.28619e-07 1.28619e-07" />
-              <joint name="middle_abd" type="hinge" axis="0 0 -1" range="-0.2618 0.2618" damping="0.015" armature="0.0001" frictionloss="0.001" />
+              <joint name="middle_abd" type="hinge" axis="0 0 -1" range="-0.2618 0.2618" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
               <geom name="middle_knuckle_geom" type="sphere" size="0.009" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <body name="middle_proximal" pos="0 0 0">
                 <inertial pos="0.02387 0 0" mass="0.0157929" diaginertia="6.39611e-07 3.31927e-06 3.31927e-06" />
-                <joint name="middle_mcp" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                <joint name="middle_mcp" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                 <geom name="middle_proximal_geom" type="capsule" size="0.009 0.02387" pos="0.02387 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <site name="marker_middle_mcp" pos="0 0 0.009" size="0.006" group="0" rgba="0.1 0.9 0.1 1" />
                 <body name="middle_middle" pos="0.04774 0 0">
                   <inertial pos="0.014905 0 0" mass="0.00779175" diaginertia="2.49336e-07 7.01671e-07 7.01671e-07" />
-                  <joint name="middle_pip" type="hinge" axis="0 -1 0" range="0 1.9199" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                  <joint name="middle_pip" type="hinge" axis="0 -1 0" range="0 1.9199" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                   <geom name="middle_middle_geom" type="capsule" size="0.008 0.014905" pos="0.014905 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                   <site name="marker_middle_pip" pos="0 0 0.008" size="0.006" group="0" rgba="0.1 0.9 0.1 1" />
                   <body name="middle_distal" pos="0.02981 0 0">
                     <inertial pos="0.01331 0 0" mass="0.00532718" diaginertia="1.30516e-07 3.79839e-07 3.79839e-07" />
-                    <joint name="middle_dip" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                    <joint name="middle_dip" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                     <geom name="middle_distal_geom" type="capsule" size="0.007 0.00981" pos="0.00981 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                     <site name="middle_tip" pos="0.02662 0 0" size="0.02662" group="4" rgba="0.2 0.9 0.2 0.3" />
                     <site name="marker_middle_tip" pos="0.02662 0 0.007" size="0.006" group="0" rgba="1 0.1 0.1 1" />
@@ -99,21 +99,21 @@
             </body>
             <body name="ring_knuckle" pos="0.089 0.0095 0">
               <inertial pos="0 0 0" mass="0.00396972" diaginertia="1.28619e-07 1.28619e-07 1.28619e-07" />
-              <joint name="ring_abd" type="hinge" axis="0 0 1" range="-0.2618 0.2618" damping="0.015" armature="0.0001" frictionloss="0.001" />
+              <joint name="ring_abd" type="hinge" axis="0 0 1" range="-0.2618 0.2618" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
               <geom name="ring_knuckle_geom" type="sphere" size="0.009" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <body name="ring_proximal" pos="0 0 0">
                 <inertial pos="0.022785 0 0" mass="0.015075" diaginertia="6.10537e-07 2.91403e-06 2.91403e-06" />
-                <joint name="ring_mcp" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                <joint name="ring_mcp" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                 <geom name="ring_proximal_geom" type="capsule" size="0.009 0.022785" pos="0.022785 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <site name="marker_ring_mcp" pos="0 0 0.009" size="0.006" group="0" rgba="0.1 0.9 0.1 1" />
                 <body name="ring_middle" pos="0.04557 0 0">
                   <inertial pos="0.0142275 0 0" mass="0.00743758" diaginertia="2.38003e-07 6.20844e-07 6.20844e-07" />
-                  <joint name="ring_pip" type="hinge" axis="0 -1 0" range="0 1.9199" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                  <joint name="ring_pip" type="hinge" axis="0 -1 0" range="0 1.9199" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                   <geom name="ring_middle_geom" type="capsule" size="0.008 0.0142275" pos="0.0142275 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                   <site name="marker_ring_pip" pos="0 0 0.008" size="0.006" group="0" rgba="0.1 0.9 0.1 1" />
                   <body name="ring_distal" pos="0.028455 0 0">
                     <inertial pos="0.012705 0 0" mass="0.00508504" diaginertia="1.24583e-07 3.35895e-07 3.35895e-07" />
-                    <joint name="ring_dip" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                    <joint name="ring_dip" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                     <geom name="ring_distal_geom" type="capsule" size="0.007 0.009205" pos="0.009205 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                     <site name="ring_tip" pos="0.02541 0 0" size="0.02541" group="4" rgba="0.2 0.9 0.2 0.3" />
                     <site name="marker_ring_tip" pos="0.02541 0 0.007" size="0.006" group="0" rgba="1 0.1 0.1 1" />
@@ -124,21 +124,21 @@
             </body>
             <body name="little_knuckle" pos="0.083 0.0285 0">
               <inertial pos="0 0 0" mass="0.00396972" diaginertia="1.28619e-07 1.28619e-07 1.28619e-07" />
-              <joint name="little_abd" type="hinge" axis="0 0 1" range="-0.2618 0.2618" damping="0.015" armature="0.0001" frictionloss="0.001" />
+              <joint name="little_abd" type="hinge" axis="0 0 1" range="-0.2618 0.2618" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
               <geom name="little_knuckle_geom" type="sphere" size="0.009" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <body name="little_proximal" pos="0 0 0">
                 <inertial pos="0.018445 0 0" mass="0.0122036" diaginertia="4.94245e-07 1.63108e-06 1.63108e-06" />
-                <joint name="little_mcp" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                <joint name="little_mcp" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                 <geom name="little_proximal_geom" type="capsule" size="0.009 0.018445" pos="0.018445 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <site name="marker_little_mcp" pos="0 0 0.009" size="0.006" group="0" rgba="0.1 0.9 0.1 1" />
                 <body name="little_middle" pos="0.03689 0 0">
                   <inertial pos="0.0115175 0 0" mass="0.0060209" diaginertia="1.92669e-07 3.62564e-07 3.62564e-07" />
-                  <joint name="little_pip" type="hinge" axis="0 -1 0" range="0 1.9199" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                  <joint name="little_pip" type="hinge" axis="0 -1 0" range="0 1.9199" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                   <geom name="little_middle_geom" type="capsule" size="0.008 0.0115175" pos="0.0115175 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                   <site name="marker_little_pip" pos="0 0 0.008" size="0.006" group="0" rgba="0.1 0.9 0.1 1" />
                   <body name="little_distal" pos="0.023035 0 0">
                     <inertial pos="0.010285 0 0" mass="0.00411646" diaginertia="1.00853e-07 1.95575e-07 1.95575e-07" />
-                    <joint name="little_dip" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" frictionloss="0.001" />
+                    <joint name="little_dip" type="hinge" axis="0 -1 0" range="0 1.5708" damping="0.015" armature="0.0001" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.001" />
                     <geom name="little_distal_geom" type="capsule" size="0.007 0.006785" pos="0.006785 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                     <site name="little_tip" pos="0.02057 0 0" size="0.02057" group="4" rgba="0.2 0.9 0.2 0.3" />
                     <site name="marker_little_tip" pos="0.02057 0 0.007" size="0.006" group="0" rgba="1 0.1 0.1 1" />

@@ -20,13 +20,13 @@
       <geom name="forearm_geom" type="box" size="0.125 0.045 0.025" pos="-0.145 0 0" rgba="0.4 0.4 0.45 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
       <body name="wrist_roll_link" pos="0 0 0">
         <inertial pos="0 0 0" mass="0.01" diaginertia="4e-07 4e-07 4e-07" />
-        <joint name="forearm_roll" type="hinge" axis="1 0 0" range="-1.57 1.57" damping="0.178" armature="0.005" frictionloss="0.002" />
+        <joint name="forearm_roll" type="hinge" axis="1 0 0" range="-1.57 1.57" damping="0.178" armature="0.005" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
         <body name="wrist_yaw_link" pos="0 0 0">
           <inertial pos="0 0 0" mass="0.01" diaginertia="4e-07 4e-07 4e-07" />
-          <joint name="wrist_yaw" type="hinge" axis="0 0 1" range="-0.35 0.52" damping="0.178" armature="0.005" frictionloss="0.002" />
+          <joint name="wrist_yaw" type="hinge" axis="0 0 1" range="-0.35 0.52" damping="0.178" armature="0.005" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
           <body name="palm" pos="0 0 0">
             <inertial pos="0.04495 0 0" mass="0.18728" diaginertia="0.000116363 0.000132376 0.000236253" />
-            <joint name="wrist_pitch" type="hinge" axis="0 -1 0" range="-1.05 1.05" damping="0.178" armature="0.005" frictionloss="0.002" />
+            <joint name="wrist_pitch" type="hinge" axis="0 -1 0" range="-1.05 1.05" damping="0.178" armature="0.005" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" frictionloss="0.002" />
             <geom name="palm_geom" type="box" size="0.04495 0.042 0.01" pos="0.04495 0 0" rgba="0.8 0.8 0.75 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
             <site name="palm_center" pos="0.058435 0 0.01" size="0.005" group="4" rgba="0.9 0.2 0.2 1" />
             <site name="wrist_center" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -42,7 +42,7 @@
             <site name="little_abd_before" pos="0.0755 0.03375 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <body name="thumb_knuckle" pos="0.025 -0.035 0.004" quat="0.853552543 -0.353555437 0.146447457 -0.353553039">
               <inertial pos="0 0 0" mass="0.00265938" diaginertia="6.80801e-08 6.80801e-08 6.80801e-08" />
-              <joint name="thumb_abd" type="hinge" axis="0 0 -1" range="0 1" damping="0.002" armature="2e-06" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
+              <joint name="thumb_abd" type="hinge" axis="0 0 -1" range="0 1" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
               <geom name="thumb_knuckle_geom" type="sphere" size="0.008" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <geom name="thumb_abd_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 0 -1" contype="0" conaffinity="0" mass="0" />
               <site name="thumb_abd_pass" pos="0.0075 -0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -51,7 +51,7 @@
               <site name="thumb_mcp_before" pos="-0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="thumb_proximal" pos="0 0 0">
                 <inertial pos="0.01953 0 0" mass="0.00973831" diaginertia="3.11626e-07 1.39395e-06 1.39395e-06" />
-                <joint name="thumb_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
+                <joint name="thumb_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
                 <geom name="thumb_proximal_geom" type="capsule" size="0.008 0.01953" pos="0.01953 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <geom name="thumb_mcp_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                 <site name="thumb_mcp_pass" pos="0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -60,7 +60,7 @@
                 <site name="thumb_pip_before" pos="0.03306 0 0.0042" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
                 <body name="thumb_middle" pos="0.03906 0 0">
                   <inertial pos="0.012195 0 0" mass="0.00534449" diaginertia="1.50314e-07 3.40097e-07 3.40097e-07" />
-                  <joint name="thumb_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.0015" armature="2e-06" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
+                  <joint name="thumb_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.0015" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
                   <geom name="thumb_middle_geom" type="capsule" size="0.0075 0.012195" pos="0.012195 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                   <geom name="thumb_pip_pulley" type="cylinder" size="0.004 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                   <site name="thumb_pip_pass" pos="0.006 0 0.0042" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -69,7 +69,7 @@
                   <site name="thumb_dip_before" pos="0.01914 0 0.003675" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
                   <body name="thumb_distal" pos="0.02439 0 0">
                     <inertial pos="0.01089 0 0" mass="0.00415744" diaginertia="1.01857e-07 2.15275e-07 2.15275e-07" />
-                    <joint name="thumb_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.001" armature="2e-06" stiffness="0.015" springref="-0.5" frictionloss="0.002" />
+                    <joint name="thumb_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.001" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.015" springref="-0.5" frictionloss="0.002" />
                     <geom name="thumb_distal_geom" type="capsule" size="0.007 0.00739" pos="0.00739 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                     <geom name="thumb_dip_pulley" type="cylinder" size="0.0035 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                     <site name="thumb_tip" pos="0.02178 0 0" size="0.02178" group="4" rgba="0.2 0.9 0.2 0.3" />
@@ -82,7 +82,7 @@
             </body>
             <body name="index_knuckle" pos="0.0899 -0.0285 0">
               <inertial pos="0 0 0" mass="0.00265938" diaginertia="6.80801e-08 6.80801e-08 6.80801e-08" />
-              <joint name="index_abd" type="hinge" axis="0 0 -1" range="0 0.35" damping="0.002" armature="2e-06" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
+              <joint name="index_abd" type="hinge" axis="0 0 -1" range="0 0.35" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
               <geom name="index_knuckle_geom" type="sphere" size="0.008" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <geom name="index_abd_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 0 -1" contype="0" conaffinity="0" mass="0" />
               <site name="index_abd_pass" pos="0.0075 -0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -91,7 +91,7 @@
               <site name="index_mcp_before" pos="-0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="index_proximal" pos="0 0 0">
                 <inertial pos="0.0217 0 0" mass="0.0108203" diaginertia="3.46251e-07 1.87152e-06 1.87152e-06" />
-                <joint name="index_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
+                <joint name="index_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
                 <geom name="index_proximal_geom" type="capsule" size="0.008 0.0217" pos="0.0217 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <geom name="index_mcp_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                 <site name="index_mcp_pass" pos="0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -100,7 +100,7 @@
                 <site name="index_pip_before" pos="0.0374 0 0.0042" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
                 <body name="index_middle" pos="0.0434 0 0">
                   <inertial pos="0.01355 0 0" mass="0.00593832" diaginertia="1.67015e-07 4.46938e-07 4.46938e-07" />
-                  <joint name="index_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.0015" armature="2e-06" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
+                  <joint name="index_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.0015" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
                   <geom name="index_middle_geom" type="capsule" size="0.0075 0.01355" pos="0.01355 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                   <geom name="index_pip_pulley" type="cylinder" size="0.004 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                   <site name="index_pip_pass" pos="0.006 0 0.0042" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -109,7 +109,7 @@
                   <site name="index_dip_before" pos="0.02185 0 0.003675" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
                   <body name="index_distal" pos="0.0271 0 0">
                     <inertial pos="0.0121 0 0" mass="0.00461937" diaginertia="1.13175e-07 2.82028e-07 2.82028e-07" />
-                    <joint name="index_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.001" armature="2e-06" stiffness="0.015" springref="-0.5" frictionloss="0.002" />
+                    <joint name="index_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.001" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.015" springref="-0.5" frictionloss="0.002" />
                     <geom name="index_distal_geom" type="capsule" size="0.007 0.0086" pos="0.0086 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                     <geom name="index_dip_pulley" type="cylinder" size="0.0035 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                     <site name="index_tip" pos="0.0242 0 0" size="0.0242" group="4" rgba="0.2 0.9 0.2 0.3" />
@@ -122,7 +122,7 @@
             </body>
             <body name="middle_knuckle" pos="0.092 -0.0095 0">
               <inertial pos="0 0 0" mass="0.00265938" diaginertia="6.80801e-08 6.80801e-08 6.80801e-08" />
-              <joint name="middle_abd" type="hinge" axis="0 0 -1" range="0 0.35" damping="0.002" armature="2e-06" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
+              <joint name="middle_abd" type="hinge" axis="0 0 -1" range="0 0.35" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
               <geom name="middle_knuckle_geom" type="sphere" size="0.008" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <geom name="middle_abd_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 0 -1" contype="0" conaffinity="0" mass="0" />
               <site name="middle_abd_pass" pos="0.0075 -0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -131,7 +131,7 @@
               <site name="middle_mcp_before" pos="-0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="middle_proximal" pos="0 0 0">
                 <inertial pos="0.02387 0 0" mass="0.0119024" diaginertia="3.80876e-07 2.45101e-06 2.45101e-06" />
-                <joint name="middle_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
+                <joint name="middle_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
                 <geom name="middle_proximal_geom" type="capsule" size="0.008 0.02387" pos="0.02387 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <geom name="middle_mcp_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                 <site name="middle_mcp_pass" pos="0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -140,7 +140,7 @@
                 <site name="middle_pip_before" pos="0.04174 0 0.0042" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
                 <body name="middle_middle" pos="0.04774 0 0">
                   <inertial pos="0.014905 0 0" mass="0.00653215" diaginertia="1.83717e-07 5.75584e-07 5.75584e-07" />
-                  <joint name="middle_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.0015" armature="2e-06" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
+                  <joint name="middle_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.0015" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
                   <geom name="middle_middle_geom" type="capsule" size="0.0075 0.014905" pos="0.014905 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                   <geom name="middle_pip_pulley" type="cylinder" size="0.004 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                   <site name="middle_pip_pass" pos="0.006 0 0.0042" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -149,7 +149,7 @@
                   <site name="middle_dip_before" pos="0.02456 0 0.003675" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
                   <body name="middle_distal" pos="0.02981 0 0">
                     <inertial pos="0.01331 0 0" mass="0.00508131" diaginertia="1.24492e-07 3.62308e-07 3.62308e-07" />
-                    <joint name="middle_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.001" armature="2e-06" stiffness="0.015" springref="-0.5" frictionloss="0.002" />
+                    <joint name="middle_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.001" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.015" springref="-0.5" frictionloss="0.002" />
                     <geom name="middle_distal_geom" type="capsule" size="0.007 0.00981" pos="0.00981 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                     <geom name="middle_dip_pulley" type="cylinder" size="0.0035 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                     <site name="middle_tip" pos="0.02662 0 0" size="0.02662" group="4" rgba="0.2 0.9 0.2 0.3" />
@@ -162,7 +162,7 @@
             </body>
             <body name="ring_knuckle" pos="0.089 0.0095 0">
               <inertial pos="0 0 0" mass="0.00265938" diaginertia="6.80801e-08 6.80801e-08 6.80801e-08" />
-              <joint name="ring_abd" type="hinge" axis="0 0 1" range="0 0.35" damping="0.002" armature="2e-06" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
+              <joint name="ring_abd" type="hinge" axis="0 0 1" range="0 0.35" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
               <geom name="ring_knuckle_geom" type="sphere" size="0.008" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <geom name="ring_abd_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 0 1" contype="0" conaffinity="0" mass="0" />
               <site name="ring_abd_pass" pos="0.0075 0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -171,7 +171,7 @@
               <site name="ring_mcp_before" pos="-0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="ring_proximal" pos="0 0 0">
                 <inertial pos="0.022785 0 0" mass="0.0113614" diaginertia="3.63564e-07 2.14789e-06 2.14789e-06" />
-                <joint name="ring_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
+                <joint name="ring_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
                 <geom name="ring_proximal_geom" type="capsule" size="0.008 0.022785" pos="0.022785 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <geom name="ring_mcp_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                 <site name="ring_mcp_pass" pos="0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -180,7 +180,7 @@
                 <site name="ring_pip_before" pos="0.03957 0 0.0042" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
                 <body name="ring_middle" pos="0.04557 0 0">
                   <inertial pos="0.0142275 0 0" mass="0.00623523" diaginertia="1.75366e-07 5.08399e-07 5.08399e-07" />
-                  <joint name="ring_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.0015" armature="2e-06" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
+                  <joint name="ring_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.0015" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
                   <geom name="ring_middle_geom" type="capsule" size="0.0075 0.0142275" pos="0.0142275 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                   <geom name="ring_pip_pulley" type="cylinder" size="0.004 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                   <site name="ring_pip_pass" pos="0.006 0 0.0042" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -189,7 +189,7 @@
                   <site name="ring_dip_before" pos="0.023205 0 0.003675" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
                   <body name="ring_distal" pos="0.028455 0 0">
                     <inertial pos="0.012705 0 0" mass="0.00485034" diaginertia="1.18833e-07 3.20393e-07 3.20393e-07" />
-                    <joint name="ring_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.001" armature="2e-06" stiffness="0.015" springref="-0.5" frictionloss="0.002" />
+                    <joint name="ring_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.001" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.015" springref="-0.5" frictionloss="0.002" />
                     <geom name="ring_distal_geom" type="capsule" size="0.007 0.009205" pos="0.009205 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                     <geom name="ring_dip_pulley" type="cylinder" size="0.0035 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                     <site name="ring_tip" pos="0.02541 0 0" size="0.02541" group="4" rgba="0.2 0.9 0.2 0.3" />
@@ -202,7 +202,7 @@
             </body>
             <body name="little_knuckle" pos="0.083 0.0285 0">
               <inertial pos="0 0 0" mass="0.00265938" diaginertia="6.80801e-08 6.80801e-08 6.80801e-08" />
-              <joint name="little_abd" type="hinge" axis="0 0 1" range="0 0.35" damping="0.002" armature="2e-06" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
+              <joint name="little_abd" type="hinge" axis="0 0 1" range="0 0.35" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
               <geom name="little_knuckle_geom" type="sphere" size="0.008" pos="0 0 0" rgba="0.7 0.7 0.7 1" group="0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
               <geom name="little_abd_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 0 1" contype="0" conaffinity="0" mass="0" />
               <site name="little_abd_pass" pos="0.0075 0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -211,7 +211,7 @@
               <site name="little_mcp_before" pos="-0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="little_proximal" pos="0 0 0">
                 <inertial pos="0.018445 0 0" mass="0.0091973" diaginertia="2.94313e-07 1.19019e-06 1.19019e-06" />
-                <joint name="little_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
+                <joint name="little_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.002" />
                 <geom name="little_proximal_geom" type="capsule" size="0.008 0.018445" pos="0.018445 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                 <geom name="little_mcp_pulley" type="cylinder" size="0.005 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                 <site name="little_mcp_pass" pos="0.0075 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -220,7 +220,7 @@
                 <site name="little_pip_before" pos="0.03089 0 0.0042" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
                 <body name="little_middle" pos="0.03689 0 0">
                   <inertial pos="0.0115175 0 0" mass="0.00504757" diaginertia="1.41963e-07 2.94173e-07 2.94173e-07" />
-                  <joint name="little_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.0015" armature="2e-06" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
+                  <joint name="little_pip" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.0015" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.02" springref="-0.5" frictionloss="0.002" />
                   <geom name="little_middle_geom" type="capsule" size="0.0075 0.0115175" pos="0.0115175 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                   <geom name="little_pip_pulley" type="cylinder" size="0.004 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                   <site name="little_pip_pass" pos="0.006 0 0.0042" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
@@ -229,7 +229,7 @@
                   <site name="little_dip_before" pos="0.017785 0 0.003675" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
                   <body name="little_distal" pos="0.023035 0 0">
                     <inertial pos="0.010285 0 0" mass="0.00392647" diaginertia="9.61984e-08 1.86548e-07 1.86548e-07" />
-                    <joint name="little_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.001" armature="2e-06" stiffness="0.015" springref="-0.5" frictionloss="0.002" />
+                    <joint name="little_dip" type="hinge" axis="0 -1 0" range="0 1.22" damping="0.001" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.015" springref="-0.5" frictionloss="0.002" />
                     <geom name="little_distal_geom" type="capsule" size="0.007 0.006785" pos="0.006785 0 0" rgba="0.85 0.85 0.8 1" group="0" zaxis="1 0 0" condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001" />
                     <geom name="little_dip_pulley" type="cylinder" size="0.0035 0.003" pos="0 0 0" rgba="0.3 0.3 0.9 1" group="3" zaxis="0 -1 0" contype="0" conaffinity="0" mass="0" />
                     <site name="little_tip" pos="0.02057 0 0" size="0.02057" group="4" rgba="0.2 0.9 0.2 0.3" />
@@ -245,121 +245,121 @@
       </body>
       <body name="thumb_abd_drum_body" pos="-0.06 -0.012 -0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="thumb_abd_drum" type="slide" axis="-0.967742 -0.193548 -0.16129" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="thumb_abd_drum" type="slide" axis="-0.967742 -0.193548 -0.16129" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="thumb_abd_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="thumb_abd_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="thumb_mcp_drum_body" pos="-0.078 -0.012 -0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="thumb_mcp_drum" type="slide" axis="-0.980531 -0.150851 -0.125709" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="thumb_mcp_drum" type="slide" axis="-0.980531 -0.150851 -0.125709" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="thumb_mcp_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="thumb_mcp_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="thumb_pip_drum_body" pos="-0.096 -0.012 -0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="thumb_pip_drum" type="slide" axis="-0.987019 -0.123377 -0.102815" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="thumb_pip_drum" type="slide" axis="-0.987019 -0.123377 -0.102815" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="thumb_pip_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="thumb_pip_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="thumb_dip_drum_body" pos="-0.114 -0.012 -0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="thumb_dip_drum" type="slide" axis="-0.990743 -0.104289 -0.0869072" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="thumb_dip_drum" type="slide" axis="-0.990743 -0.104289 -0.0869072" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="thumb_dip_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="thumb_dip_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="index_abd_drum_body" pos="-0.132 -0.012 -0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="index_abd_drum" type="slide" axis="-0.993071 -0.0902792 -0.0752326" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="index_abd_drum" type="slide" axis="-0.993071 -0.0902792 -0.0752326" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="index_abd_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="index_abd_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="index_mcp_drum_body" pos="-0.15 -0.012 -0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="index_mcp_drum" type="slide" axis="-0.994621 -0.0795697 -0.0663081" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="index_mcp_drum" type="slide" axis="-0.994621 -0.0795697 -0.0663081" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="index_mcp_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="index_mcp_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="index_pip_drum_body" pos="-0.168 -0.012 -0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="index_pip_drum" type="slide" axis="-0.995705 -0.0711218 -0.0592682" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="index_pip_drum" type="slide" axis="-0.995705 -0.0711218 -0.0592682" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="index_pip_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="index_pip_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="index_dip_drum_body" pos="-0.186 -0.012 -0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="index_dip_drum" type="slide" axis="-0.996492 -0.0642898 -0.0535748" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="index_dip_drum" type="slide" axis="-0.996492 -0.0642898 -0.0535748" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="index_dip_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="index_dip_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="middle_abd_drum_body" pos="-0.204 -0.012 -0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="middle_abd_drum" type="slide" axis="-0.997081 -0.0586518 -0.0488765" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="middle_abd_drum" type="slide" axis="-0.997081 -0.0586518 -0.0488765" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="middle_abd_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="middle_abd_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="middle_mcp_drum_body" pos="-0.222 -0.012 -0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="middle_mcp_drum" type="slide" axis="-0.997534 -0.0539207 -0.044934" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="middle_mcp_drum" type="slide" axis="-0.997534 -0.0539207 -0.044934" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="middle_mcp_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="middle_mcp_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="middle_pip_drum_body" pos="-0.06 0.012 0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="middle_pip_drum" type="slide" axis="-0.967742 0.193548 0.16129" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="middle_pip_drum" type="slide" axis="-0.967742 0.193548 0.16129" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="middle_pip_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="middle_pip_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="middle_dip_drum_body" pos="-0.078 0.012 0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="middle_dip_drum" type="slide" axis="-0.980531 0.150851 0.125709" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="middle_dip_drum" type="slide" axis="-0.980531 0.150851 0.125709" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="middle_dip_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="middle_dip_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="ring_abd_drum_body" pos="-0.096 0.012 0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="ring_abd_drum" type="slide" axis="-0.987019 0.123377 0.102815" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="ring_abd_drum" type="slide" axis="-0.987019 0.123377 0.102815" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="ring_abd_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="ring_abd_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="ring_mcp_drum_body" pos="-0.114 0.012 0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="ring_mcp_drum" type="slide" axis="-0.990743 0.104289 0.0869072" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="ring_mcp_drum" type="slide" axis="-0.990743 0.104289 0.0869072" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="ring_mcp_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="ring_mcp_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="ring_pip_drum_body" pos="-0.132 0.012 0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="ring_pip_drum" type="slide" axis="-0.993071 0.0902792 0.0752326" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="ring_pip_drum" type="slide" axis="-0.993071 0.0902792 0.0752326" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="ring_pip_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="ring_pip_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="ring_dip_drum_body" pos="-0.15 0.012 0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="ring_dip_drum" type="slide" axis="-0.994621 0.0795697 0.0663081" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="ring_dip_drum" type="slide" axis="-0.994621 0.0795697 0.0663081" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="ring_dip_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="ring_dip_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="little_abd_drum_body" pos="-0.168 0.012 0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="little_abd_drum" type="slide" axis="-0.995705 0.0711218 0.0592682" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="little_abd_drum" type="slide" axis="-0.995705 0.0711218 0.0592682" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="little_abd_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="little_abd_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="little_mcp_drum_body" pos="-0.186 0.012 0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="little_mcp_drum" type="slide" axis="-0.996492 0.0642898 0.0535748" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="little_mcp_drum" type="slide" axis="-0.996492 0.0642898 0.0535748" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="little_mcp_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="little_mcp_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="little_pip_drum_body" pos="-0.204 0.012 0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="little_pip_drum" type="slide" axis="-0.997081 0.0586518 0.0488765" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="little_pip_drum" type="slide" axis="-0.997081 0.0586518 0.0488765" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="little_pip_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="little_pip_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>
       <body name="little_dip_drum_body" pos="-0.222 0.012 0.01">
         <inertial pos="0 0 0" mass="0.005" diaginertia="2e-07 2e-07 2e-07" />
-        <joint name="little_dip_drum" type="slide" axis="-0.997534 0.0539207 0.044934" range="-0.004 0.052" damping="1780" armature="50" />
+        <joint name="little_dip_drum" type="slide" axis="-0.997534 0.0539207 0.044934" range="-0.004 0.052" damping="1780" armature="50" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" />
         <geom name="little_dip_drum_geom" type="cylinder" size="0.01 0.003" pos="0 0 0" rgba="0.9 0.6 0.1 1" group="1" zaxis="0 1 0" contype="0" conaffinity="0" mass="0" />
         <site name="little_dip_drum_site" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
       </body>

@@ -1,0 +1,137 @@
+"""`make demo`: the simulated hand grasps the sphere of seed 004, end to end over DDS.
+
+For now this is the smallest real end-to-end run the stack has: `hand launch` starts the
+MuJoCo node (demo.launch.yaml); this process is a teleop client that closes the hand on
+the sphere through /hand/actuator_commands, watches /hand/joint_states,
+/hand/tendon_forces, the fingertip wrenches and /tf, then prints a summary and writes
+a CSV. Controller, capture and bag recording join it as they are built.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import hand_runtime as rt
+from hand_description import load_hand
+from hand_runtime.testing import spin_until
+from hand_sim.scripted_grasp import closing_targets
+
+
+class Watcher:
+    """Keeps the latest of each state topic and a row per joint-state message."""
+
+    def __init__(self, node: rt.Node, hand) -> None:
+        self.hand, self.rows, self.latest = hand, [], {}
+        js = rt.msg_type("sensor_msgs/msg/JointState")
+        node.create_subscription(js, "/hand/joint_states", self._joints, 100)
+        node.create_subscription(js, "/hand/tendon_forces", self._keep("tendons"), 100)
+        node.create_subscription(rt.msg_type("tf2_msgs/msg/TFMessage"), "/tf",
+                                 self._keep("tf"), 10)
+        for finger in hand.finger_names:
+            node.create_subscription(rt.msg_type("geometry_msgs/msg/WrenchStamped"),
+                                     f"/hand/{finger}/tip_wrench", self._keep(finger), 10)
+
+    def _keep(self, key):
+        return lambda msg: self.latest.__setitem__(key, msg)
+
+    def _joints(self, msg) -> None:
+        self.latest["joints"] = msg
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        tension = self.latest["tendons"].effort if "tendons" in self.latest else []
+        self.rows.append([t, *msg.position, float(np.max(tension, initial=0.0))])
+
+    def tip_forces(self) -> dict[str, float]:
+        out = {}
+        for f in self.hand.finger_names:
+            if f in self.latest:
+                v = self.latest[f].wrench.force
+                out[f] = float(np.linalg.norm([v.x, v.y, v.z]))
+        return out
+
+    def sphere(self) -> np.ndarray | None:
+        for t in self.latest.get("tf", rt.msg_type("tf2_msgs/msg/TFMessage")()).transforms:
+            if t.child_frame_id == "sphere":
+                p = t.transform.translation
+                return np.array([p.x, p.y, p.z])
+        return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    parser.add_argument("--hold", type=float, default=3.0, help="seconds to hold the grasp")
+    args = parser.parse_args(argv)
+    hand = load_hand("pupin")
+    print("demo: starting the simulated hand (hand launch hand_bringup demo.launch.yaml)")
+    launch = subprocess.Popen([sys.executable, "-m", "hand_bringup", "launch", "hand_bringup",
+                               "demo.launch.yaml"])
+    try:
+        return run(hand, args)
+    finally:
+        launch.send_signal(signal.SIGINT)
+        launch.wait(timeout=30)
+
+
+def run(hand, args) -> int:
+    rt.init(args=[])
+    node = rt.Node("demo_teleop")
+    try:
+        watch = Watcher(node, hand)
+        if not spin_until(node, lambda: "joints" in watch.latest, 60):
+            print("demo: no /hand/joint_states after 60 s", file=sys.stderr)
+            return 1
+        reset = node.create_client(rt.srv_type("std_srvs/srv/Trigger"), "/hand/sim/reset")
+        reset.wait_for_service(10)
+        reset.call(rt.srv_type("std_srvs/srv/Trigger").Request(), 10)
+        start = watch.sphere()
+        commands = node.create_publisher(rt.msg_type("sensor_msgs/msg/JointState"),
+                                         "/hand/actuator_commands", 10)
+        print("demo: closing the hand on the 2.75 cm sphere (seed 004)")
+        commands.publish(rt.msg_type("sensor_msgs/msg/JointState")(
+            name=hand.servo_names, position=closing_targets(hand)))
+        watch.rows.clear()
+        spin_until(node, lambda: False, 1.0 + args.hold)
+        summary(hand, watch, start)
+        write_csv(args.out / "grasp.csv", hand, watch.rows)
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+    return 0
+
+
+def summary(hand, watch: Watcher, start: np.ndarray | None) -> None:
+    joints = dict(zip(watch.latest["joints"].name, watch.latest["joints"].position))
+    forces = watch.tip_forces()
+    end = watch.sphere()
+    print("\ndemo summary")
+    print(f"  joint-state messages: {len(watch.rows)}")
+    print("  flexion (rad): " + ", ".join(f"{f} {joints[f + '_mcp']:.2f}/{joints[f + '_pip']:.2f}"
+                                          f"/{joints[f + '_dip']:.2f}" for f in hand.finger_names))
+    print("  fingertip contact force (N): " + ", ".join(f"{f} {v:.1f}" for f, v in forces.items()))
+    print(f"  max tendon tension: {max(r[-1] for r in watch.rows):.1f} N "
+          f"(rated {hand.rated_tension:.0f} N)")
+    if start is not None and end is not None:
+        print(f"  sphere moved {1000 * np.linalg.norm(end - start):.1f} mm while grasped")
+    print("  note: controller, capture and bag recording are not part of the demo yet")
+
+
+def write_csv(path: Path, hand, rows: list) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["t", *hand.joint_names, "max_tendon_tension"])
+        writer.writerows(rows)
+    print(f"  wrote {path} ({len(rows)} rows)")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
