@@ -186,21 +186,20 @@ class Node:
     def _user_data(self, type_name: str, extra: str = "") -> bytes:
         return f"{extra}typehash={messages.type_hash(type_name)};".encode()
 
-    def _writer(self, dds_topic: str, type_name: str, qos: QoSProfile, *, header: bool = False,
-                extra: str = "") -> RawWriter:
+    def _endpoint(self, kind: type, dds_topic: str, type_name: str, qos: QoSProfile, *,
+                  header: bool = False, extra: str = "") -> Any:
+        """A RawReader or RawWriter owned by this node (closed with it)."""
         topic = self.context.topics.get(dds_topic, mirror(type_name, header))
-        writer = RawWriter(self.context.participant, topic,
-                           dds_qos(qos, self._user_data(type_name, extra)))
-        self._raw_endpoints.append(writer)
-        return writer
+        endpoint = kind(self.context.participant, topic,
+                        dds_qos(qos, self._user_data(type_name, extra)))
+        self._raw_endpoints.append(endpoint)
+        return endpoint
 
-    def _reader(self, dds_topic: str, type_name: str, qos: QoSProfile, *, header: bool = False,
-                extra: str = "") -> RawReader:
-        topic = self.context.topics.get(dds_topic, mirror(type_name, header))
-        reader = RawReader(self.context.participant, topic,
-                           dds_qos(qos, self._user_data(type_name, extra)))
-        self._raw_endpoints.append(reader)
-        return reader
+    def _writer(self, *args: Any, **kwargs: Any) -> RawWriter:
+        return self._endpoint(RawWriter, *args, **kwargs)
+
+    def _reader(self, *args: Any, **kwargs: Any) -> RawReader:
+        return self._endpoint(RawReader, *args, **kwargs)
 
     def _endpoint_gids(self) -> tuple[list[bytes], list[bytes]]:
         readers = [e.guid for e in self._raw_endpoints if isinstance(e, RawReader)]

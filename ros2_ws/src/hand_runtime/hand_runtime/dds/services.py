@@ -62,19 +62,29 @@ class Future:
         self._done = True
 
 
+def _open(node: Any, srv_type: Any, name: str, server: bool, endpoint_id: str) -> tuple:
+    """(request type, response type, reader, writer) of a server or a client: a server
+    reads requests and writes replies, a client the reverse."""
+    base = _srv_name(srv_type)
+    req_type, resp_type = base + "_Request", base + "_Response"
+    request_topic, reply_topic = names.dds_service_topics(name)
+    extra = f"{'serviceid' if server else 'clientid'}={endpoint_id};"
+    qos = qos_profile_services_default
+    reads = (request_topic, req_type) if server else (reply_topic, resp_type)
+    writes = (reply_topic, resp_type) if server else (request_topic, req_type)
+    reader = node._reader(*reads, qos, header=True, extra=extra)
+    writer = node._writer(*writes, qos, header=True, extra=extra)
+    return req_type, resp_type, reader, writer
+
+
 class Service:
     def __init__(self, node: Any, srv_type: Any, name: str,
                  callback: Callable[[Any, Any], Any], service_id: str) -> None:
         self.srv_type = srv_type
         self.srv_name = name
         self.callback = callback
-        base = _srv_name(srv_type)
-        self._req_type, self._resp_type = base + "_Request", base + "_Response"
-        request_topic, reply_topic = names.dds_service_topics(name)
-        extra = f"serviceid={service_id};"
-        qos = qos_profile_services_default
-        self._reader = node._reader(request_topic, self._req_type, qos, header=True, extra=extra)
-        self._writer = node._writer(reply_topic, self._resp_type, qos, header=True, extra=extra)
+        self._req_type, self._resp_type, self._reader, self._writer = _open(
+            node, srv_type, name, True, service_id)
         self._logger = node.get_logger()
 
     def dispatch(self) -> int:
@@ -93,13 +103,8 @@ class Client:
     def __init__(self, node: Any, srv_type: Any, name: str, client_id: str) -> None:
         self.srv_type = srv_type
         self.srv_name = name
-        base = _srv_name(srv_type)
-        self._req_type, self._resp_type = base + "_Request", base + "_Response"
-        request_topic, reply_topic = names.dds_service_topics(name)
-        extra = f"clientid={client_id};"
-        qos = qos_profile_services_default
-        self._writer = node._writer(request_topic, self._req_type, qos, header=True, extra=extra)
-        self._reader = node._reader(reply_topic, self._resp_type, qos, header=True, extra=extra)
+        self._req_type, self._resp_type, self._reader, self._writer = _open(
+            node, srv_type, name, False, client_id)
         self._guid = self._writer.instance_handle & 0xFFFF_FFFF_FFFF_FFFF  # header field is uint64
         self._seq = 0
         self._pending: dict[int, Future] = {}
