@@ -2,7 +2,7 @@
 
 1. raw: `mujoco.mj_step` in a loop on the node's own compiled model;
 2. node, as fast as possible (real_time_factor 0), publishing every topic at 250 Hz of
-   sim time (clock every step), with a subscriber process listening;
+   sim time (clock every step), alone and with a subscriber process listening;
 3. node at real time, 1 kHz physics, publishing on: the achieved real-time factor.
 
 Goals (issue: hand_sim): node/raw steps per second >= 0.5; real-time factor >= 1.0.
@@ -54,31 +54,41 @@ def node_run(seconds: float, params: list[str]) -> tuple[SimNode, float, float]:
         rt.shutdown()
 
 
+def listener(seconds: float) -> subprocess.Popen:
+    """`hand topic hz` on /hand/joint_states in its own process: one real subscriber."""
+    return subprocess.Popen([sys.executable, "-m", "hand_bringup", "topic", "hz",
+                             "/hand/joint_states", "--duration", str(seconds)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--scene", default="empty")
     args = parser.parse_args()
-    listener = subprocess.Popen([sys.executable, "-m", "hand_bringup", "topic", "hz",
-                                 "/hand/joint_states", "--duration", str(4 * args.seconds + 30)],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    common = [f"scene:={args.scene}", "publish_rate:=250.0", "clock_rate:=0.0"]
+    fast = [*common, "real_time_factor:=0.0"]
+    node, alone, _ = node_run(args.seconds, fast)
+    raw = raw_rate(node.sim.model, args.seconds)
+    sub = listener(2 * args.seconds + 30)
     try:
-        common = [f"scene:={args.scene}", "publish_rate:=250.0", "clock_rate:=0.0"]
-        node, node_steps, _ = node_run(args.seconds, [*common, "real_time_factor:=0.0"])
-        raw = raw_rate(node.sim.model, args.seconds)
+        _, heard, _ = node_run(args.seconds, fast)
         _, _, rtf = node_run(args.seconds, [*common, "real_time_factor:=1.0"])
     finally:
-        listener.terminate()
-        listener.wait(timeout=10)
-    ratio = node_steps / raw
+        sub.terminate()
+        sub.wait(timeout=10)
+    raw = (raw + raw_rate(node.sim.model, args.seconds)) / 2  # before and after: drift
     print(f"raw mj_step:                 {raw:9.0f} steps/s")
-    print(f"sim_node, as fast as it can: {node_steps:9.0f} steps/s (publishing at 250 Hz "
-          "of sim time, /clock every step)")
-    print(f"ratio node/raw: {ratio:.2f} (goal >= 0.50: {'met' if ratio >= 0.5 else 'NOT met'})")
-    print(f"real-time factor at 1 kHz physics, publishing on: {rtf:.3f} "
+    for label, rate in (("no subscriber", alone), ("a subscriber process", heard)):
+        ratio = rate / raw
+        print(f"sim_node as fast as it can, publishing at 250 Hz of sim time (/clock every "
+              f"step), {label}: {rate:7.0f} steps/s, ratio node/raw {ratio:.2f} "
+              f"(goal >= 0.50: {'met' if ratio >= 0.5 else 'NOT met'})")
+    print(f"real-time factor at 1 kHz physics, publishing on, a subscriber: {rtf:.3f} "
           f"(goal >= 1.0: {'met' if rtf >= 0.99 else 'NOT met'}); headroom "
-          f"{node_steps / 1000:.2f}x real time")
+          f"{heard / 1000:.1f}x real time")
+    print("note: on 2 cores the subscriber process competes with the node for CPU")
     return 0
 
 

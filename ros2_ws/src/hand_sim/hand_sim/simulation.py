@@ -9,8 +9,8 @@ Physics (DESIGN.md, seed 003_9124894946db046b):
   (`springlength="0 L"`), so tension is k * max(0, length - L): only when taut;
 - servos: position actuators with the S3305 torque limit in the model; the 5.00 rad/s
   no-load speed is enforced here by slewing each servo's set point;
-- capstan friction over the pulleys, eq. (4), is approximated by the model's constant
-  tendon frictionloss (see hand_description's README): a stated approximation.
+- capstan friction over the pulleys, eq. (4): the tendons' dry friction is set from
+  their tension and wrap angle (`capstan.py`, which states its approximation).
 """
 
 from __future__ import annotations
@@ -21,10 +21,12 @@ import mujoco
 import numpy as np
 
 from hand_description import HandModel
+from hand_sim.capstan import CapstanFriction
 from hand_sim.scene_objects import SceneObject, add_objects
 
 
 LIMP_DAMPING_FRACTION = 0.02
+FRICTION_UPDATE_STEPS = 10  # capstan friction follows tension within 10 ms (< 0.1 N lag)
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -51,6 +53,7 @@ class HandSimulation:
         self.object_names = [o.name for o in objects]
         self._index_model()
         self._rest = self._rest_lengths()
+        self.capstan = CapstanFriction(hand, self.model.tendon_frictionloss[self.tendon_ids])
         self.estopped = False
         self.reset()
 
@@ -121,6 +124,7 @@ class HandSimulation:
         self.targets = np.clip(self.actuator_positions(), self.ctrl_lower, self.ctrl_upper)
         self.data.ctrl[self.actuator_ids] = self.targets
         self._slewing = False
+        self._friction_age = FRICTION_UPDATE_STEPS  # update before the first step
 
     def set_targets(self, indices: np.ndarray, values: np.ndarray) -> None:
         """Servo set points (drum angles, rad) for the given servos, clamped to range."""
@@ -147,14 +151,19 @@ class HandSimulation:
             self.data.ctrl[self.actuator_ids] = held
 
     def step(self, n: int = 1) -> None:
-        """Advance n physics steps, slewing each servo toward its target."""
+        """Advance n physics steps, slewing each servo toward its target and updating
+        capstan friction from the tension at least every FRICTION_UPDATE_STEPS."""
         while n > 0:
-            if not self._slewing:  # every set point reached: step in one call
-                mujoco.mj_step(self.model, self.data, nstep=n)
-                return
-            self._slew()
-            mujoco.mj_step(self.model, self.data)
-            n -= 1
+            if self._friction_age >= FRICTION_UPDATE_STEPS:
+                self.model.tendon_frictionloss[self.tendon_ids] = self.capstan.frictionloss(
+                    self.tendon_tensions(), self.joint_positions())
+                self._friction_age = 0
+            block = 1 if self._slewing else min(n, FRICTION_UPDATE_STEPS - self._friction_age)
+            if self._slewing:
+                self._slew()
+            mujoco.mj_step(self.model, self.data, nstep=block)
+            self._friction_age += block
+            n -= block
 
     def _slew(self) -> None:
         """Move each servo's set point toward its target by at most speed * dt."""

@@ -17,7 +17,10 @@ class SingleThreadedExecutor:
         self.context = context or default_context
         self._nodes: list[Any] = []
         self._waitset: WaitSet | None = None
-        self._attached: set[int] = set()
+        self._attached: list[Any] = []
+        self._version: tuple = ()
+        self._entities: list[Any] = []
+        self._timers: list[Any] = []
 
     def add_node(self, node: Any) -> bool:
         if node not in self._nodes:
@@ -31,39 +34,41 @@ class SingleThreadedExecutor:
     def get_nodes(self) -> list[Any]:
         return list(self._nodes)
 
-    def _sync_waitset(self) -> None:
+    def _sync(self) -> None:
+        """Refresh the cached entity and timer lists when any node's set of them changed."""
+        version = tuple((id(n), n.entities_version) for n in self._nodes)
+        if version == self._version:
+            return
+        self._version = version
         if self._waitset is None:
             self._waitset = WaitSet(self.context.participant)
             self._waitset.attach(self.context.guard)
-        for node in self._nodes:
-            for entity in [*node.subscriptions, *node.services, *node.clients]:
-                condition = entity._reader.condition
-                if id(condition) not in self._attached:
-                    self._waitset.attach(condition)
-                    self._attached.add(id(condition))
+        self._entities = [e for n in self._nodes
+                          for e in (*n.subscriptions, *n.services, *n.clients)]
+        self._timers = [t for n in self._nodes for t in n.timers]
+        for entity in self._entities:
+            condition = entity._reader.condition
+            if condition not in self._attached:
+                self._waitset.attach(condition)
+                self._attached.append(condition)  # keeps it alive while attached
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
         """Wait up to timeout_sec for work, then do all that is ready."""
         if not self.context.ok():
             return
-        self._sync_waitset()
-        timers = [t for n in self._nodes for t in n.timers]
+        self._sync()
         wait_ns = _MAX_WAIT_NS if timeout_sec is None else int(max(timeout_sec, 0) * 1e9)
-        for timer in timers:
+        for timer in self._timers:
             due = timer.time_until_call_ns()
-            if due is not None:
-                wait_ns = min(wait_ns, due)
+            if due is not None and due < wait_ns:
+                wait_ns = due
         if wait_ns > 0:
             self._waitset.wait(min(wait_ns, _MAX_WAIT_NS))
-        self.context.guard.set(False)
-        self._dispatch(timers)
-
-    def _dispatch(self, timers: list[Any]) -> None:
-        for node in list(self._nodes):
-            for entity in [*node.subscriptions, *node.services, *node.clients]:
-                if self.context.ok():
-                    entity.dispatch()
-        for timer in timers:
+            self.context.guard.set(False)
+        for entity in self._entities:
+            if self.context.ok():
+                entity.dispatch()
+        for timer in self._timers:
             if self.context.ok():
                 timer.call_if_due()
 

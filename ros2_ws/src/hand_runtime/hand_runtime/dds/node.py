@@ -159,6 +159,7 @@ class Node:
         self.clients: list[Any] = []
         self._raw_endpoints: list[RawReader | RawWriter] = []
         self._clock_sub: Subscription | None = None
+        self.entities_version = 0  # bumped on every change, so executors re-read the lists
         self.context.nodes.append(self)
         self.declare_parameter("use_sim_time", False)
         self._apply_sim_time(self.get_parameter("use_sim_time").value)
@@ -207,6 +208,7 @@ class Node:
         return readers, writers
 
     def _graph_changed(self) -> None:
+        self.entities_version += 1
         self.context.publish_graph()
         self.context.wake()
 
@@ -230,6 +232,7 @@ class Node:
                      **_: Any) -> Timer:
         timer = Timer(timer_period_sec, callback, self._clock)
         self.timers.append(timer)
+        self.entities_version += 1
         self.context.wake()
         return timer
 
@@ -255,10 +258,12 @@ class Node:
 
     def destroy_subscription(self, sub: Subscription) -> None:
         self.subscriptions.remove(sub)
+        self.entities_version += 1
         sub.destroy()
 
     def destroy_timer(self, timer: Timer) -> None:
         self.timers.remove(timer)
+        self.entities_version += 1
         timer.destroy()
 
     def destroy_node(self) -> None:
@@ -271,6 +276,7 @@ class Node:
             except Exception:  # noqa: BLE001 - already deleted with the participant
                 pass
         self._raw_endpoints.clear()
+        self.entities_version += 1
         self.publishers.clear()
         self.subscriptions.clear()
         self.timers.clear()
