@@ -18,4 +18,4 @@ for exe in "$work"/install/*/lib/*/*; do
   count=$((count + 1))
 done
 [ "$count" -gt 0 ] || { echo "colcon-check: no executables installed"; exit 1; }
-echo "colcon-check: built $(ls "$work/install" | grep -vc '\.' ) packages, $count executables ran --help"
+echo "colcon-check: built $(find "$work/install" -mindepth 1 -maxdepth 1 -type d | wc -l) packages, $count executables ran --help"

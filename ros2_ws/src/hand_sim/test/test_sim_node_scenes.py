@@ -64,3 +64,18 @@ def test_bad_parameters_exit_2(start_sim):
     with start_sim("physics_rate:=-5.0") as proc:
         proc.proc.wait(timeout=60)
     assert proc.proc.returncode == 2 and "physics_rate" in proc.output
+
+
+def test_says_when_it_cannot_keep_up(rt_node, start_sim):
+    """Asked for 100x real time, it reports the factor it achieves, on /diagnostics and
+    in a log line."""
+    got = []
+    rt_node.create_subscription(rt.msg_type("diagnostic_msgs/msg/DiagnosticArray"),
+                                "/diagnostics", got.append, 10)
+    with start_sim("real_time_factor:=100.0", "diagnostics_period:=0.5") as proc:
+        assert spin_until(rt_node, lambda: len(got) >= 4, 30), proc.output
+    status = got[-1].status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    assert status.level == status.WARN and "cannot keep up" in status.message
+    assert 1.0 < float(values["real_time_factor"]) < 100.0
+    assert "cannot keep up: real-time factor" in proc.output
