@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -89,6 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     except HandParameterError as exc:
         print(f"hand-description: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `hand-description info | head`: the reader left
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - quiet the final flush
+        return 0
 
 
 if __name__ == "__main__":
