@@ -40,3 +40,14 @@ def usage_error(message: str) -> Exception:
     from hand_bringup.cli import UsageError
 
     return UsageError(message)
+
+
+def list_names(kind: str, spin_time: float, show_types: bool) -> int:
+    """`hand topic list` / `hand service list`: what discovery saw after spin_time."""
+    with cli_node(kind) as node:
+        time.sleep(spin_time)
+        found = node.get_service_names_and_types() if kind == "service" else \
+            node.get_topic_names_and_types()
+        for name, types in found:
+            print(f"{name} [{', '.join(types)}]" if show_types else name)
+    return 0

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from typing import Any
 
 import hand_runtime as rt
-from hand_bringup.cli_node import cli_node, usage_error
+from hand_bringup.cli_node import cli_node, list_names, usage_error
 from hand_runtime import message_yaml
 from hand_runtime.messages import MessageError
 
@@ -38,11 +37,7 @@ def register(subparsers: Any) -> None:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    with cli_node("service") as node:
-        time.sleep(args.spin_time)
-        for name, types in node.get_service_names_and_types():
-            print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    return 0
+    return list_names("service", args.spin_time, args.show_types)
 
 
 def cmd_call(args: argparse.Namespace) -> int:

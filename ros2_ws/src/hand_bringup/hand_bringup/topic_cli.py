@@ -10,7 +10,7 @@ import time
 from typing import Any
 
 import hand_runtime as rt
-from hand_bringup.cli_node import cli_node, usage_error, wait_for_type
+from hand_bringup.cli_node import cli_node, list_names, usage_error, wait_for_type
 from hand_runtime import message_yaml
 from hand_runtime.messages import MessageError
 from hand_runtime.names import InvalidNameError
@@ -99,11 +99,7 @@ def _msg_class(type_name: str) -> Any:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    with cli_node("topic") as node:
-        time.sleep(args.spin_time)
-        for name, types in node.get_topic_names_and_types():
-            print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    return 0
+    return list_names("topic", args.spin_time, args.show_types)
 
 
 def cmd_echo(args: argparse.Namespace) -> int:

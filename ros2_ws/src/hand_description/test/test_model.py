@@ -1,6 +1,5 @@
 """HandModel geometry: P(q) is the virtual-work transpose of MuJoCo's tendon lengths."""
 
-import mujoco
 import numpy as np
 import pytest
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 import time
 from typing import Any
 
-import numpy as np
 
 import hand_runtime as rt
 from hand_description import HandModel, load_hand
