@@ -68,6 +68,7 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
         print(help_text(executable, description, parameters))
         return 0
     node = None
+    previous = _stop_on_first_signal()
     try:
         hand_runtime.init(args=argv)
         node = make_node()
@@ -78,9 +79,6 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
         print(f"{executable}: error: {exc}", file=sys.stderr)
         return 2
     finally:
-        # A second Ctrl-C or SIGTERM (launchers and `timeout` signal whole process
-        # groups) must not interrupt the clean shutdown that the first one started.
-        previous = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
             if node is not None:
                 node.destroy_node()
@@ -89,3 +87,17 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
     return 0
+
+
+def _stop_on_first_signal() -> dict:
+    """SIGINT and SIGTERM stop the node once; later ones are ignored, since launchers and
+    `timeout` signal whole process groups and must not interrupt the clean shutdown that
+    the first one started. Returns the handlers it replaced."""
+    stopping = []
+
+    def handler(signum: int, frame: Any) -> None:
+        if not stopping:
+            stopping.append(signum)
+            raise KeyboardInterrupt
+
+    return {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}

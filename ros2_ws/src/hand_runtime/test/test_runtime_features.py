@@ -73,3 +73,13 @@ def test_every_typestore_type_round_trips_like_rosbags(type_name):
 def test_quaternion_default_is_identity_as_in_ros2():
     assert rt.msg_type("geometry_msgs/msg/Quaternion")().w == 1.0
     assert np.all(rt.msg_type("sensor_msgs/msg/CameraInfo")().k == 0)
+
+
+def test_a_second_signal_does_not_break_the_shutdown():
+    """Launchers and `timeout` signal whole process groups: two signals back to back."""
+    with NodeProcess([sys.executable, RELAY]) as proc:
+        time.sleep(1.5)
+        proc.proc.send_signal(signal.SIGTERM)
+        proc.proc.send_signal(signal.SIGINT)
+        proc.proc.wait(timeout=20)
+    assert proc.proc.returncode == 0 and "Traceback" not in proc.output, proc.output
