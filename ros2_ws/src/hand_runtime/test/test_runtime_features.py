@@ -83,3 +83,16 @@ def test_a_second_signal_does_not_break_the_shutdown():
         proc.proc.send_signal(signal.SIGINT)
         proc.proc.wait(timeout=20)
     assert proc.proc.returncode == 0 and "Traceback" not in proc.output, proc.output
+
+
+def test_parameters_keep_their_type_and_read_only_holds(rt_node):
+    specs = [rt.ParameterSpec("rate", 250.0, "Hz"),
+             rt.ParameterSpec("model", "pupin", "preset", read_only=True)]
+    values = rt.declare_parameters(rt_node, specs)
+    assert values == {"rate": 250.0, "model": "pupin"}
+    ok, wrong_type, locked = rt_node.set_parameters([
+        rt.Parameter("rate", value=100), rt.Parameter("rate", value="fast"),
+        rt.Parameter("model", value="human22")])
+    assert ok.successful and rt_node.get_parameter("rate").value == 100.0  # int -> double
+    assert not wrong_type.successful and "double" in wrong_type.reason
+    assert not locked.successful and rt_node.get_parameter("model").value == "pupin"

@@ -375,6 +375,8 @@ class Node:
         if param.name not in self._params and not self._allow_undeclared:
             return SetParametersResult(False, f"parameter '{param.name}' is not declared")
         declared = self._params.get(param.name)
+        if getattr(self._descriptors.get(param.name), "read_only", False):
+            return SetParametersResult(False, f"parameter '{param.name}' is read-only")
         try:
             value = coerce(param.name, declared.type_, param.value) if declared else param.value
         except ParameterError as exc:
