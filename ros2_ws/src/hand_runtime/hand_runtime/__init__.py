@@ -27,7 +27,8 @@ if BACKEND == "rclpy":  # pragma: no cover - needs a ROS 2 install
         qos_profile_sensor_data, qos_profile_system_default,
     )
     from rclpy.parameter import Parameter
-    from rclpy.time import Duration, Time
+    from rclpy.duration import Duration
+    from rclpy.time import Time
 
     qos_profile_latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 else:
