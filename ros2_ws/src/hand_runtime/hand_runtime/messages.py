@@ -17,13 +17,26 @@ import numpy as np
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 from rosbags.typesys.base import Nodetype
 
-# std_srvs is not in the typestore; these are the definitions of ros2/common_interfaces
-# (jazzy). Empty .msg/.srv halves are one uint8, as rosidl generates them.
+# Services are not in the typestore; these are the definitions of ros2/common_interfaces
+# and ros2/rcl_interfaces (jazzy). Empty halves are one uint8, as rosidl generates them.
 _EMPTY = "uint8 structure_needs_at_least_one_member\n"
 _SERVICES: dict[str, tuple[str, str]] = {
     "std_srvs/srv/Empty": (_EMPTY, _EMPTY),
     "std_srvs/srv/Trigger": (_EMPTY, "bool success\nstring message\n"),
     "std_srvs/srv/SetBool": ("bool data\n", "bool success\nstring message\n"),
+    # rcl_interfaces (jazzy): the parameter services every node offers (`ros2 param`).
+    "rcl_interfaces/srv/ListParameters": (
+        "string[] prefixes\nuint64 depth\n",
+        "rcl_interfaces/ListParametersResult result\n"),
+    "rcl_interfaces/srv/GetParameters": (
+        "string[] names\n", "rcl_interfaces/ParameterValue[] values\n"),
+    "rcl_interfaces/srv/SetParameters": (
+        "rcl_interfaces/Parameter[] parameters\n", "rcl_interfaces/SetParametersResult[] results\n"),
+    "rcl_interfaces/srv/SetParametersAtomically": (
+        "rcl_interfaces/Parameter[] parameters\n", "rcl_interfaces/SetParametersResult result\n"),
+    "rcl_interfaces/srv/DescribeParameters": (
+        "string[] names\n", "rcl_interfaces/ParameterDescriptor[] descriptors\n"),
+    "rcl_interfaces/srv/GetParameterTypes": ("string[] names\n", "uint8[] types\n"),
 }
 
 # rmw_dds_common (jazzy): the node graph topic `ros_discovery_info`.

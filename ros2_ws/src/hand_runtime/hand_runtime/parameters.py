@@ -103,3 +103,33 @@ def coerce(name: str, declared: ParameterType, value: Any) -> Any:
     raise ParameterError(
         f"parameter '{name}' is {declared.name.lower()}, got {actual.name.lower()} {value!r}"
     )
+
+
+# rcl_interfaces/msg/ParameterValue field holding each type's value
+_VALUE_FIELDS = {
+    ParameterType.BOOL: "bool_value", ParameterType.INTEGER: "integer_value",
+    ParameterType.DOUBLE: "double_value", ParameterType.STRING: "string_value",
+    ParameterType.BYTE_ARRAY: "byte_array_value", ParameterType.BOOL_ARRAY: "bool_array_value",
+    ParameterType.INTEGER_ARRAY: "integer_array_value",
+    ParameterType.DOUBLE_ARRAY: "double_array_value",
+    ParameterType.STRING_ARRAY: "string_array_value",
+}
+
+
+def to_value_msg(param: Parameter) -> Any:
+    """A Parameter's value as rcl_interfaces/msg/ParameterValue."""
+    from hand_runtime.messages import msg_type
+
+    msg = msg_type("rcl_interfaces/msg/ParameterValue")(type=int(param.type_))
+    if param.type_ in _VALUE_FIELDS:
+        setattr(msg, _VALUE_FIELDS[param.type_], param.value)
+    return msg
+
+
+def from_value_msg(msg: Any) -> Any:
+    """The Python value of an rcl_interfaces/msg/ParameterValue (None when NOT_SET)."""
+    kind = ParameterType(msg.type)
+    if kind not in _VALUE_FIELDS:
+        return None
+    value = getattr(msg, _VALUE_FIELDS[kind])
+    return value.tolist() if hasattr(value, "tolist") else value

@@ -53,8 +53,8 @@ class SimNode(rt.Node):
         self.paused = False
         self._sync_clock()
         self._stats = {"wall": time.monotonic(), "sim": self.sim.time, "achieved": 0.0}
-        period = 1.0 / self.p["publish_rate"] if self.p["real_time_factor"] > 0 else 1e-6
-        self.create_timer(period, self._tick)
+        self._tick_timer = self.create_timer(self._tick_period(), self._tick)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(self.p["diagnostics_period"], self._diagnose)
         self.get_logger().info(
             f"simulating '{self.hand.name}' ({self.hand.n_joints} joints, "
@@ -93,6 +93,25 @@ class SimNode(rt.Node):
                             self._on_reset)
         self.create_service(rt.srv_type("std_srvs/srv/SetBool"), "/hand/sim/pause",
                             self._on_pause)
+
+    def _tick_period(self) -> float:
+        return 1.0 / self.p["publish_rate"] if self.p["real_time_factor"] > 0 else 1e-6
+
+    def _on_set_parameters(self, params: list[Any]) -> Any:
+        """real_time_factor changes at run time; the rest shape the model at start."""
+        result = rt.msg_type("rcl_interfaces/msg/SetParametersResult")
+        for param in params:
+            if param.name != "real_time_factor":
+                return result(successful=False,
+                              reason=f"{param.name} takes effect at start: restart the node")
+            if param.value < 0:
+                return result(successful=False, reason="real_time_factor must be >= 0")
+        for param in params:
+            self.p[param.name] = param.value
+            self._sync_clock()
+            self.destroy_timer(self._tick_timer)
+            self._tick_timer = self.create_timer(self._tick_period(), self._tick)
+        return result(successful=True)
 
     # -- inputs --------------------------------------------------------------------------
     def _on_command(self, msg: Any) -> None:

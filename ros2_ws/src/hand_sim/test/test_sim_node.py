@@ -1,10 +1,13 @@
 """sim_node in its own process, driven and observed over real DDS on loopback."""
 
+import time
+
 import numpy as np
 import pytest
 
 import hand_runtime as rt
 from hand_description import load_hand
+from hand_runtime.parameters import to_value_msg
 from hand_runtime.testing import spin_until
 
 HAND = load_hand("pupin")
@@ -111,3 +114,31 @@ def test_pause_stops_sim_time(probe):
     probe.wait(0.5)
     assert probe.latest["/clock"].clock.nanosec == t0
     assert probe.pause.call(rt.srv_type("std_srvs/srv/SetBool").Request(data=False), 10).success
+
+
+def test_real_time_factor_changes_at_run_time(probe):
+    set_params = probe.node.create_client(rt.srv_type("rcl_interfaces/srv/SetParameters"),
+                                          "/hand_sim/set_parameters")
+    assert set_params.wait_for_service(10)
+
+    def set_param(name, value):
+        msg = rt.msg_type("rcl_interfaces/msg/Parameter")(name=name)
+        msg.value = to_value_msg(rt.Parameter(name, value=value))
+        request = rt.srv_type("rcl_interfaces/srv/SetParameters").Request(parameters=[msg])
+        return set_params.call(request, 10).results[0]
+
+    def sim_seconds_per_second():
+        start = probe.latest["/clock"].clock
+        t0 = time.monotonic()
+        probe.wait(1.0)
+        end = probe.latest["/clock"].clock
+        sim = (end.sec - start.sec) + (end.nanosec - start.nanosec) * 1e-9
+        return sim / (time.monotonic() - t0)
+
+    try:
+        assert set_param("real_time_factor", 2.0).successful
+        assert 1.6 < sim_seconds_per_second() < 2.3
+    finally:
+        assert set_param("real_time_factor", 1.0).successful
+    refused = set_param("scene", "box")
+    assert not refused.successful and "restart" in refused.reason

@@ -129,7 +129,7 @@ class Node:
                  parameter_overrides: list[Parameter] | None = None,
                  allow_undeclared_parameters: bool = False,
                  automatically_declare_parameters_from_overrides: bool = False,
-                 **_: Any) -> None:
+                 start_parameter_services: bool = True, **_: Any) -> None:
         self.context = context or default_context
         if not self.context.ok():
             raise RuntimeError("hand_runtime.init() must be called before creating a node")
@@ -163,6 +163,9 @@ class Node:
         self.context.nodes.append(self)
         self.declare_parameter("use_sim_time", False)
         self._apply_sim_time(self.get_parameter("use_sim_time").value)
+        if start_parameter_services:
+            from hand_runtime.dds.parameter_services import ParameterServices
+            self._parameter_services = ParameterServices(self)
         self.context.publish_graph()
 
     # -- names ---------------------------------------------------------------------------

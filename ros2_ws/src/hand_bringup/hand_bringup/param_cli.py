@@ -1,0 +1,109 @@
+"""`hand param list | get | set | describe`, after `ros2 param`, through the parameter
+services every node offers."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+import hand_runtime as rt
+from hand_bringup.cli_node import cli_node, usage_error
+from hand_runtime.names import InvalidNameError, expand_topic_name
+from hand_runtime.parameters import (
+    Parameter, ParameterType, from_value_msg, to_value_msg,
+)
+from hand_runtime.ros_args import RosArgsError, parse_param_value
+
+EPILOG = """examples:
+  hand param list /hand_sim
+  hand param get /hand_sim real_time_factor
+  hand param set /hand_sim real_time_factor 0.5
+  hand param describe /hand_sim scene
+"""
+
+_LABELS = {ParameterType.BOOL: "Boolean", ParameterType.INTEGER: "Integer",
+           ParameterType.DOUBLE: "Double", ParameterType.STRING: "String",
+           ParameterType.BYTE_ARRAY: "Byte values", ParameterType.BOOL_ARRAY: "Boolean values",
+           ParameterType.INTEGER_ARRAY: "Integer values",
+           ParameterType.DOUBLE_ARRAY: "Double values",
+           ParameterType.STRING_ARRAY: "String values"}
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "param", help="list, get and set node parameters (like ros2 param)", epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+    for verb, helptext, extra in (("list", "names of a node's parameters", ()),
+                                  ("get", "a parameter's value", ("name",)),
+                                  ("set", "set a parameter (value read as YAML)",
+                                   ("name", "value")),
+                                  ("describe", "a parameter's type and description", ("name",))):
+        p = sub.add_parser(verb, help=helptext)
+        p.add_argument("node", help="fully qualified node name, e.g. /hand_sim")
+        for arg in extra:
+            p.add_argument(arg)
+        p.add_argument("--timeout", type=float, default=5.0,
+                       help="seconds to wait for the node's parameter services")
+        p.set_defaults(func=lambda args, verb=verb: _run(args, verb))
+
+
+def _run(args: argparse.Namespace, verb: str) -> int:
+    try:
+        node_name = expand_topic_name(args.node, "hand", "/")
+    except InvalidNameError as exc:
+        raise usage_error(str(exc)) from None
+    value = None
+    if verb == "set":
+        try:
+            value = parse_param_value(args.value)
+        except RosArgsError as exc:
+            raise usage_error(str(exc)) from None
+    service = f"{verb}_parameters"  # ~/list_parameters, ~/get_parameters, ...
+    with cli_node("param") as node:
+        srv = rt.srv_type(f"rcl_interfaces/srv/{verb.title()}Parameters")
+        client = node.create_client(srv, f"{node_name}/{service}")
+        if not client.wait_for_service(timeout_sec=args.timeout):
+            print(f"hand param: node '{node_name}' not found (no parameter services after "
+                  f"{args.timeout:g} s)", file=sys.stderr)
+            return 1
+        response = client.call(_request(srv, verb, args, value), timeout_sec=args.timeout)
+        if response is None:
+            print(f"hand param: no reply from '{node_name}'", file=sys.stderr)
+            return 1
+        return _show(verb, args, response)
+
+
+def _request(srv: Any, verb: str, args: argparse.Namespace, value: Any) -> Any:
+    request = srv.Request()
+    if verb in ("get", "describe"):
+        request.names = [args.name]
+    elif verb == "set":
+        param = rt.msg_type("rcl_interfaces/msg/Parameter")(name=args.name)
+        param.value = to_value_msg(Parameter(args.name, None, value))
+        request.parameters = [param]
+    return request
+
+
+def _show(verb: str, args: argparse.Namespace, response: Any) -> int:
+    if verb == "list":
+        for name in response.result.names:
+            print(f"  {name}")
+        return 0
+    if verb == "get":
+        value = response.values[0]
+        if value.type == ParameterType.NOT_SET:
+            print("Parameter not set.")
+            return 1
+        print(f"{_LABELS[ParameterType(value.type)]} value is: {from_value_msg(value)}")
+        return 0
+    if verb == "set":
+        result = response.results[0]
+        print("Set parameter successful" if result.successful
+              else f"Setting parameter failed: {result.reason}")
+        return 0 if result.successful else 1
+    d = response.descriptors[0]
+    print(f"Parameter name: {d.name}\n  Type: {ParameterType(d.type).name.lower()}\n"
+          f"  Description: {d.description}\n  Read only: {str(d.read_only).lower()}")
+    return 0
