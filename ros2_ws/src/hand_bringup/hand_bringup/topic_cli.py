@@ -43,6 +43,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("type", nargs="?", help="message type; discovered when left out")
     p.add_argument("--once", action="store_true", help="print one message and exit")
     p.add_argument("--csv", action="store_true", help="one comma-separated line per message")
+    p.add_argument("--no-arr", action="store_true", help="print array lengths, not contents")
     p.add_argument("--timeout", type=float, default=None,
                    help="give up after this many seconds without a message (exit 1)")
     _spin_time(p)
@@ -120,7 +121,7 @@ def cmd_echo(args: argparse.Namespace) -> int:
             if args.csv:
                 print(",".join(_csv(v) for v in message_yaml.flatten(msg)), flush=True)
             else:
-                print(message_yaml.to_yaml(msg) + "\n---", flush=True)
+                print(message_yaml.to_yaml(msg, args.no_arr) + "\n---", flush=True)
 
         node.create_subscription(cls, topic, show, _echo_qos(node, topic))
         while rt.ok() and not (args.once and state["count"]):

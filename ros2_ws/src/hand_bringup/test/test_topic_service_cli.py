@@ -87,3 +87,10 @@ def test_bad_input_is_one_line_exit_2(args, expected):
     result = hand(*args)
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and expected in result.stderr
+
+
+def test_echo_no_arr_summarises_arrays(talker):
+    result = hand("topic", "echo", "/hand/joint_states", "--once", "--no-arr")
+    assert result.returncode == 0, result.stderr
+    assert "position: '<array type: float64, length: 2>'" in result.stdout
+    assert "name: '<sequence length: 2>'" in result.stdout

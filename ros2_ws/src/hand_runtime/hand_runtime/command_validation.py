@@ -60,3 +60,22 @@ class CommandValidator:
         clamped = tuple(self.names[i] for i, v, c in zip(indices, values, clamped_values)
                         if v != c)
         return CheckedCommand(indices, clamped_values, clamped)
+
+
+class StampOrder:
+    """Refuses messages stamped earlier than the last one accepted (a late, reordered or
+    replayed command). Unstamped messages (stamp 0, as `topic pub` sends) always pass."""
+
+    def __init__(self) -> None:
+        self.last_ns = 0
+
+    def check(self, stamp_ns: int) -> None:
+        if stamp_ns == 0:
+            return
+        if stamp_ns < self.last_ns:
+            raise CommandRejected(f"stamp {stamp_ns * 1e-9:.3f} s is older than the last "
+                                  f"command's {self.last_ns * 1e-9:.3f} s (out of order)")
+        self.last_ns = stamp_ns
+
+    def reset(self) -> None:
+        self.last_ns = 0

@@ -10,22 +10,26 @@ import yaml
 from hand_runtime.messages import Message, MessageError, msg_type, registry
 
 
-def to_dict(msg: Any) -> Any:
-    """Nested dicts / lists / scalars, in field order."""
+def to_dict(msg: Any, no_arrays: bool = False) -> Any:
+    """Nested dicts / lists / scalars, in field order; `no_arrays` summarises arrays and
+    sequences as `ros2 topic echo --no-arr` does."""
     if isinstance(msg, Message):
-        return {f: to_dict(getattr(msg, f)) for f in msg._fields}
+        return {f: to_dict(getattr(msg, f), no_arrays) for f in msg._fields}
     if isinstance(msg, np.ndarray):
-        return msg.tolist()
+        return f"<array type: {msg.dtype}, length: {len(msg)}>" if no_arrays else msg.tolist()
     if isinstance(msg, (list, tuple)):
+        if no_arrays:
+            return f"<sequence length: {len(msg)}>"
         return [to_dict(v) for v in msg]
     if isinstance(msg, np.generic):
         return msg.item()
     return msg
 
 
-def to_yaml(msg: Any) -> str:
+def to_yaml(msg: Any, no_arrays: bool = False) -> str:
     """Block-style YAML like `ros2 topic echo` prints (without the trailing ---)."""
-    return yaml.safe_dump(to_dict(msg), sort_keys=False, default_flow_style=False).rstrip()
+    return yaml.safe_dump(to_dict(msg, no_arrays), sort_keys=False,
+                          default_flow_style=False).rstrip()
 
 
 def flatten(msg: Any) -> list[Any]:

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from hand_runtime.command_validation import CommandRejected, CommandValidator
+from hand_runtime.command_validation import CommandRejected, CommandValidator, StampOrder
 
 V = CommandValidator(["a", "b", "c"], [-1, -1, 0], [1, 1, 2])
 
@@ -32,3 +32,15 @@ def test_positional_when_no_names():
 def test_bad_messages_are_refused_whole(names, values, why):
     with pytest.raises(CommandRejected, match=why):
         V.check(names, values)
+
+
+def test_out_of_order_stamps_are_refused_unstamped_pass():
+    order = StampOrder()
+    order.check(2_000)
+    order.check(2_000)  # equal is not older
+    with pytest.raises(CommandRejected, match="out of order"):
+        order.check(1_000)
+    order.check(0)
+    order.check(3_000)
+    order.reset()
+    order.check(1_000)

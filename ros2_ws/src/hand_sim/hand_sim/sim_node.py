@@ -14,7 +14,7 @@ from typing import Any
 
 import hand_runtime as rt
 from hand_description import HandModel, load_hand
-from hand_runtime.command_validation import CommandRejected, CommandValidator
+from hand_runtime.command_validation import CommandRejected, CommandValidator, StampOrder
 from hand_sim.scenes import SCENES, scene_objects
 from hand_sim.simulation import HandSimulation
 from hand_sim.state_messages import StateMessages
@@ -48,6 +48,7 @@ class SimNode(rt.Node):
         self._configure_rates()
         self.validator = CommandValidator(self.hand.servo_names, self.sim.ctrl_lower,
                                           self.sim.ctrl_upper)
+        self.stamp_order = StampOrder()
         self.out = StateMessages(self, self.hand, self.sim.tf_frames)
         self._wire_inputs()
         self.paused = False
@@ -116,6 +117,7 @@ class SimNode(rt.Node):
     # -- inputs --------------------------------------------------------------------------
     def _on_command(self, msg: Any) -> None:
         try:
+            self.stamp_order.check(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
             cmd = self.validator.check(list(msg.name), msg.position)
         except CommandRejected as exc:
             self.get_logger().warning(f"ignoring /hand/actuator_commands: {exc}",
@@ -137,6 +139,7 @@ class SimNode(rt.Node):
 
     def _on_reset(self, request: Any, response: Any) -> Any:
         self.sim.reset()
+        self.stamp_order.reset()
         self.steps = 0
         self._sync_clock()
         response.success, response.message = True, "simulation reset to its initial state"

@@ -11,6 +11,7 @@ from hand_runtime.parameters import to_value_msg
 from hand_runtime.testing import spin_until
 
 HAND = load_hand("pupin")
+JS = rt.msg_type("sensor_msgs/msg/JointState")
 
 
 @pytest.fixture(scope="module")
@@ -101,6 +102,12 @@ def test_bad_commands_change_nothing(probe, sim):
     probe.command(["index_mcp_servo"], [float("nan")])
     probe.command(["no_such_servo"], [1.0])
     probe.command(["index_mcp_servo", "index_pip_servo"], [1.0])  # wrong length
+    newer = JS(name=["index_pip_servo"], position=[0.0])
+    newer.header.stamp.sec = 100
+    older = JS(name=["index_mcp_servo"], position=[3.0])
+    older.header.stamp.sec = 99  # out of order: refused
+    probe.commands.publish(newer)
+    probe.commands.publish(older)
     probe.wait(1.0)
     after = np.asarray(probe.latest["/hand/actuator_states"].position)
     np.testing.assert_allclose(after, before, atol=1e-3)
