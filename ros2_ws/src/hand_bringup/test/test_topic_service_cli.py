@@ -40,7 +40,7 @@ def test_echo_discovers_type_and_prints_csv(talker):
     result = hand("topic", "echo", "/hand/joint_states", "--once", "--csv")
     assert result.returncode == 0, result.stderr
     # header (sec, nanosec, frame_id), names, positions; empty velocity/effort add nothing
-    assert result.stdout.strip() == "0,0,,index_mcp,index_pip,0.5,0.25"
+    assert result.stdout.strip() == "0,0,,index_mcp,index_pip,0.5,0.25", result.stdout + result.stderr
 
 
 def test_list_with_types_and_info(talker):
