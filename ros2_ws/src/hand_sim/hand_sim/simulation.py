@@ -69,8 +69,8 @@ class HandSimulation:
                                       for n in hand.servo_names], dtype=int)
         drums = [self._id(mujoco.mjtObj.mjOBJ_JOINT, n) if n else -1
                  for n in hand.drum_joint_names]
-        self.drum_qpos = np.array([m.jnt_qposadr[j] if j >= 0 else -1 for j in drums])
-        self.drum_dof = np.array([m.jnt_dofadr[j] if j >= 0 else -1 for j in drums])
+        self.drum_qpos = np.array([m.jnt_qposadr[j] if j >= 0 else -1 for j in drums], dtype=int)
+        self.drum_dof = np.array([m.jnt_dofadr[j] if j >= 0 else -1 for j in drums], dtype=int)
         self.tip_sites = np.array([self._id(mujoco.mjtObj.mjOBJ_SITE, n)
                                    for n in hand.tip_site_names], dtype=int)
         self.tip_bodies = m.site_bodyid[self.tip_sites]

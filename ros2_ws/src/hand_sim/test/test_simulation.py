@@ -154,3 +154,15 @@ def test_joint_efforts_are_P_times_tension(hand, sim):
     expected = hand.P(sim.joint_positions()) @ tension
     # (P is evaluated with the drums at 0; their travel shifts wrap points by microns)
     np.testing.assert_allclose(sim.joint_efforts()[:20], expected[:20], rtol=1e-4, atol=1e-5)
+
+
+@pytest.mark.parametrize("preset", ["dexterous17", "human22"])
+def test_every_preset_simulates(preset):
+    """The other presets drive their joints with position servos and no tendons."""
+    other = load_hand(preset)
+    sim = HandSimulation(other, scene_objects("sphere", other))
+    sim.set_targets(np.arange(len(other.servo_names)), np.full(len(other.servo_names), 0.3))
+    sim.step(800)
+    assert sim.tendon_tensions().shape == (0,)
+    moved = sim.joint_positions() > 0.1
+    assert moved.sum() >= 0.8 * other.n_joints
