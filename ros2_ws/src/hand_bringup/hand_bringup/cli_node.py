@@ -14,7 +14,8 @@ import hand_runtime as rt
 def cli_node(kind: str) -> Iterator[Any]:
     """Join the DDS domain as `hand_<kind>_<pid>` (like ros2cli's _ros2cli_ nodes)."""
     rt.init(args=[])
-    node = rt.Node(f"_hand_{kind}_{os.getpid()}", start_parameter_services=False)
+    node = rt.Node(f"_hand_{kind}_{os.getpid()}", start_parameter_services=False,
+                   enable_rosout=False)
     try:
         yield node
     finally:

@@ -47,7 +47,8 @@ def _urdf(path):
             "child": j.find("child").get("link"),
             "xyz": np.array(origin.get("xyz").split(), float),
             "rpy": np.array(origin.get("rpy", "0 0 0").split(), float),
-            "axis": np.array(j.find("axis").get("xyz").split(), float) if j.find("axis") is not None else None,
+            "axis": (np.array(j.find("axis").get("xyz").split(), float)
+                     if j.find("axis") is not None else None),
             "limit": (float(j.find("limit").get("lower")), float(j.find("limit").get("upper")))
             if j.find("limit") is not None else None}
     return joints

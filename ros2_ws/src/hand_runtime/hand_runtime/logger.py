@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Any
+from typing import Any, Callable
 
 LEVELS = {"debug": 10, "info": 20, "warn": 30, "error": 40, "fatal": 50}
 _default_level = "info"
@@ -16,14 +16,16 @@ def set_default_level(level: str) -> None:
 
 
 class Logger:
-    def __init__(self, name: str, level: str | None = None) -> None:
+    def __init__(self, name: str, level: str | None = None,
+                 sink: Callable[[str, str, str, str, int], None] | None = None) -> None:
         self.name = name
         self._level = level
+        self.sink = sink  # also send each record here: (level, name, message, file, line)
         self._last: dict[tuple[str, int], float] = {}
         self._seen: set[tuple[str, int]] = set()
 
     def get_child(self, suffix: str) -> "Logger":
-        return Logger(f"{self.name}.{suffix}", self._level)
+        return Logger(f"{self.name}.{suffix}", self._level, self.sink)
 
     def set_level(self, level: str) -> None:
         self._level = level
@@ -54,6 +56,8 @@ class Logger:
         stamp = time.time()
         print(f"[{level.upper()}] [{stamp:.9f}] [{self.name}]: {message}", file=sys.stderr,
               flush=True)
+        if self.sink is not None:
+            self.sink(level, self.name, message, frame.f_code.co_filename, frame.f_lineno)
         return True
 
     def debug(self, message: str, **kw: Any) -> bool:

@@ -96,3 +96,16 @@ def test_parameters_keep_their_type_and_read_only_holds(rt_node):
     assert ok.successful and rt_node.get_parameter("rate").value == 100.0  # int -> double
     assert not wrong_type.successful and "double" in wrong_type.reason
     assert not locked.successful and rt_node.get_parameter("model").value == "pupin"
+
+
+def test_log_records_reach_rosout(rt_node):
+    got = []
+    latched = rt.QoSProfile(depth=100, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL)
+    rt_node.create_subscription(rt.msg_type("rcl_interfaces/msg/Log"), "/rosout", got.append,
+                                latched)
+    talker = rt.Node("chatty")
+    talker.get_logger().warning("tendon slack")
+    assert spin_until(rt_node, lambda: any(m.msg == "tendon slack" for m in got), 5)
+    record = next(m for m in got if m.msg == "tendon slack")
+    assert record.level == 30 and record.name == "chatty" and record.line > 0
+    talker.destroy_node()

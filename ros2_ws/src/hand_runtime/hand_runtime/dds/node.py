@@ -11,11 +11,11 @@ from hand_runtime.clock import Clock, Time
 from hand_runtime.dds.context import Context, default_context
 from hand_runtime.dds.idl_mirror import mirror
 from hand_runtime.dds.transport import RawReader, RawWriter, dds_qos
-from hand_runtime.logger import Logger
+from hand_runtime.logger import LEVELS, Logger
 from hand_runtime.parameters import (
     Parameter, ParameterError, ParameterType, SetParametersResult, coerce,
 )
-from hand_runtime.qos import QoSProfile, ReliabilityPolicy, as_profile
+from hand_runtime.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, as_profile
 from hand_runtime.ros_args import parse_ros_args
 
 
@@ -129,7 +129,8 @@ class Node:
                  parameter_overrides: list[Parameter] | None = None,
                  allow_undeclared_parameters: bool = False,
                  automatically_declare_parameters_from_overrides: bool = False,
-                 start_parameter_services: bool = True, **_: Any) -> None:
+                 start_parameter_services: bool = True, enable_rosout: bool = True,
+                 **_: Any) -> None:
         self.context = context or default_context
         if not self.context.ok():
             raise RuntimeError("hand_runtime.init() must be called before creating a node")
@@ -166,6 +167,11 @@ class Node:
         if start_parameter_services:
             from hand_runtime.dds.parameter_services import ParameterServices
             self._parameter_services = ParameterServices(self)
+        if enable_rosout:
+            self._rosout = self.create_publisher(
+                messages.msg_type("rcl_interfaces/msg/Log"), "/rosout",
+                QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            self._logger.sink = self._to_rosout
         self.context.publish_graph()
 
     # -- names ---------------------------------------------------------------------------
@@ -320,6 +326,13 @@ class Node:
     # -- logging and time ----------------------------------------------------------------
     def get_logger(self) -> Logger:
         return self._logger
+
+    def _to_rosout(self, level: str, name: str, message: str, file: str, line: int) -> None:
+        """Each log record also goes to /rosout (rcl_interfaces/Log), as rcl does."""
+        log = messages.msg_type("rcl_interfaces/msg/Log")(
+            level=LEVELS[level], name=name, msg=message, file=file, line=line)
+        log.stamp = self._clock.now().to_msg()
+        self._rosout.publish(log)
 
     def get_clock(self) -> Clock:
         return self._clock
