@@ -16,3 +16,4 @@ def test_demo_grasps_the_sphere_and_writes_its_csv(tmp_path):
     rows = list(csv.reader((tmp_path / "grasp.csv").open()))
     assert rows[0][1] == "thumb_abd" and len(rows) > 300  # 250 Hz for > 1.2 s
     assert "[launch] hand_sim exited with code 0" in result.stdout + result.stderr
+    assert (tmp_path / "grasp.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -4,7 +4,7 @@ For now this is the smallest real end-to-end run the stack has: `hand launch` st
 MuJoCo node (demo.launch.yaml); this process is a teleop client that closes the hand on
 the sphere through /hand/actuator_commands, watches /hand/joint_states,
 /hand/tendon_forces, the fingertip wrenches and /tf, then prints a summary and writes
-a CSV. Controller, capture and bag recording join it as they are built.
+a CSV and a plot. Controller, capture and bag recording join it as they are built.
 """
 
 from __future__ import annotations
@@ -101,6 +101,7 @@ def run(hand, args) -> int:
         spin_until(node, lambda: False, 1.0 + args.hold)
         summary(hand, watch, start)
         write_csv(args.out / "grasp.csv", hand, watch.rows)
+        write_plot(args.out / "grasp.png", hand, watch.rows)
     finally:
         node.destroy_node()
         rt.shutdown()
@@ -130,6 +131,33 @@ def write_csv(path: Path, hand, rows: list) -> None:
         writer.writerow(["t", *hand.joint_names, "max_tendon_tension"])
         writer.writerows(rows)
     print(f"  wrote {path} ({len(rows)} rows)")
+
+
+def write_plot(path: Path, hand, rows: list) -> None:
+    """Flexion of each finger's joints and the largest tendon tension over the grasp."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only: no display needed
+    import matplotlib.pyplot as plt
+
+    data = np.asarray(rows)
+    t = data[:, 0] - data[0, 0]
+    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    for finger in hand.finger_names:
+        columns = [1 + hand.joint_names.index(f"{finger}_{j}") for j in ("mcp", "pip", "dip")]
+        top.plot(t, data[:, columns].sum(axis=1), label=finger)
+    top.set_ylabel("mcp + pip + dip flexion (rad)")
+    top.legend(loc="lower right")
+    top.set_title("Pupin hand closing on the 2.75 cm sphere (seed 004)")
+    bottom.plot(t, data[:, -1], color="black")
+    bottom.axhline(hand.rated_tension, linestyle="--", color="red", label="rated tension")
+    bottom.set_ylabel("max tendon tension (N)")
+    bottom.set_xlabel("sim time (s)")
+    bottom.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    print(f"  wrote {path}")
 
 
 if __name__ == "__main__":
