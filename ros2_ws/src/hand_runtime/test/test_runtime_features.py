@@ -109,3 +109,28 @@ def test_log_records_reach_rosout(rt_node):
     record = next(m for m in got if m.msg == "tendon slack")
     assert record.level == 30 and record.name == "chatty" and record.line > 0
     talker.destroy_node()
+
+
+def test_empty_service_between_processes(rt_node, tmp_path):
+    """std_srvs/Empty served in another process, called with call_async and with call."""
+    server = tmp_path / "empty_server.py"
+    server.write_text(
+        "import hand_runtime as rt\n"
+        "class S(rt.Node):\n"
+        "    def __init__(self):\n"
+        "        super().__init__('empty_server')\n"
+        "        self.calls = 0\n"
+        "        self.create_service(rt.srv_type('std_srvs/srv/Empty'), '/x/ping', self.ping)\n"
+        "    def ping(self, request, response):\n"
+        "        self.calls += 1\n"
+        "        self.get_logger().info(f'ping {self.calls}')\n"
+        "        return response\n"
+        "raise SystemExit(rt.run_node(S, executable='empty_server', description='test'))\n")
+    with NodeProcess([sys.executable, str(server)]) as proc:
+        client = rt_node.create_client(rt.srv_type("std_srvs/srv/Empty"), "/x/ping")
+        assert client.wait_for_service(timeout_sec=15), proc.output
+        future = client.call_async(rt.srv_type("std_srvs/srv/Empty").Request())
+        rt.spin_until_future_complete(rt_node, future, timeout_sec=10)
+        assert future.done() and future.result() is not None
+        assert client.call(rt.srv_type("std_srvs/srv/Empty").Request(), timeout_sec=10)
+    assert "ping 2" in proc.output
