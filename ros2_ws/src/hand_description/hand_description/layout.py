@@ -184,20 +184,17 @@ def _bend_side(axis: np.ndarray) -> np.ndarray:
 def _route_finger(f: Finger, palm: Body, bodies: dict[str, Body]) -> list[Tendon]:
     """Sites and pulleys on each joint, then one tendon per joint (seed 003 Fig. 9).
 
-    A tendon runs along the palm side of each link at 1.05 r from the joint axes it
-    crosses (guided by sites 1.5 r either side of the joint: it bowstrings a little on
+    A tendon enters the finger on the palm above the first flexion axis (on the
+    abduction axis), then runs along the palm side of each link at 1.05 r from the joint
+    axes it crosses (guided by sites 1.5 r either side of the joint: it bowstrings a little on
     flexion, so its moment arm there grows from 1.05 r to ~1.8 r), and ends wound on the pulley
     of the joint it drives: anchored on the child's pulley rim, pre-wrapped by
     upper + 0.5 rad, so flexing unwinds it at a constant moment arm r and the wrap angle
     (capstan, eq. (4)) is about upper + 0.2 - q (the last 0.3 rad is tangency).
     """
     tendons, flex_path = [], []
-    if any(j.kind == "abd" for j in f.joints):
-        # flexors cross the abduction joint on its axis, so swinging does not pull them
-        r0 = next(j for j in f.joints if j.kind == "flex").pulley_radius
-        guide = f.base_pos + _frame(f.base_x, f.base_z) @ np.array([0, 0, 1.3 * r0])
-        palm.sites.append(Site(f"{f.name}_flexor_guide", guide))
-        flex_path.append(("site", f"{f.name}_flexor_guide"))
+    swings = any(j.kind == "abd" for j in f.joints)
+    first_flex = next((j for j in f.joints if j.kind == "flex"), None)
     for jt in f.joints:
         child = bodies[f"{f.name}_{jt.link}"]
         parent = _parent_of(child, palm)
@@ -206,8 +203,16 @@ def _route_finger(f: Finger, palm: Body, bodies: dict[str, Body]) -> list[Tendon
         rim = lambda angle, radius: radius * (np.cos(angle) * fwd + np.sin(angle) * side)  # noqa: E731
         anchor = np.pi / 2 - (jt.upper + PREWRAP)
         middle = (np.pi / 2 - jt.upper / 2 + anchor) / 2
-        parent.sites.append(Site(f"{jt.name}_before", child.pos + child.rot @ (
-            -SITE_SPAN * r * fwd + SITE_GAP * r * side)))
+        if swings and jt is first_flex:
+            # Flexors enter the finger on the palm, on the abduction axis straight above the
+            # first flexion axis: swinging the finger neither pulls them nor bends them
+            # back on themselves (the cable runs forward from the wrist all the way).
+            knuckle = bodies[f"{f.name}_knuckle"]
+            palm.sites.append(Site(f"{jt.name}_before", knuckle.pos + knuckle.rot @ (
+                child.pos + child.rot @ (SITE_GAP * r * side))))
+        else:
+            parent.sites.append(Site(f"{jt.name}_before", child.pos + child.rot @ (
+                -SITE_SPAN * r * fwd + SITE_GAP * r * side)))
         child.sites.append(Site(f"{jt.name}_pass", SITE_SPAN * r * fwd + SITE_GAP * r * side))
         child.sites.append(Site(f"{jt.name}_side", rim(middle, 2.0 * r)))
         child.sites.append(Site(f"{jt.name}_anchor", rim(anchor, SITE_GAP * r)))

@@ -105,10 +105,12 @@ def _tendons(root: ET.Element, p: HandParameters, layout: HandLayout,
     assert t is not None
     el = _sub(root, "tendon")
     for tendon in layout.tendons:
-        # deadband springlength "0 L": no force while slack, k*(length - L) once taut
+        # deadband springlength "0 L": no force while slack, k*(length - L) once taut.
+        # No frictionloss here: MuJoCo's would resist the spring's stretch rate; capstan
+        # friction belongs where the cable slides (hand_sim adds it per crossing).
         length = "0 0" if slack is None else fmt([0.0, slack[tendon.name]], 10)
         sp = _sub(el, "spatial", name=tendon.name, stiffness=fmt(t.spring_stiffness),
-                  springlength=length, frictionloss=fmt(t.frictionloss), width=fmt(t.width),
+                  springlength=length, width=fmt(t.width),
                   rgba="0.95 0.95 0.3 1")
         for hop in tendon.path:
             if hop[0] == "site":
@@ -136,18 +138,25 @@ def _actuators(root: ET.Element, p: HandParameters, layout: HandLayout) -> None:
 
 
 def _sensors(root: ET.Element, layout: HandLayout) -> None:
+    """Named for what MuJoCo measures: a touch sensor sums the normal force of every
+    contact inside the site's volume (the whole distal link, whatever it touches, the
+    hand itself included); a force sensor at the tip site reads the force the distal link
+    receives from its parent through the last joint (a joint reaction, not contact)."""
     el = _sub(root, "sensor")
     for tip in layout.tips:
-        _sub(el, "touch", name=f"{tip}_touch", site=tip)
+        finger = tip.removesuffix("_tip")
+        _sub(el, "touch", name=f"{finger}_distal_touch", site=tip)
     for tip in layout.tips:
-        _sub(el, "force", name=f"{tip}_force", site=tip)
+        finger = tip.removesuffix("_tip")
+        _sub(el, "force", name=f"{finger}_distal_joint_force", site=tip)
 
 
 def _hand_tree(p: HandParameters, layout: HandLayout, slack: dict[str, float] | None) -> ET.Element:
     root = ET.Element("mujoco", model=p.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
     ET.SubElement(root, "option", timestep="0.001", gravity="0 0 -9.81",
-                  integrator="implicitfast")
+                  integrator="implicitfast", cone=p.contact["cone"],
+                  impratio=fmt(p.contact["impratio"]))
     _custom(root, p, layout)
     world = ET.SubElement(root, "worldbody")
     _body(world, layout.root, p.contact)

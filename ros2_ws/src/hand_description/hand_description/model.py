@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 
 from .parameters import HandParameters
+from .routing import Crossing, CrossingWraps, tendon_crossings
 
 _TIP_SUFFIX = "_tip"
 _DRUM_SUFFIX = "_drum"
@@ -123,12 +124,35 @@ class HandModel:
 
     def _read_constants(self) -> None:
         m = self._model
-        gear = float(m.actuator_gear[0, 0]) if m.nu else 1.0
-        tendon_k = float(m.tendon_stiffness[0]) if m.ntendon else 0.0
+        # per servo: gear (1/r_w on a drum slide, 1 on a joint), torque limit
+        self.actuator_gear: np.ndarray = m.actuator_gear[:, 0].copy()
+        limited = m.actuator_forcelimited.astype(bool)
+        self.actuator_torque_limit: np.ndarray = np.where(
+            limited, np.max(np.abs(m.actuator_forcerange), axis=1), np.inf)
+        # per tendon: series-spring stiffness and the radius of the drum that winds it
+        self.tendon_stiffness: np.ndarray = m.tendon_stiffness.copy()
+        self.tendon_drum_radius: np.ndarray = np.zeros(m.ntendon)
+        drum_ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) if n else -1
+                    for n in self.drum_joint_names]
+        on_joint = m.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT
+        for t, j in enumerate(drum_ids):
+            servo = np.flatnonzero(on_joint & (m.actuator_trnid[:, 0] == j)) if j >= 0 else []
+            if len(servo) and m.actuator_gear[servo[0], 0] > 0:
+                self.tendon_drum_radius[t] = 1.0 / m.actuator_gear[servo[0], 0]
+        self.tendon_servo_torque: np.ndarray = np.array([
+            self.actuator_torque_limit[np.flatnonzero(on_joint & (m.actuator_trnid[:, 0] == j))[0]]
+            if j >= 0 and np.any(on_joint & (m.actuator_trnid[:, 0] == j)) else np.inf
+            for j in drum_ids])
+        # Scalars (kept for callers written when every tendon was alike): the preset's
+        # value, else the per-tendon value when all tendons share it.
+        def uniform(values: np.ndarray, fallback: float) -> float:
+            v = values[np.isfinite(values) & (values > 0)]
+            return float(v[0]) if len(v) and np.allclose(v, v[0]) else fallback
         torque = float(np.max(np.abs(m.actuator_forcerange))) if m.nu else 0.0
-        drum_r = 1.0 / gear if m.ntendon and gear > 0 else 0.0
-        self.spring_stiffness: float = _custom_number(m, "spring_stiffness", tendon_k)
-        self.drum_radius: float = _custom_number(m, "drum_radius", drum_r)
+        self.spring_stiffness: float = _custom_number(
+            m, "spring_stiffness", uniform(self.tendon_stiffness, 0.0))
+        self.drum_radius: float = _custom_number(
+            m, "drum_radius", uniform(self.tendon_drum_radius, 0.0))
         self.servo_torque: float = _custom_number(m, "servo_torque", torque)
         self.rated_tension: float = _custom_number(
             m, "rated_tension", self.servo_torque / self.drum_radius if self.drum_radius else 0.0)
@@ -144,6 +168,12 @@ class HandModel:
         self.joint_damping = m.dof_damping[self.dof_index].copy()
         self.joint_frictionloss = m.dof_frictionloss[self.dof_index].copy()
         self.mass: float = float(m.body_mass.sum())
+        # where each cable slides (capstan friction, seed 003 eq. (4))
+        self.crossings: list[Crossing] = tendon_crossings(m)
+        self.crossing_names: list[str] = [c.name for c in self.crossings]
+        self.crossing_tendon: np.ndarray = np.array([c.tendon for c in self.crossings],
+                                                    dtype=int)
+        self._wraps = CrossingWraps(m, self.crossings)
 
     # -- files and models ----------------------------------------------------------------
     def make_model(self, scene: bool = False) -> mujoco.MjModel:
@@ -227,7 +257,9 @@ class HandModel:
         return -tendon_jacobian(self._model, self._data)[:, self.dof_index].T.copy()
 
     def alpha(self, q: np.ndarray) -> np.ndarray:
-        """Total wrap angle over the pulley cylinders per tendon, rad (capstan, eq. (4))."""
+        """Wrap angle on each tendon's own driving pulley, rad, where the cable is anchored
+        and wound (it unwinds there, it does not slide: no capstan loss; see
+        ``sliding_wrap`` for the angle eq. (4) applies to)."""
         self._pose(q)
         m, d = self._model, self._data
         objs, pts = d.wrap_obj.reshape(-1), d.wrap_xpos.reshape(-1, 3)
@@ -240,6 +272,19 @@ class HandModel:
                     out[t] += self._arc(g, pts[i], pts[i + 1])
         return out
 
+    def crossing_wraps(self, q: np.ndarray) -> np.ndarray:
+        """Wrap angle at each crossing (``crossing_names``: where a cable slides over a
+        guide or a joint it crosses), rad, drums at 0."""
+        self._pose(q)
+        return self._wraps(self._data)
+
+    def sliding_wrap(self, q: np.ndarray) -> np.ndarray:
+        """Total wrap angle where each tendon's cable slides, rad (n_tendons): the alpha
+        of eq. (4) between the drum and the anchor, so a tension T at the drum arrives
+        as T e^(-mu alpha) when the cable is pulled in, T e^(mu alpha) when paid out."""
+        return np.bincount(self.crossing_tendon, weights=self.crossing_wraps(q),
+                           minlength=self._model.ntendon)
+
     def _arc(self, geom: int, p1: np.ndarray, p2: np.ndarray) -> float:
         centre = self._data.geom_xpos[geom]
         axis = self._data.geom_xmat[geom].reshape(3, 3)[:, 2]
@@ -249,14 +294,21 @@ class HandModel:
 
     # -- series spring (DESIGN.md eq. (3) notes) ------------------------------------------
     def tendon_tension(self, drum_angle: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """f = k * max(0, r_w * theta - delta_h(q)), N: the spring only pulls."""
-        stretch = self.drum_radius * np.asarray(drum_angle, dtype=float) - self.delta_h(q)
-        return self.spring_stiffness * np.maximum(stretch, 0.0)
+        """f = k * max(0, r_w * theta - delta_h(q)), N, per tendon: the spring only pulls."""
+        r, k = self._per_tendon_spring()
+        stretch = r * np.asarray(drum_angle, dtype=float) - self.delta_h(q)
+        return k * np.maximum(stretch, 0.0)
 
     def drum_angle_for_tension(self, tension: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Drum angle theta, rad, that gives tension f >= 0 at posture q."""
+        """Drum angle theta, rad, that gives tension f >= 0 at posture q (per tendon)."""
+        r, k = self._per_tendon_spring()
         f = np.maximum(np.asarray(tension, dtype=float), 0.0)
-        return (f / self.spring_stiffness + self.delta_h(q)) / self.drum_radius
+        return (f / k + self.delta_h(q)) / r
+
+    def _per_tendon_spring(self) -> tuple[np.ndarray, np.ndarray]:
+        r = np.where(self.tendon_drum_radius > 0, self.tendon_drum_radius, self.drum_radius)
+        k = np.where(self.tendon_stiffness > 0, self.tendon_stiffness, self.spring_stiffness)
+        return r, k
 
     def __repr__(self) -> str:
         return (f"HandModel({self.name!r}, joints={self.n_joints}, tendons={self.n_tendons}, "

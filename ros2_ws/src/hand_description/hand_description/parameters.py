@@ -69,7 +69,6 @@ class WristJoint:
 class Tendons:
     spring_stiffness: float  # N/m series spring
     pulley_friction: float  # capstan mu
-    frictionloss: float  # N, constant MuJoCo tendon friction (see YAML for why)
     rated_tension: float  # N
     max_tension: float  # N
     drum_radius: float  # m
@@ -104,13 +103,19 @@ class HandParameters:
     fingers: tuple[Finger, ...]
     wrist: tuple[WristJoint, ...]
     joint_friction: float  # Coulomb coefficient (seed 001)
-    joint_frictionloss: float  # N*m, the MuJoCo frictionloss it gives
+    joint_pin_radius: float  # m, friction lever of a joint pin
+    joint_load: float  # N, nominal load a joint pin carries
     finger_armature: float  # kg*m^2
     contact: dict[str, Any]
     servo: Servo
     tendons: Tendons | None
     markers: tuple[str, ...] = field(default=())
     camera: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def joint_frictionloss(self) -> float:
+        """N*m, MuJoCo frictionloss of each joint: Coulomb mu x pin radius x load."""
+        return self.joint_friction * self.joint_pin_radius * self.joint_load
 
     @property
     def joint_names(self) -> list[str]:
@@ -287,7 +292,6 @@ def _tendons(rd: _Reader, doc: dict) -> Tendons:
     t = rd.mapping(rd.get(doc, "tendons", ""), "tendons")
     out = Tendons(spring_stiffness=rd.number(t, "spring_stiffness", "tendons", positive=True),
                   pulley_friction=rd.number(t, "pulley_friction", "tendons", nonneg=True),
-                  frictionloss=rd.number(t, "frictionloss", "tendons", nonneg=True),
                   rated_tension=rd.number(t, "rated_tension", "tendons", positive=True),
                   max_tension=rd.number(t, "max_tension", "tendons", positive=True),
                   drum_radius=rd.number(t, "drum_radius", "tendons", positive=True),
@@ -297,6 +301,24 @@ def _tendons(rd: _Reader, doc: dict) -> Tendons:
         raise rd.fail("tendons.max_tension", f"at most rated_tension ({out.rated_tension})",
                       out.max_tension)
     return out
+
+
+CONES = ("pyramidal", "elliptic")
+
+
+def _contact(rd: _Reader, doc: dict) -> dict[str, Any]:
+    """condim, friction, solref, solimp of every hand geom; cone and impratio (options)."""
+    c = dict(rd.mapping(rd.get(doc, "contact", ""), "contact"))
+    condim = rd.get(c, "condim", "contact")
+    if condim not in (1, 3, 4, 6):
+        raise rd.fail("contact.condim", "1, 3, 4 or 6", condim)
+    for key, n in (("friction", 3), ("solref", 2), ("solimp", 3)):
+        c[key] = rd.vector(c, key, "contact", n).tolist()
+    c["cone"] = c.get("cone", "pyramidal")
+    if c["cone"] not in CONES:
+        raise rd.fail("contact.cone", f"one of {list(CONES)}", c["cone"])
+    c["impratio"] = rd.number(c, "impratio", "contact", positive=True, default=1.0)
+    return c
 
 
 def _read_yaml(source: Path) -> dict[str, Any]:
@@ -352,9 +374,10 @@ def load_parameters(preset: str | Path) -> HandParameters:
         fingers=tuple(_finger(rd, f, fingers_doc[f], doc) for f in FINGERS if f in fingers_doc),
         wrist=_wrist(rd, doc),
         joint_friction=rd.number(doc, "joint_friction", "", nonneg=True),
-        joint_frictionloss=rd.number(doc, "joint_frictionloss", "", nonneg=True),
+        joint_pin_radius=rd.number(doc, "joint_pin_radius", "", nonneg=True),
+        joint_load=rd.number(doc, "joint_load", "", nonneg=True),
         finger_armature=rd.number(doc, "finger_armature", "", nonneg=True),
-        contact=rd.mapping(rd.get(doc, "contact", ""), "contact"),
+        contact=_contact(rd, doc),
         servo=_servo(rd, doc),
         tendons=_tendons(rd, doc) if actuation == "tendon" else None,
         markers=tuple(markers),

@@ -64,12 +64,23 @@ def test_servo_actuators(pupin):
     assert model.jnt_stiffness[model.joint("index_mcp").id] > 0
 
 
-def test_fingertip_sensors(pupin):
+def test_fingertip_sensors_are_named_for_what_they_measure(pupin):
+    """`<f>_distal_touch` sums contact normal force on the distal link (none here);
+    `<f>_distal_joint_force` is the force its parent exerts on it through the last joint:
+    with nothing touching, tendons off and the hand at rest, the distal link's weight."""
     model = pupin.make_model()
+    model.tendon_stiffness[:] = 0.0  # only gravity and the joint act on the distal link
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=3000)  # at rest on the return springs' stops
+    assert np.abs(data.qacc[pupin.dof_index]).max() < 1e-3
     for f in pupin.finger_names:
-        assert model.sensor(f"{f}_tip_touch").type == mujoco.mjtSensor.mjSENS_TOUCH
-        assert model.sensor(f"{f}_tip_force").type == mujoco.mjtSensor.mjSENS_FORCE
-        assert model.site(f"{f}_tip").id >= 0
+        touch, joint = model.sensor(f"{f}_distal_touch"), model.sensor(f"{f}_distal_joint_force")
+        assert touch.type == mujoco.mjtSensor.mjSENS_TOUCH
+        assert joint.type == mujoco.mjtSensor.mjSENS_FORCE
+        assert data.sensordata[touch.adr[0]] == 0.0
+        weight = model.body(f"{f}_distal").mass[0] * 9.81
+        force = data.sensordata[joint.adr[0]:joint.adr[0] + 3]
+        assert np.linalg.norm(force) == pytest.approx(weight, rel=1e-3)
     for body in ["forearm", "palm"] + [f"{f}_{ln}" for f in pupin.finger_names
                                        for ln in ("proximal", "middle", "distal")]:
         assert model.body(body).id >= 0

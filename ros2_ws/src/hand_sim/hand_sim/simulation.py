@@ -9,8 +9,10 @@ Physics (DESIGN.md, seed 003_9124894946db046b):
   (`springlength="0 L"`), so tension is k * max(0, length - L): only when taut;
 - servos: position actuators with the S3305 torque limit in the model; the 5.00 rad/s
   no-load speed is enforced here by slewing each servo's set point;
-- capstan friction over the pulleys, eq. (4): the tendons' dry friction is set from
-  their tension and wrap angle (`capstan.py`, which states its approximation).
+- capstan friction, eq. (4), where each cable slides over a guide or a joint it crosses
+  (`capstan.py`): a springless "sliding tendon" per crossing carries MuJoCo dry friction
+  set from the tension and the crossing's wrap angle; the series spring's stretch and the
+  anchored driving pulley feel none.
 """
 
 from __future__ import annotations
@@ -21,12 +23,13 @@ import mujoco
 import numpy as np
 
 from hand_description import HandModel
-from hand_sim.capstan import CapstanFriction
+from hand_description.routing import tendon_crossings
+from hand_sim.capstan import CapstanFriction, add_sliding_tendons
 from hand_sim.scene_objects import SceneObject, add_objects
 
 
 LIMP_DAMPING_FRACTION = 0.02
-FRICTION_UPDATE_STEPS = 10  # capstan friction follows tension within 10 ms (< 0.1 N lag)
+FRICTION_UPDATE_STEPS = 5  # capstan friction limits follow tension within 5 ms
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -48,12 +51,18 @@ class HandSimulation:
         path = hand.scene_path if scene and hand.scene_path else hand.mjcf_path
         spec = mujoco.MjSpec.from_file(str(path))
         add_objects(spec, objects)
+        plain = spec.compile()
+        cables = [mujoco.mj_name2id(plain, mujoco.mjtObj.mjOBJ_TENDON, n)
+                  for n in hand.tendon_names]
+        crossings = tendon_crossings(plain, [c for c in cables if c >= 0])
+        add_sliding_tendons(spec, crossings)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.object_names = [o.name for o in objects]
         self._index_model()
         self._rest = self._rest_lengths()
-        self.capstan = CapstanFriction(hand, self.model.tendon_frictionloss[self.tendon_ids])
+        self.capstan = CapstanFriction(self.model, crossings, self.tendon_ids,
+                                       hand.pulley_friction)
         self.estopped = False
         self.reset()
 
@@ -74,6 +83,11 @@ class HandSimulation:
         self.tip_sites = np.array([self._id(mujoco.mjtObj.mjOBJ_SITE, n)
                                    for n in hand.tip_site_names], dtype=int)
         self.tip_bodies = m.site_bodyid[self.tip_sites]
+        # the hand: every body under the root of its fingertips (or of its first joint)
+        anchor = int(self.tip_bodies[0]) if len(self.tip_bodies) else int(
+            m.jnt_bodyid[jid[0]]) if jid else 0
+        root = int(m.body_rootid[anchor])
+        self._hand_body = (m.body_rootid == root) & (np.arange(m.nbody) > 0)
         lo, hi = m.actuator_ctrlrange[self.actuator_ids].T
         limited = m.actuator_ctrllimited[self.actuator_ids].astype(bool)
         self.ctrl_lower = np.where(limited, lo, -np.inf)
@@ -155,8 +169,7 @@ class HandSimulation:
         capstan friction from the tension at least every FRICTION_UPDATE_STEPS."""
         while n > 0:
             if self._friction_age >= FRICTION_UPDATE_STEPS:
-                self.model.tendon_frictionloss[self.tendon_ids] = self.capstan.frictionloss(
-                    self.tendon_tensions(), self.joint_positions())
+                self.capstan.update(self.data, self.tendon_tensions())
                 self._friction_age = 0
             block = 1 if self._slewing else min(n, FRICTION_UPDATE_STEPS - self._friction_age)
             if self._slewing:
@@ -245,29 +258,76 @@ class HandSimulation:
         return self.data.actuator_force[self.actuator_ids].copy()
 
     def tip_wrenches(self) -> np.ndarray:
-        """(n_fingers, 6) force N and torque N·m that contacts exert on each fingertip
-        (distal link), expressed in the `<finger>_tip` site frame, torque about the site."""
-        out = np.zeros((len(self.tip_sites), 6))
-        d = self.data
+        """(n_fingers, 6) force N and torque N·m that contacts with anything but the hand
+        itself (objects, the table) exert on each fingertip (distal link), in the
+        `<finger>_tip` site frame, torque about the site. Contacts with the hand's own
+        links are in ``tip_self_wrenches``."""
+        return self._tip_contacts()[0]
+
+    def tip_self_wrenches(self) -> np.ndarray:
+        """(n_fingers, 6) like ``tip_wrenches``, from contacts with the hand's own links
+        (a fingertip pressing the palm or another finger)."""
+        return self._tip_contacts()[1]
+
+    def _tip_contacts(self) -> tuple[np.ndarray, np.ndarray]:
+        m, d = self.model, self.data
+        external = np.zeros((len(self.tip_sites), 6))
+        own = np.zeros_like(external)
+        if d.ncon == 0 or len(self.tip_sites) == 0:
+            return external, own
+        geoms = np.asarray(d.contact.geom)[: d.ncon]
+        bodies = m.geom_bodyid[geoms]
         force6 = np.zeros(6)
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            b1 = self.model.geom_bodyid[contact.geom1]
-            b2 = self.model.geom_bodyid[contact.geom2]
-            for finger, body in enumerate(self.tip_bodies):
-                if body not in (b1, b2) or b1 == b2:
-                    continue
-                mujoco.mj_contactForce(self.model, d, i, force6)
-                frame = contact.frame.reshape(3, 3)  # rows: normal, tangents (world)
-                world = frame.T @ force6[:3]  # force of geom1 on geom2
-                if body == b1:
-                    world = -world
-                site = self.tip_sites[finger]
-                rot = d.site_xmat[site].reshape(3, 3)
-                arm = contact.pos - d.site_xpos[site]
-                out[finger, :3] += rot.T @ world
-                out[finger, 3:] += rot.T @ np.cross(arm, world)
+        for i in np.flatnonzero(np.isin(bodies, self.tip_bodies).any(axis=1)):
+            b1, b2 = bodies[i]
+            if b1 == b2:
+                continue
+            mujoco.mj_contactForce(m, d, int(i), force6)
+            frame = d.contact.frame[i].reshape(3, 3)  # rows: normal, tangents (world)
+            world12 = frame.T @ force6[:3]  # force of geom1 on geom2
+            for finger in np.flatnonzero(self.tip_bodies == b1):
+                self._add_wrench(external, own, finger, -world12, b2, d.contact.pos[i])
+            for finger in np.flatnonzero(self.tip_bodies == b2):
+                self._add_wrench(external, own, finger, world12, b1, d.contact.pos[i])
+        return external, own
+
+    def _add_wrench(self, external: np.ndarray, own: np.ndarray, finger: int,
+                    world: np.ndarray, other: int, pos: np.ndarray) -> None:
+        site = self.tip_sites[finger]
+        rot = self.data.site_xmat[site].reshape(3, 3)
+        arm = pos - self.data.site_xpos[site]
+        out = own if self._hand_body[other] else external
+        out[finger, :3] += rot.T @ world
+        out[finger, 3:] += rot.T @ np.cross(arm, world)
+
+    def object_contact_forces(self, name: str) -> dict[str, float]:
+        """Magnitude of the contact force, N, between object `name` and each hand body
+        that touches it now (body name -> N)."""
+        m, d = self.model, self.data
+        obj = self._id(mujoco.mjtObj.mjOBJ_BODY, name)
+        out: dict[str, float] = {}
+        if d.ncon == 0:
+            return out
+        bodies = m.geom_bodyid[np.asarray(d.contact.geom)[: d.ncon]]
+        force6 = np.zeros(6)
+        for i in np.flatnonzero((bodies == obj).any(axis=1)):
+            other = int(bodies[i, 1] if bodies[i, 0] == obj else bodies[i, 0])
+            if not self._hand_body[other]:
+                continue
+            mujoco.mj_contactForce(m, d, int(i), force6)
+            key = self._body_name(other)
+            out[key] = out.get(key, 0.0) + float(np.linalg.norm(force6[:3]))
         return out
+
+    def tip_object_forces(self, name: str) -> np.ndarray:
+        """(n_fingers,) contact force magnitude, N, of each fingertip on object `name`."""
+        forces = self.object_contact_forces(name)
+        return np.array([forces.get(self._body_name(b), 0.0) for b in self.tip_bodies])
+
+    def body_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position and 3x3 rotation of body `name`."""
+        b = self._id(mujoco.mjtObj.mjOBJ_BODY, name)
+        return self.data.xpos[b].copy(), self.data.xmat[b].reshape(3, 3).copy()
 
     def tf_poses(self) -> np.ndarray:
         """(len(tf_frames), 7): each frame in its parent, x y z then quaternion x y z w

@@ -1,46 +1,106 @@
-"""Capstan friction, seed 003 eq. (4): F' = F e^(-mu alpha)."""
+"""Capstan friction, seed 003 eq. (4), F' = F e^(-mu alpha), checked against the analytic
+result in MuJoCo: one cable over one guide of known wrap, a winch on one end and a hanging
+weight on the other."""
 
+import math
+
+import mujoco
 import numpy as np
 import pytest
 
-from hand_description import load_hand
-from hand_sim.capstan import CapstanFriction
-from hand_sim.simulation import HandSimulation
+from hand_description.routing import tendon_crossings
+from hand_sim.capstan import CapstanFriction, add_sliding_tendons
+
+MU = 0.14  # seed 003
+LOAD = 0.5  # kg
+DAMPING = 2.0  # N s/m on the weight, so it settles
 
 
-@pytest.fixture(scope="module")
-def hand():
-    return load_hand("pupin")
+def _winch_and_weight(wrap: str) -> str:
+    """wrap "half": the cable turns by pi over two guide sites (fixed to the world);
+    "quarter": it turns by pi/2 over one. Winch: a position servo on a slide (gravity
+    compensated); weight: 0.5 kg on a vertical slide."""
+    if wrap == "half":
+        guides = '<site name="g1" pos="-0.05 0 0"/><site name="g2" pos="0.05 0 0"/>'
+        winch = ('<body name="winch" pos="-0.05 0 -0.3" gravcomp="1"><joint name="pull" '
+                 'type="slide" axis="0 0 1"/>')
+        path = '<site site="winch_end"/><site site="g1"/><site site="g2"/><site site="load_end"/>'
+    else:
+        guides = '<site name="g2" pos="0.05 0 0"/>'
+        winch = ('<body name="winch" pos="-0.25 0 0" gravcomp="1"><joint name="pull" '
+                 'type="slide" axis="1 0 0"/>')
+        path = '<site site="winch_end"/><site site="g2"/><site site="load_end"/>'
+    length = 0.7 if wrap == "half" else 0.6  # taut, unstretched at the start
+    return f"""
+<mujoco>
+  <option timestep="0.001" gravity="0 0 -9.81" integrator="implicitfast"/>
+  <worldbody>
+    {guides}
+    {winch}
+      <geom type="box" size="0.01 0.01 0.01" mass="0.05" contype="0" conaffinity="0"/>
+      <site name="winch_end"/>
+    </body>
+    <body name="weight" pos="0.05 0 -0.3">
+      <joint name="lift" type="slide" axis="0 0 1" range="-1 1" damping="{DAMPING}"/>
+      <geom type="box" size="0.01 0.01 0.01" mass="{LOAD}" contype="0" conaffinity="0"/>
+      <site name="load_end"/>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="cable" stiffness="3236" springlength="0 {length}">{path}</spatial>
+  </tendon>
+  <actuator><position name="servo" joint="pull" kp="2000" kv="40" ctrlrange="-1 1"/></actuator>
+</mujoco>"""
 
 
-def test_linearised_wrap_angles_match_the_exact_ones(hand):
-    capstan = CapstanFriction(hand, np.zeros(hand.n_tendons))
-    rng = np.random.default_rng(2)
-    for _ in range(5):
-        q = rng.uniform(hand.joint_limits[:, 0], hand.joint_limits[:, 1]) * 0.6
-        np.testing.assert_allclose(capstan.wrap_angles(q), hand.alpha(q), atol=0.05)
+def _run(wrap: str, speed: float, friction: bool = True) -> tuple[float, float, float]:
+    """Winch moving at `speed` (m/s; < 0 pulls cable in, > 0 pays it out); returns the
+    measured tensions (winch side, weight side) and the wrap angle the capstan saw."""
+    spec = mujoco.MjSpec.from_string(_winch_and_weight(wrap))
+    plain = spec.compile()
+    cable = [plain.tendon("cable").id]
+    crossings = tendon_crossings(plain, cable)
+    add_sliding_tendons(spec, crossings)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    capstan = CapstanFriction(model, crossings, cable, MU if friction else 0.0)
+    lift_dof = model.joint("lift").dofadr[0]
+    # hold 1.5 s (the weight settles on the spring), then move at constant speed
+    mujoco.mj_forward(model, data)
+    rest = data.qpos[model.joint("pull").qposadr[0]]
+    data.ctrl[0] = rest
+    wins, loads, acc = [], [], []
+    for i in range(5000):
+        if i % 5 == 0:
+            spring = model.tendon_stiffness[cable[0]] * max(
+                data.ten_length[cable[0]] - model.tendon_lengthspring[cable[0], 1], 0.0)
+            capstan.update(data, np.array([spring]))
+        if i >= 1500:
+            data.ctrl[0] += speed * model.opt.timestep
+        mujoco.mj_step(model, data)
+        if i >= 3000:
+            wins.append(abs(data.actuator_force[0]))  # the winch holds the cable's pull
+            acc.append(data.qacc[lift_dof])
+            # Newton on the weight: cable = m (g + a) + damping v
+            loads.append(LOAD * (9.81 + data.qacc[lift_dof]) + DAMPING * data.qvel[lift_dof])
+    assert abs(np.mean(acc)) < 0.05, "the weight should move at a steady speed"
+    return float(np.mean(wins)), float(np.mean(loads)), float(capstan.alpha[0])
 
 
-def test_friction_is_the_tension_lost_over_the_wrap(hand):
-    capstan = CapstanFriction(hand, np.full(hand.n_tendons, 0.2))
-    q = np.zeros(hand.n_joints)
-    tension = np.linspace(0, 40, hand.n_tendons)
-    out_tension = tension * np.exp(-hand.pulley_friction * hand.alpha(q))  # eq. (4)
-    np.testing.assert_allclose(capstan.frictionloss(tension, q) - 0.2, tension - out_tension,
-                               rtol=1e-6, atol=1e-9)
+@pytest.mark.parametrize("wrap, alpha", [("half", math.pi), ("quarter", math.pi / 2)])
+def test_pulling_in_needs_e_to_the_mu_alpha(wrap, alpha):
+    # winch moves away from the guide: the weight rises
+    winch, weight, measured_alpha = _run(wrap, -0.02)
+    assert measured_alpha == pytest.approx(alpha, abs=1e-3)
+    assert winch / weight == pytest.approx(math.exp(MU * alpha), rel=0.05)
 
 
-def test_simulation_applies_it_to_taut_tendons_only(hand):
-    sim = HandSimulation(hand)
-    base = sim.capstan.base.copy()
-    sim.set_targets(np.array([hand.servo_names.index("index_mcp_servo")]), np.array([1.5]))
-    sim.step(600)
-    loss = sim.model.tendon_frictionloss[sim.tendon_ids]
-    tension = sim.tendon_tensions()
-    i = hand.tendon_names.index("index_mcp_tendon")
-    assert tension[i] > 5 and loss[i] > base[i]
-    # set from the state at most 10 ms ago, when the finger had come to rest
-    expected = sim.capstan.frictionloss(tension, sim.joint_positions())
-    np.testing.assert_allclose(loss, expected, rtol=0.02)
-    slack = tension == 0
-    np.testing.assert_array_equal(loss[slack], base[slack])
+@pytest.mark.parametrize("wrap, alpha", [("half", math.pi), ("quarter", math.pi / 2)])
+def test_paying_out_holds_back_e_to_the_minus_mu_alpha(wrap, alpha):
+    winch, weight, _ = _run(wrap, +0.02)
+    assert winch / weight == pytest.approx(math.exp(-MU * alpha), rel=0.05)
+
+
+def test_without_friction_both_sides_are_equal():
+    winch, weight, _ = _run("half", -0.02, friction=False)
+    assert winch / weight == pytest.approx(1.0, rel=0.02)

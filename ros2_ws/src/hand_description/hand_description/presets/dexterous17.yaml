@@ -64,8 +64,10 @@ wrist:
 
 # seed 001: Coulomb friction coefficient 0.1 at the revolute joints
 joint_friction: 0.1
-# chosen: 0.1 x 1.5 mm pin radius x ~13 N joint load
-joint_frictionloss: 0.002
+# The MuJoCo frictionloss of every joint is joint_friction x pin radius x load:
+# chosen: a 1.5 mm pin carrying ~13.3 N (a finger's working tendon load) -> 0.002 N*m
+joint_pin_radius: 0.0015
+joint_load: 13.3
 # unused for direct drive (the servo's rotor inertia is the armature)
 finger_armature: 2.0e-6
 
@@ -75,6 +77,8 @@ contact:
   friction: [1.0, 0.005, 0.0001]
   solref: [0.005, 1.0]
   solimp: [0.9, 0.95, 0.001]
+  cone: elliptic
+  impratio: 10.0
 
 servo:
   # chosen: same slew limit as the Pupin servos

@@ -80,7 +80,9 @@ wrist:
 
 # chosen: as seed 001 (no value for a human joint in the seeds)
 joint_friction: 0.1
-joint_frictionloss: 0.001
+# chosen: frictionloss = 0.1 x 1 mm lever x 10 N = 0.001 N*m
+joint_pin_radius: 0.001
+joint_load: 10.0
 finger_armature: 1.0e-4
 
 # chosen: skin on skin, as the robot hands
@@ -89,6 +91,8 @@ contact:
   friction: [1.0, 0.005, 0.0001]
   solref: [0.005, 1.0]
   solimp: [0.9, 0.95, 0.001]
+  cone: elliptic
+  impratio: 10.0
 
 # muscle-equivalent position actuators (chosen; the demonstrator is posed, not studied)
 servo:

@@ -92,18 +92,29 @@ wrist:
 
 # seed 001: Coulomb friction coefficient 0.1 at the revolute joints
 joint_friction: 0.1
-# chosen: MuJoCo frictionloss torque = 0.1 x 1.5 mm pin radius x ~13 N joint load
-joint_frictionloss: 0.002
+# The MuJoCo frictionloss of every joint is joint_friction x pin radius x load:
+# chosen: a 1.5 mm pin carrying ~13.3 N (a finger's working tendon load) -> 0.002 N*m
+joint_pin_radius: 0.0015
+joint_load: 13.3
 # chosen: numerical armature on the light phalanges (keeps dt = 1 ms well inside stability)
 finger_armature: 2.0e-6
 
-# chosen: rubber-like skin (seed 003 plans synthetic rubber pads): friction ~1, elliptic
-# cones with torsional friction (condim 4), stiff but damped contacts for a 1 ms step
+# Fingertip and palm skin: seed 003 plans synthetic rubber or polyurethane pads. Dry
+# silicone skin on smooth hard surfaces measures a friction coefficient above 1 (silicone
+# skin L7350, "Experimental investigation of a polymer coating in sliding contact with
+# skin-equivalent silicone rubber in an aqueous environment", Tribology Transactions 53,
+# pp. 1-6); 1.0 is taken, the low end of that. Torsional friction (condim 4, seed 002:
+# soft fingers carry torsional moments). Elliptic cones (the friction cone itself, not its
+# pyramid approximation) with impratio 10 (MuJoCo's advice for grasping: stiffer
+# friction than normal, so a held object does not creep). Stiff but damped for 1 ms;
+# impedance 0.99-0.999 (measured: MuJoCo's 0.9-0.95 let a grasped sphere creep ~1 mm/s).
 contact:
   condim: 4
   friction: [1.0, 0.005, 0.0001]
   solref: [0.005, 1.0]
-  solimp: [0.9, 0.95, 0.001]
+  solimp: [0.99, 0.999, 0.001]
+  cone: elliptic
+  impratio: 10.0
 
 # Futaba S3305 (seed 003 Table 1): 5.00 rad/s, 0.89 N*m, 46.5 g.
 servo:
@@ -118,19 +129,16 @@ servo:
   rotor_inertia: 0.005
   # seed 003 Table 1: a DC motor's linear torque-speed line, 0.89 N*m / 5.00 rad/s
   damping: 0.178
-  # drum angle range (ctrlrange): the S3305 turns +-150 deg (shared/reference Futaba
+  # drum angle range (ctrlrange): the S3305 turns +-150 deg (Futaba command
   # protocol), 300 deg of travel; drum angle 0 = tendon just taut at q = 0
   angle_range: [-0.2, 5.0]
 
 tendons:
   # seed 003: k = 3.30 kg/cm = 3.30 * 9.80665 N / 0.01 m
   spring_stiffness: 3236.2
-  # seed 003 eq. (4): mu = 0.14 over the joint pulleys
+  # seed 003 eq. (4): mu = 0.14 over the joint pulleys; the simulator applies it at every
+  # guide and joint the cable slides across (hand_description.routing)
   pulley_friction: 0.14
-  # chosen: MuJoCo's constant tendon friction = capstan loss at a ~2 N working pretension
-  # over ~0.7 rad of wrap: 2 * (1 - exp(-0.14 * 0.7)); the tension-dependent part of
-  # eq. (4) is left to the simulator/controller through HandModel.alpha(q)
-  frictionloss: 0.2
   # seed 003: "the winding drum ... enables the radial force of 89 N" from 0.89 N*m
   rated_tension: 89.0
   # chosen: 10 mm lever. Seed 003 says "diameter of 10 mm", but its own 89 N figure is
@@ -138,7 +146,10 @@ tendons:
   # its 300 deg of servo travel (52 mm of cable) covers a full fist (26 mm of excursion)
   # plus the spring stretch at 30 N (9 mm). A 5 mm drum is a one-line change here.
   drum_radius: 0.010
-  # seed 003: "the desired 30 N force per finger is still ensured"
+  # seed 003: "the desired 30 N force per finger is still ensured": the tension a
+  # controller may ask of one tendon (HandModel.max_tendon_tension; URDF joint effort
+  # = max_tension x pulley radius). The simulator does not clip it: physics does, at the
+  # servo's stall torque (rated_tension).
   max_tension: 30.0
   # chosen: a small winch drum
   drum_mass: 0.005

@@ -26,7 +26,7 @@
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="-1.05" upper="1.05" effort="0.5" velocity="5" />
-    <dynamics damping="0.05" friction="0.002" />
+    <dynamics damping="0.05" friction="0.001995" />
   </joint>
   <link name="palm">
     <inertial>
@@ -53,7 +53,7 @@
     <origin xyz="0.022 -0.035 0.004" rpy="-0.785402958 0 -0.785398163" />
     <axis xyz="0 0 -1" />
     <limit lower="0" upper="1" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="thumb_knuckle">
     <inertial>
@@ -80,7 +80,7 @@
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="thumb_proximal">
     <inertial>
@@ -107,7 +107,7 @@
     <origin xyz="0.0448 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="thumb_middle">
     <inertial>
@@ -134,7 +134,7 @@
     <origin xyz="0.0302 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.22" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="thumb_distal">
     <inertial>
@@ -167,7 +167,7 @@
     <origin xyz="0.085 -0.0285 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="index_proximal">
     <inertial>
@@ -194,7 +194,7 @@
     <origin xyz="0.0348 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="index_middle">
     <inertial>
@@ -221,7 +221,7 @@
     <origin xyz="0.0235 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.22" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="index_distal">
     <inertial>
@@ -254,7 +254,7 @@
     <origin xyz="0.087 -0.0095 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="middle_proximal">
     <inertial>
@@ -281,7 +281,7 @@
     <origin xyz="0.0348 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="middle_middle">
     <inertial>
@@ -308,7 +308,7 @@
     <origin xyz="0.0235 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.22" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="middle_distal">
     <inertial>
@@ -341,7 +341,7 @@
     <origin xyz="0.084 0.0095 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="ring_proximal">
     <inertial>
@@ -368,7 +368,7 @@
     <origin xyz="0.0348 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="ring_middle">
     <inertial>
@@ -395,7 +395,7 @@
     <origin xyz="0.0235 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.22" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="ring_distal">
     <inertial>
@@ -428,7 +428,7 @@
     <origin xyz="0.078 0.0285 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="little_proximal">
     <inertial>
@@ -455,7 +455,7 @@
     <origin xyz="0.0348 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="little_middle">
     <inertial>
@@ -482,7 +482,7 @@
     <origin xyz="0.0235 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.22" effort="0.5" velocity="5" />
-    <dynamics damping="0.015" friction="0.002" />
+    <dynamics damping="0.015" friction="0.001995" />
   </joint>
   <link name="little_distal">
     <inertial>

@@ -26,7 +26,7 @@
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="1 0 0" />
     <limit lower="-1.57" upper="1.57" effort="0.89" velocity="5" />
-    <dynamics damping="0.178" friction="0.002" />
+    <dynamics damping="0.178" friction="0.001995" />
   </joint>
   <link name="wrist_roll_link">
     <inertial>
@@ -41,7 +41,7 @@
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
     <limit lower="-0.35" upper="0.52" effort="0.89" velocity="5" />
-    <dynamics damping="0.178" friction="0.002" />
+    <dynamics damping="0.178" friction="0.001995" />
   </joint>
   <link name="wrist_yaw_link">
     <inertial>
@@ -56,7 +56,7 @@
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="-1.05" upper="1.05" effort="0.89" velocity="5" />
-    <dynamics damping="0.178" friction="0.002" />
+    <dynamics damping="0.178" friction="0.001995" />
   </joint>
   <link name="palm">
     <inertial>
@@ -83,7 +83,7 @@
     <origin xyz="0.025 -0.035 0.004" rpy="-0.785402958 0 -0.785398163" />
     <axis xyz="0 0 -1" />
     <limit lower="0" upper="1" effort="0.15" velocity="5" />
-    <dynamics damping="0.002" friction="0.002" />
+    <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="thumb_knuckle">
     <inertial>
@@ -110,7 +110,7 @@
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.15" velocity="5" />
-    <dynamics damping="0.002" friction="0.002" />
+    <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="thumb_proximal">
     <inertial>
@@ -137,7 +137,7 @@
     <origin xyz="0.03906 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.12" velocity="5" />
-    <dynamics damping="0.0015" friction="0.002" />
+    <dynamics damping="0.0015" friction="0.001995" />
   </joint>
   <link name="thumb_middle">
     <inertial>
@@ -164,7 +164,7 @@
     <origin xyz="0.02439 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.22" effort="0.105" velocity="5" />
-    <dynamics damping="0.001" friction="0.002" />
+    <dynamics damping="0.001" friction="0.001995" />
   </joint>
   <link name="thumb_distal">
     <inertial>
@@ -197,7 +197,7 @@
     <origin xyz="0.0899 -0.0285 0" rpy="0 0 0" />
     <axis xyz="0 0 -1" />
     <limit lower="0" upper="0.35" effort="0.15" velocity="5" />
-    <dynamics damping="0.002" friction="0.002" />
+    <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="index_knuckle">
     <inertial>
@@ -224,7 +224,7 @@
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.15" velocity="5" />
-    <dynamics damping="0.002" friction="0.002" />
+    <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="index_proximal">
     <inertial>
@@ -251,7 +251,7 @@
     <origin xyz="0.0434 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.12" velocity="5" />
-    <dynamics damping="0.0015" friction="0.002" />
+    <dynamics damping="0.0015" friction="0.001995" />
   </joint>
   <link name="index_middle">
     <inertial>
@@ -278,7 +278,7 @@
     <origin xyz="0.0271 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.22" effort="0.105" velocity="5" />
-    <dynamics damping="0.001" friction="0.002" />
+    <dynamics damping="0.001" friction="0.001995" />
   </joint>
   <link name="index_distal">
     <inertial>
@@ -311,7 +311,7 @@
     <origin xyz="0.092 -0.0095 0" rpy="0 0 0" />
     <axis xyz="0 0 -1" />
     <limit lower="0" upper="0.35" effort="0.15" velocity="5" />
-    <dynamics damping="0.002" friction="0.002" />
+    <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="middle_knuckle">
     <inertial>
@@ -338,7 +338,7 @@
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.15" velocity="5" />
-    <dynamics damping="0.002" friction="0.002" />
+    <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="middle_proximal">
     <inertial>
@@ -365,7 +365,7 @@
     <origin xyz="0.04774 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.12" velocity="5" />
-    <dynamics damping="0.0015" friction="0.002" />
+    <dynamics damping="0.0015" friction="0.001995" />
   </joint>
   <link name="middle_middle">
     <inertial>
@@ -392,7 +392,7 @@
     <origin xyz="0.02981 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.22" effort="0.105" velocity="5" />
-    <dynamics damping="0.001" friction="0.002" />
+    <dynamics damping="0.001" friction="0.001995" />
   </joint>
   <link name="middle_distal">
     <inertial>
@@ -425,7 +425,7 @@
     <origin xyz="0.089 0.0095 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
     <limit lower="0" upper="0.35" effort="0.15" velocity="5" />
-    <dynamics damping="0.002" friction="0.002" />
+    <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="ring_knuckle">
     <inertial>
@@ -452,7 +452,7 @@
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.15" velocity="5" />
-    <dynamics damping="0.002" friction="0.002" />
+    <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="ring_proximal">
     <inertial>
@@ -479,7 +479,7 @@
     <origin xyz="0.04557 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.12" velocity="5" />
-    <dynamics damping="0.0015" friction="0.002" />
+    <dynamics damping="0.0015" friction="0.001995" />
   </joint>
   <link name="ring_middle">
     <inertial>
@@ -506,7 +506,7 @@
     <origin xyz="0.028455 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.22" effort="0.105" velocity="5" />
-    <dynamics damping="0.001" friction="0.002" />
+    <dynamics damping="0.001" friction="0.001995" />
   </joint>
   <link name="ring_distal">
     <inertial>
@@ -539,7 +539,7 @@
     <origin xyz="0.083 0.0285 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
     <limit lower="0" upper="0.35" effort="0.15" velocity="5" />
-    <dynamics damping="0.002" friction="0.002" />
+    <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="little_knuckle">
     <inertial>
@@ -566,7 +566,7 @@
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.15" velocity="5" />
-    <dynamics damping="0.002" friction="0.002" />
+    <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="little_proximal">
     <inertial>
@@ -593,7 +593,7 @@
     <origin xyz="0.03689 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.57" effort="0.12" velocity="5" />
-    <dynamics damping="0.0015" friction="0.002" />
+    <dynamics damping="0.0015" friction="0.001995" />
   </joint>
   <link name="little_middle">
     <inertial>
@@ -620,7 +620,7 @@
     <origin xyz="0.023035 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
     <limit lower="0" upper="1.22" effort="0.105" velocity="5" />
-    <dynamics damping="0.001" friction="0.002" />
+    <dynamics damping="0.001" friction="0.001995" />
   </joint>
   <link name="little_distal">
     <inertial>

@@ -1,0 +1,118 @@
+"""Did the grasp hold? The object's motion relative to the palm after the first fingertip
+contact, and which fingertips press on it with what force.
+
+Plain numpy, no middleware: the simulator tests feed it from ``HandSimulation``, the demo
+feeds it from /tf and the fingertip wrench topics (``world_poses`` chains /tf).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+TOUCH_FORCE = 0.1  # N: a fingertip presses on the object (contact noise is far below)
+HOLD_MOTION = 0.005  # m: "held" = moved less than 5 mm relative to the palm
+HOLD_WINDOW = 3.0  # s after the first contact
+
+
+@dataclass
+class GraspResult:
+    first_contact: float | None  # s, first fingertip pressing on the object
+    covered: float  # s of the window after first contact that was observed
+    moved: float  # m, largest object displacement relative to the palm in that window
+    tip_forces: dict[str, float]  # finger -> N at the last sample
+    window: float = HOLD_WINDOW
+    motion_limit: float = HOLD_MOTION
+    touching: list[str] = field(default_factory=list)  # fingers pressing at the end
+
+    @property
+    def holds(self) -> bool:
+        """Held: observed for the whole window, moved < 5 mm, >= 3 tips incl. the thumb."""
+        return (self.first_contact is not None and self.covered >= self.window - 1e-9
+                and self.moved < self.motion_limit and len(self.touching) >= 3
+                and "thumb" in self.touching)
+
+    def lines(self) -> list[str]:
+        if self.first_contact is None:
+            return ["no fingertip touched the object"]
+        forces = ", ".join(f"{f} {self.tip_forces[f]:.1f} N" for f in self.touching) or "none"
+        return [f"first fingertip contact at t = {self.first_contact:.2f} s; over the next "
+                f"{self.covered:.1f} s the object moved {1000 * self.moved:.1f} mm relative to "
+                f"the palm (held: < {1000 * self.motion_limit:.0f} mm)",
+                f"fingertips pressing on it at the end: {forces}",
+                f"grasp {'HOLDS' if self.holds else 'does NOT hold'} (>= 3 fingertips with "
+                f"the thumb, < {1000 * self.motion_limit:.0f} mm for {self.window:.0f} s)"]
+
+
+class GraspEvaluation:
+    """Feed samples in time order: ``add(t, object position in the palm frame, forces)``."""
+
+    def __init__(self, finger_names: list[str], window: float = HOLD_WINDOW,
+                 touch_force: float = TOUCH_FORCE) -> None:
+        self.fingers = list(finger_names)
+        self.window = window
+        self.touch_force = touch_force
+        self.first_contact: float | None = None
+        self._ref: np.ndarray | None = None
+        self._moved = 0.0
+        self._last_t = 0.0
+        self._forces = np.zeros(len(self.fingers))
+
+    def add(self, t: float, object_in_palm: np.ndarray, tip_forces: np.ndarray) -> None:
+        forces = np.asarray(tip_forces, dtype=float)
+        pos = np.asarray(object_in_palm, dtype=float)
+        if self.first_contact is None:
+            if np.any(forces > self.touch_force):
+                self.first_contact, self._ref = t, pos.copy()
+            else:
+                return
+        if t <= self.first_contact + self.window + 1e-9:
+            assert self._ref is not None
+            self._moved = max(self._moved, float(np.linalg.norm(pos - self._ref)))
+            self._last_t = t
+            self._forces = forces
+
+    def result(self) -> GraspResult:
+        covered = 0.0 if self.first_contact is None else self._last_t - self.first_contact
+        forces = {f: float(v) for f, v in zip(self.fingers, self._forces)}
+        touching = [f for f, v in forces.items() if v > self.touch_force]
+        return GraspResult(self.first_contact, covered, self._moved, forces, self.window,
+                           touching=touching)
+
+
+def in_frame(position: np.ndarray, frame_pos: np.ndarray, frame_rot: np.ndarray) -> np.ndarray:
+    """A world point in a frame given by its world position and 3x3 rotation."""
+    return np.asarray(frame_rot).T @ (np.asarray(position) - np.asarray(frame_pos))
+
+
+def _quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    n = np.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def world_poses(transforms: dict[str, tuple[str, np.ndarray, np.ndarray]],
+                root: str = "world") -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Chain /tf: child -> (parent, translation xyz, quaternion xyzw) to world poses."""
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {root: (np.zeros(3), np.eye(3))}
+
+    def resolve(frame: str, depth: int = 0) -> tuple[np.ndarray, np.ndarray] | None:
+        if frame in out:
+            return out[frame]
+        if frame not in transforms or depth > 64:
+            return None
+        parent, trans, quat = transforms[frame]
+        base = resolve(parent, depth + 1)
+        if base is None:
+            return None
+        pos, rot = base
+        pose = (pos + rot @ np.asarray(trans, dtype=float), rot @ _quat_matrix(*quat))
+        out[frame] = pose
+        return pose
+
+    for frame in transforms:
+        resolve(frame)
+    return out
