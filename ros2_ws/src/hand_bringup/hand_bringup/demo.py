@@ -21,6 +21,7 @@ import numpy as np
 import hand_runtime as rt
 from hand_description import load_hand
 from hand_runtime.testing import spin_until
+from hand_sim.grasp_evaluation import evaluate_messages
 from hand_sim.scripted_grasp import closing_targets
 
 
@@ -28,7 +29,7 @@ class Watcher:
     """Keeps the latest of each state topic and a row per joint-state message."""
 
     def __init__(self, node: rt.Node, hand) -> None:
-        self.hand, self.rows, self.latest = hand, [], {}
+        self.hand, self.rows, self.latest, self.history = hand, [], {}, {}
         js = rt.msg_type("sensor_msgs/msg/JointState")
         node.create_subscription(js, "/hand/joint_states", self._joints, 100)
         node.create_subscription(js, "/hand/tendon_forces", self._keep("tendons"), 100)
@@ -39,7 +40,11 @@ class Watcher:
                                      f"/hand/{finger}/tip_wrench", self._keep(finger), 10)
 
     def _keep(self, key):
-        return lambda msg: self.latest.__setitem__(key, msg)
+        def keep(msg) -> None:
+            self.latest[key] = msg
+            if key != "tendons":  # /tf and the tip wrenches, for the grasp evaluation
+                self.history.setdefault(key, []).append(msg)
+        return keep
 
     def _joints(self, msg) -> None:
         self.latest["joints"] = msg
@@ -98,6 +103,7 @@ def run(hand, args) -> int:
         commands.publish(rt.msg_type("sensor_msgs/msg/JointState")(
             name=hand.servo_names, position=closing_targets(hand)))
         watch.rows.clear()
+        watch.history.clear()
         spin_until(node, lambda: False, 1.0 + args.hold)
         summary(hand, watch, start)
         write_csv(args.out / "grasp.csv", hand, watch.rows)
@@ -120,7 +126,12 @@ def summary(hand, watch: Watcher, start: np.ndarray | None) -> None:
     print(f"  max tendon tension: {max(r[-1] for r in watch.rows):.1f} N "
           f"(rated {hand.rated_tension:.0f} N)")
     if start is not None and end is not None:
-        print(f"  sphere moved {1000 * np.linalg.norm(end - start):.1f} mm while grasped")
+        print(f"  sphere moved {1000 * np.linalg.norm(end - start):.1f} mm in the world")
+    grasp = evaluate_messages(watch.history.get("tf", []),
+                              {f: watch.history.get(f, []) for f in hand.finger_names},
+                              hand.finger_names)
+    for line in grasp.lines():
+        print(f"  {line}")
     print("  note: controller, capture and bag recording are not part of the demo yet")
 
 

@@ -8,6 +8,7 @@ feeds it from /tf and the fingertip wrench topics (``world_poses`` chains /tf).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -116,3 +117,51 @@ def world_poses(transforms: dict[str, tuple[str, np.ndarray, np.ndarray]],
     for frame in transforms:
         resolve(frame)
     return out
+
+
+def _seconds(stamp: Any) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def tf_transforms(msg: Any) -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
+    """A tf2_msgs/TFMessage as child -> (parent, translation, quaternion xyzw)."""
+    out = {}
+    for t in msg.transforms:
+        tr, q = t.transform.translation, t.transform.rotation
+        out[t.child_frame_id] = (t.header.frame_id, np.array([tr.x, tr.y, tr.z]),
+                                 np.array([q.x, q.y, q.z, q.w]))
+    return out
+
+
+def evaluate_messages(tf_messages: Sequence[Any], wrenches: dict[str, Sequence[Any]],
+                      finger_names: Sequence[str], object_frame: str = "sphere",
+                      palm_frame: str = "palm") -> GraspResult:
+    """GraspResult from recorded /tf and /<finger>/tip_wrench messages (any order).
+
+    The object's position relative to the palm comes from chaining /tf; the fingertip
+    forces are the tip_wrench force magnitudes at the same stamp (tip_wrench is contact
+    with anything but the hand; near the object that is the object).
+    """
+    by_stamp: dict[int, dict[str, float]] = {}
+    for finger, msgs in wrenches.items():
+        for m in msgs:
+            f = m.wrench.force
+            key = round(_seconds(m.header.stamp) * 1e6)
+            by_stamp.setdefault(key, {})[finger] = float(np.linalg.norm([f.x, f.y, f.z]))
+    ev = GraspEvaluation(list(finger_names))
+    samples = []
+    for msg in tf_messages:
+        if not msg.transforms:
+            continue
+        key = round(_seconds(msg.transforms[0].header.stamp) * 1e6)
+        forces = by_stamp.get(key)
+        if forces is None or len(forces) < len(finger_names):
+            continue
+        poses = world_poses(tf_transforms(msg))
+        if object_frame not in poses or palm_frame not in poses:
+            continue
+        rel = in_frame(poses[object_frame][0], *poses[palm_frame])
+        samples.append((key, rel, np.array([forces[f] for f in finger_names])))
+    for key, rel, forces in sorted(samples, key=lambda s: s[0]):
+        ev.add(key * 1e-6, rel, forces)
+    return ev.result()

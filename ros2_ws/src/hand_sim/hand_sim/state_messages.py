@@ -46,6 +46,7 @@ class StateMessages:
         self._diag_pub = node.create_publisher(
             rt.msg_type("diagnostic_msgs/msg/DiagnosticArray"), "/diagnostics", 10)
         self._node = node
+        self._fingers = list(hand.finger_names)
 
     def publish_clock(self, sim_time: float) -> None:
         self._clock_pub.publish(encode_clock(*_split(sim_time)))
@@ -77,12 +78,17 @@ class StateMessages:
         status = status_cls(level=level,
                             name=f"{self._node.get_name()}: physics", message=message,
                             hardware_id="mujoco")
+        self_contact = np.linalg.norm(sim.tip_self_wrenches()[:, :3], axis=1)
         status.values = [kv(key=k, value=v) for k, v in (
             ("real_time_factor", f"{achieved:.3f}"), ("real_time_factor_goal", f"{wanted:g}"),
             ("sim_time", f"{sim.time:.3f}"), ("estop", str(sim.estopped).lower()),
             ("paused", str(paused).lower()),
             ("max_tendon_tension_N", f"{float(np.max(sim.tendon_tensions(), initial=0)):.2f}"),
+            # the hand touching itself (not in tip_wrench, which is contact with the world)
+            *[(f"{finger}_tip_self_contact_N", f"{force:.2f}")
+              for finger, force in zip(self._fingers, self_contact)],
         )]
         array = rt.msg_type("diagnostic_msgs/msg/DiagnosticArray")(status=[status])
-        array.header.stamp = self._node.get_clock().now().to_msg()
+        # sim time, like every other topic of the simulator (it is the clock's source)
+        _stamp(array.header.stamp, sim.time)
         self._diag_pub.publish(array)

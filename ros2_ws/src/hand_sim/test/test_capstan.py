@@ -104,3 +104,31 @@ def test_paying_out_holds_back_e_to_the_minus_mu_alpha(wrap, alpha):
 def test_without_friction_both_sides_are_equal():
     winch, weight, _ = _run("half", -0.02, friction=False)
     assert winch / weight == pytest.approx(1.0, rel=0.02)
+
+
+def test_the_hand_simulation_puts_it_where_the_cables_slide():
+    """On the pupin hand: one sliding tendon per crossing HandModel reports, friction on
+    those only (never on the cable, whose length change is the spring's stretch), zero
+    while a cable is slack, and the cable's tension falls along the finger."""
+    from hand_description import load_hand
+    from hand_sim.simulation import HandSimulation
+
+    hand = load_hand("pupin")
+    sim = HandSimulation(hand)
+    assert sim.capstan.names and len(sim.capstan.names) == len(hand.crossing_names)
+    i = hand.servo_names.index("index_dip_servo")
+    sim.set_targets(np.array([i]), np.array([2.0]))
+    sim.step(400)  # flexing: the cable slides over the palm, the proximal and middle links
+    np.testing.assert_array_equal(sim.model.tendon_frictionloss[sim.tendon_ids], 0.0)
+    mine = [k for k, c in enumerate(sim.capstan.crossings) if c.tendon_name == "index_dip_tendon"]
+    assert [sim.capstan.crossings[k].body for k in mine] == [
+        "palm", "index_proximal", "index_middle"]
+    limits = sim.model.tendon_frictionloss[sim.capstan.slide_ids]
+    assert np.all(limits[mine] > 0)
+    others = [k for k, c in enumerate(sim.capstan.crossings)
+              if sim.tendon_tensions()[hand.tendon_names.index(c.tendon_name)] == 0]
+    assert others and np.all(limits[others] == 0)
+    # tension after each crossing, from the drum outwards, never rises while pulling in
+    after = sim.capstan.tension_after[mine]
+    assert np.all(np.diff(after) <= 1e-9) and after[-1] < sim.tendon_tensions()[
+        hand.tendon_names.index("index_dip_tendon")]

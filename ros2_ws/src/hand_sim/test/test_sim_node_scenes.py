@@ -3,11 +3,13 @@
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import hand_runtime as rt
 
 from hand_runtime.testing import spin_until
 from hand_description import load_hand
+from hand_sim.grasp_evaluation import evaluate_messages
 from hand_sim.scripted_grasp import closing_targets
 
 HAND = load_hand("pupin")
@@ -15,7 +17,9 @@ FINGER_MJCF = Path(__file__).with_name("two_link_finger.xml")  # not one of our 
 
 
 
-def test_sphere_grasp_contact_wrenches(rt_node, start_sim, make_probe):
+def test_sphere_grasp_holds_over_dds(rt_node, start_sim, make_probe):
+    """The scripted grasp, driven and judged over the topics alone (as the demo does):
+    /tf gives the sphere relative to the palm, tip_wrench the fingertip forces."""
     with start_sim("scene:=sphere") as proc:
         probe = make_probe(rt_node)
         assert spin_until(rt_node, lambda: "/hand/joint_states" in probe.latest, 30)
@@ -25,23 +29,22 @@ def test_sphere_grasp_contact_wrenches(rt_node, start_sim, make_probe):
         probe.reset.call(rt.srv_type("std_srvs/srv/Trigger").Request(), 10)
         probe.command(HAND.servo_names, closing_targets(HAND))
         probe.wait(0.2)
+        probe.history.clear()
         probe.pause.call(rt.srv_type("std_srvs/srv/SetBool").Request(data=False), 10)
-        probe.wait(1.2)
-        start = _sphere(probe)
-        probe.wait(2.0)
-        forces = {f: probe.latest[f"/hand/{f}/tip_wrench"].wrench.force for f in HAND.finger_names}
-        touching = [f for f, v in forces.items() if np.linalg.norm([v.x, v.y, v.z]) > 0.5]
-        assert len(touching) >= 3, (forces, proc.output)
-        assert probe.latest["/hand/index/tip_wrench"].header.frame_id == "index_tip"
-        assert np.linalg.norm(_sphere(probe) - start) < 0.02  # held, not slipping out
+        assert spin_until(rt_node, lambda: _sim_time(probe) > 3.6, 60), proc.output
+        probe.wait(0.2)
+    assert probe.latest["/hand/index/tip_wrench"].header.frame_id == "index_tip"
+    result = evaluate_messages(
+        probe.history["/tf"],
+        {f: probe.history[f"/hand/{f}/tip_wrench"] for f in HAND.finger_names},
+        HAND.finger_names)
+    print("\n".join(result.lines()))
+    assert result.holds, "\n".join(result.lines())
 
 
-def _sphere(probe):
-    for t in probe.latest["/tf"].transforms:
-        if t.child_frame_id == "sphere":
-            return np.array([t.transform.translation.x, t.transform.translation.y,
-                             t.transform.translation.z])
-    raise AssertionError("no sphere on /tf")
+def _sim_time(probe):
+    clock = probe.latest.get("/clock")
+    return clock.clock.sec + 1e-9 * clock.clock.nanosec if clock else 0.0
 
 
 def test_node_runs_a_foreign_mjcf(rt_node, start_sim, make_probe):
@@ -79,3 +82,7 @@ def test_says_when_it_cannot_keep_up(rt_node, start_sim):
     assert status.level == status.WARN and "cannot keep up" in status.message
     assert 1.0 < float(values["real_time_factor"]) < 100.0
     assert "cannot keep up: real-time factor" in proc.output
+    # stamped in sim time, as every other topic of the simulator (not wall time)
+    stamp = got[-1].header.stamp.sec + 1e-9 * got[-1].header.stamp.nanosec
+    assert stamp == pytest.approx(float(values["sim_time"]), abs=1.5e-3)
+    assert {f"{f}_tip_self_contact_N" for f in HAND.finger_names} <= set(values)

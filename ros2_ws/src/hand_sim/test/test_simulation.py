@@ -38,11 +38,33 @@ def test_drum_target_flexes_the_index_finger(hand, sim):
     assert sim.joint_efforts()[mcp] > 0  # the tendon drives the flexion
 
 
-def test_servo_speed_is_limited_to_s3305(hand, sim):
-    i = servo(hand, "index_pip_servo")
-    sim.set_targets(i, np.array([4.0]))
-    sim.step(100)  # 0.1 s at 5.00 rad/s (seed 003) is at most 0.5 rad of set point
-    assert sim.data.ctrl[sim.actuator_ids[i]][0] == pytest.approx(0.5, abs=1e-6)
+def _drum_speed(hand, sim, servo_name, load_torque=0.0):
+    """Cruise speed of a drum (rad/s, measured on the drum) moving 0 -> 4.5 rad with its
+    spring removed and a constant load torque resisting it."""
+    sim.model.tendon_stiffness[:] = 0.0  # unloaded by the finger
+    i = hand.servo_names.index(servo_name)
+    dof = sim.drum_dof[hand.tendon_names.index(servo_name.replace("_servo", "_tendon"))]
+    sim.data.qfrc_applied[dof] = -load_torque / hand.drum_radius  # at the cable
+    sim.set_targets(np.array([i]), np.array([4.5]))
+    speeds = []
+    for _ in range(600):
+        sim.step(1)
+        speeds.append(sim.actuator_velocities()[i])
+    return np.array(speeds)
+
+
+def test_unloaded_drum_turns_at_the_s3305_no_load_speed(hand, sim):
+    """Seed 003 Table 1: 5.00 rad/s without load, measured on the drum itself."""
+    speeds = _drum_speed(hand, sim, "index_pip_servo")
+    assert speeds.max() <= hand.servo_speed * 1.01
+    assert np.mean(speeds[200:500]) == pytest.approx(hand.servo_speed, rel=0.02)
+
+
+def test_loaded_drum_follows_the_torque_speed_line(hand, sim):
+    """A DC servo under half its stall torque turns at half its no-load speed (seed 003
+    Table 1: 0.89 N*m stall, 5.00 rad/s no load, linear between)."""
+    speeds = _drum_speed(hand, sim, "index_pip_servo", load_torque=0.5 * hand.servo_torque)
+    assert np.mean(speeds[300:500]) == pytest.approx(0.5 * hand.servo_speed, rel=0.05)
 
 
 def test_tension_is_k_times_stretch_only_when_taut(hand, sim):
