@@ -83,11 +83,18 @@ def main() -> int:
     for label, rate in (("no subscriber", alone), ("a subscriber process", heard)):
         ratio = rate / raw
         print(f"sim_node as fast as it can, publishing at 250 Hz of sim time (/clock every "
-              f"step), {label}: {rate:7.0f} steps/s, ratio node/raw {ratio:.2f} "
+              f"step), {label}: {rate:7.0f} steps/s, ratio node/raw {ratio:.3f} "
               f"(goal >= 0.50: {'met' if ratio >= 0.5 else 'NOT met'})")
-    print(f"real-time factor at 1 kHz physics, publishing on, a subscriber: {rtf:.3f} "
-          f"(goal >= 1.0: {'met' if rtf >= 0.99 else 'NOT met'}); headroom "
-          f"{heard / 1000:.1f}x real time")
+    # A real-time node is paced: it steps what is due at each 4 ms publish tick, so over
+    # a window it can lag wall time by up to one tick without falling behind. The goal is
+    # met when the lag is within that tick (rtf >= 1 - tick / window), not "about 1".
+    tick = 1.0 / 250.0
+    lag_ms = 1000 * (1.0 - rtf) * args.seconds
+    met = rtf >= 1.0 - tick / args.seconds
+    print(f"real-time factor at 1 kHz physics, publishing on, a subscriber: {rtf:.4f}; sim "
+          f"time lagged wall time by {lag_ms:.1f} ms over {args.seconds:g} s (goal >= 1.0, "
+          f"i.e. lag <= one {1000 * tick:.0f} ms tick: {'met' if met else 'NOT met'}); "
+          f"headroom {heard / 1000:.1f}x real time")
     print("note: on 2 cores the subscriber process competes with the node for CPU")
     return 0
 

@@ -154,6 +154,11 @@ class CrossingWraps:
         pts = data.wrap_xpos.reshape(-1, 3)
         a = pts[cur] - pts[prev]
         b = pts[nxt] - pts[cur]
-        cross = np.linalg.norm(np.cross(a, b), axis=1)
-        angle = np.arctan2(cross, np.einsum("ij,ij->i", a, b))
+        # |a x b| and a . b written out: np.cross is slow on small arrays (this runs every
+        # few physics steps)
+        cx = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+        cy = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+        cz = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+        angle = np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), dot)
         return np.bincount(owner, weights=angle, minlength=len(self.crossings))

@@ -88,21 +88,24 @@ class CapstanFriction:
         first[1:] = self.cable_index[1:] != self.cable_index[:-1]
         self._group_start = np.maximum.accumulate(np.where(first, np.arange(len(first)), 0))
         self.limits = np.zeros(len(self.crossings))
+        self._full = np.zeros(model.ntendon)
+        self._friction_type = int(mujoco.mjtConstraint.mjCNSTR_FRICTION_TENDON)
         self.tension_after = np.zeros(len(self.crossings))  # far side of each crossing, N
         self.alpha = np.zeros(len(self.crossings))
 
     def friction_forces(self, data: mujoco.MjData) -> np.ndarray:
         """Signed friction force MuJoCo applied on each sliding tendon last step, N."""
-        nefc = data.nefc
         out = np.zeros(len(self.crossings))
+        nefc = data.nefc
         if nefc == 0:
             return out
-        rows = np.flatnonzero(data.efc_type[:nefc] == int(mujoco.mjtConstraint.mjCNSTR_FRICTION_TENDON))
-        if rows.size == 0:
-            return out
-        full = np.zeros(self.model.ntendon)
-        full[data.efc_id[rows]] = data.efc_force[rows]
-        return full[self.slide_ids]
+        # friction rows come first in MuJoCo's constraint order (after equality rows)
+        rows = np.flatnonzero(data.efc_type[:nefc] == self._friction_type)
+        if rows.size:
+            self._full[:] = 0.0
+            self._full[data.efc_id[rows]] = data.efc_force[rows]
+            out = self._full[self.slide_ids]
+        return out
 
     def update(self, data: mujoco.MjData, tension: np.ndarray) -> np.ndarray:
         """Set each sliding tendon's frictionloss from the cables' tensions; returns it."""

@@ -10,7 +10,7 @@ gravity on, elliptic friction cones, skin friction 1.0): the fingers curl to
 mcp/pip/dip = 1.2/1.2/0.8 rad at 10 N per tendon, their side-swing tendons are held
 just taut (0.5 N: pulling them harder splays the fingers and rolls the sphere sideways),
 and the thumb opposes at abd/mcp/pip/dip = 0.9/0.5/0.6/0.5 rad with 20 N per tendon,
-so that it stops the sphere being squeezed back toward the wrist. All five fingertips
+so that it stops the sphere being squeezed back toward the wrist. Four or five fingertips
 then press on the sphere and it moves < 5 mm relative to the palm after the first
 fingertip contact (``test_grasp.py``). With every tension halved, or skin friction 0.1,
 the grasp does not hold.

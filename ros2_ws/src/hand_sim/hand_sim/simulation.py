@@ -29,7 +29,7 @@ from hand_sim.scene_objects import SceneObject, add_objects
 
 
 LIMP_DAMPING_FRACTION = 0.02
-FRICTION_UPDATE_STEPS = 5  # capstan friction limits follow tension within 5 ms
+FRICTION_UPDATE_STEPS = 10  # capstan friction limits follow tension within 10 ms
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
