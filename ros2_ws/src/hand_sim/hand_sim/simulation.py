@@ -55,7 +55,7 @@ class HandSimulation:
         cables = [mujoco.mj_name2id(plain, mujoco.mjtObj.mjOBJ_TENDON, n)
                   for n in hand.tendon_names]
         crossings = tendon_crossings(plain, [c for c in cables if c >= 0])
-        add_sliding_tendons(spec, crossings)
+        crossings = add_sliding_tendons(spec, crossings, plain)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.object_names = [o.name for o in objects]

@@ -60,7 +60,7 @@ def _run(wrap: str, speed: float, friction: bool = True) -> tuple[float, float, 
     plain = spec.compile()
     cable = [plain.tendon("cable").id]
     crossings = tendon_crossings(plain, cable)
-    add_sliding_tendons(spec, crossings)
+    crossings = add_sliding_tendons(spec, crossings, plain)
     model = spec.compile()
     data = mujoco.MjData(model)
     capstan = CapstanFriction(model, crossings, cable, MU if friction else 0.0)
