@@ -132,3 +132,33 @@ def test_the_hand_simulation_puts_it_where_the_cables_slide():
     after = sim.capstan.tension_after[mine]
     assert np.all(np.diff(after) <= 1e-9) and after[-1] < sim.tendon_tensions()[
         hand.tendon_names.index("index_dip_tendon")]
+
+
+def test_sliding_tendons_move_as_the_cable_slides():
+    """Each sliding tendon's velocity is the rate the cable's path beyond its crossing
+    changes: checked against MuJoCo's own spatial tendon over that sub-path."""
+    from hand_description import load_hand
+    from hand_sim.simulation import HandSimulation
+
+    hand = load_hand("pupin")
+    sim = HandSimulation(hand)
+    sim.set_targets(np.arange(20), np.full(20, 2.0))
+    sim.step(150)  # mid-closing: every finger moving
+    mujoco.mj_forward(sim.model, sim.data)
+    sim.capstan.update(sim.data, sim.tendon_tensions())  # moment arms of this posture
+    mujoco.mj_forward(sim.model, sim.data)
+    spec = mujoco.MjSpec.from_file(str(hand.scene_path))
+    for c in sim.capstan.crossings:
+        t = spec.add_tendon(name=f"oracle {c.name}")
+        for hop in c.sub_path:
+            t.wrap_site(hop[1]) if hop[0] == "site" else t.wrap_geom(hop[1], hop[2])
+    oracle = spec.compile()
+    data = mujoco.MjData(oracle)
+    data.qpos[:], data.qvel[:] = sim.data.qpos, sim.data.qvel
+    mujoco.mj_forward(oracle, data)
+    expected = data.ten_velocity[oracle.ntendon - len(sim.capstan.crossings):]
+    assert np.abs(expected).max() > 0.01  # the cables do slide
+    np.testing.assert_allclose(sim.data.ten_velocity[sim.capstan.slide_ids], expected,
+                               atol=1e-4 * np.abs(expected).max())
+    # MuJoCo sizes each friction constraint from the tendon's weight at the start
+    assert np.all(sim.model.tendon_invweight0[sim.capstan.slide_ids] > 0)
