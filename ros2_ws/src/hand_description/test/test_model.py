@@ -126,3 +126,26 @@ def test_from_mjcf_any_hand(tmp_path):
     q = np.array([0.7])
     assert hand.P(q) == pytest.approx(_fd_P(hand, q), abs=1e-8)
     assert hand.tip_positions(np.zeros(1))[0] == pytest.approx([0.04, 0, 0])
+
+
+def test_sliding_wrap_grows_with_the_joints_a_cable_crosses(pupin):
+    """Geometry: the dip flexor runs along the proximal and middle links; bending the pip
+    joint between them by d turns the cable by d more over those two crossings (once the
+    small bowstring kinks of the straight finger have flipped, from 0.3 rad on)."""
+    crossings = [i for i, n in enumerate(pupin.crossing_names)
+                 if n in ("index_dip_tendon@index_proximal", "index_dip_tendon@index_middle")]
+    assert len(crossings) == 2
+
+    def wrap(pip):
+        q = np.zeros(23)
+        q[pupin.joint_names.index("index_pip")] = pip
+        return pupin.crossing_wraps(q)[crossings].sum()
+
+    assert wrap(1.2) - wrap(0.3) == pytest.approx(0.9, abs=1e-6)
+    # per tendon, the sliding wrap is the sum over its crossings; none where it is anchored
+    q = pupin.joint_limits.mean(axis=1)
+    q[20:] = 0
+    per_tendon = np.bincount(pupin.crossing_tendon, pupin.crossing_wraps(q), pupin.n_tendons)
+    assert pupin.sliding_wrap(q) == pytest.approx(per_tendon)
+    assert not any(n.endswith(("_distal",)) for n in pupin.crossing_names
+                   if n.startswith("index_dip_tendon"))

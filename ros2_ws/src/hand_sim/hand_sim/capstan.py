@@ -91,15 +91,13 @@ def add_sliding_tendons(spec: mujoco.MjSpec, crossings: Sequence[Crossing],
     kept = []
     for c in crossings:
         joints = sliding_joints(model, c)
-        if not joints:
-            continue
+        names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints]
+        if not joints or not all(names):
+            continue  # no sliding here, or joints MjSpec cannot name: no friction there
         tendon = spec.add_tendon(name=sliding_tendon_name(c))
         tendon.frictionloss = 0.0  # set at run time from the tension
         tendon.group = 5
-        for j in joints:
-            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
-            if not name:
-                raise ValueError(f"crossing {c.name}: joint {j} needs a name")
+        for j, name in zip(joints, names):
             tendon.wrap_joint(name, float(jac[c.tendon, model.jnt_dofadr[j]]))
         kept.append(c)
     return kept
