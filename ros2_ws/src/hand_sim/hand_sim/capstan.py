@@ -113,11 +113,6 @@ def _dense_jacobian(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return jac
 
 
-def crossings_of(model: mujoco.MjModel, tendon_ids: Sequence[int]) -> list[Crossing]:
-    """The crossings of the given (cable) tendons of a compiled model."""
-    return tendon_crossings(model, list(tendon_ids))
-
-
 class CapstanFriction:
     """Sets the friction limit of each sliding tendon from tension and wrap (eq. (4)).
 

@@ -15,6 +15,7 @@ import numpy as np
 TOUCH_FORCE = 0.1  # N: a fingertip presses on the object (contact noise is far below)
 HOLD_MOTION = 0.005  # m: "held" = moved less than 5 mm relative to the palm
 HOLD_WINDOW = 3.0  # s after the first contact
+SAMPLE_SLACK = 0.05  # s: the window counts as observed if samples reach within this of its end
 
 
 @dataclass
@@ -30,7 +31,8 @@ class GraspResult:
     @property
     def holds(self) -> bool:
         """Held: observed for the whole window, moved < 5 mm, >= 3 tips incl. the thumb."""
-        return (self.first_contact is not None and self.covered >= self.window - 1e-9
+        return (self.first_contact is not None
+                and self.covered >= self.window - SAMPLE_SLACK
                 and self.moved < self.motion_limit and len(self.touching) >= 3
                 and "thumb" in self.touching)
 
