@@ -104,7 +104,9 @@ def run(hand, args) -> int:
             name=hand.servo_names, position=closing_targets(hand)))
         watch.rows.clear()
         watch.history.clear()
-        spin_until(node, lambda: False, 1.0 + args.hold)
+        # sim time, not wall time: a loaded machine runs the sim slower than real time
+        spin_until(node, lambda: len(watch.rows) > 1 and
+                   watch.rows[-1][0] - watch.rows[0][0] >= 1.0 + args.hold, 3 * (1.0 + args.hold))
         summary(hand, watch, start)
         write_csv(args.out / "grasp.csv", hand, watch.rows)
         write_plot(args.out / "grasp.png", hand, watch.rows)
