@@ -19,6 +19,8 @@ setup(
     entry_points={
         "console_scripts": [
             "sim_node=hand_sim.sim_node:main",
+            "demonstrator_node=hand_sim.demonstrator_node:main",
+            "hand-demonstrator=hand_sim.demonstrator_cli:main",
         ],
     },
 )

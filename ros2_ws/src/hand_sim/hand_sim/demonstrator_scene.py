@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from scipy.ndimage import zoom
 
 from hand_description import HandModel
 
@@ -67,7 +68,7 @@ def _wall_texture(width: int = 512, height: int = 256, seed: int = 3) -> np.ndar
     near the marker hues), RGB uint8. Seeded: every run renders the same room."""
     rng = np.random.default_rng(seed)
     coarse = rng.normal(0.0, 1.0, (height // 16 + 1, width // 16 + 1))
-    blotch = np.kron(coarse, np.ones((16, 16)))[:height, :width]
+    blotch = zoom(coarse, 16, order=3)[:height, :width]
     grain = rng.normal(0.0, 1.0, (height, width))
     base = np.array([0.78, 0.75, 0.68])
     img = base * (1.0 + 0.05 * blotch + 0.04 * grain)[..., None]

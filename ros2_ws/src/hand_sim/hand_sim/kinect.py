@@ -38,8 +38,9 @@ import numpy as np
 GL_BACKENDS = ("egl", "osmesa", "glfw")
 
 
-class KinectUnavailable(RuntimeError):
-    """Offscreen OpenGL could not be started: the camera cannot render."""
+class KinectUnavailable(OSError):
+    """Offscreen OpenGL could not be started (a missing or broken system GL library, hence
+    an OSError: nodes report it in one line and exit with code 2)."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,7 @@ class KinectDepthNoise:
     edge_drop: float = 0.3            # share of edge pixels lost (the rest jitter ~1 px)
     dropout: float = 0.001            # isolated lost pixels anywhere (speckle)
     projector_shadow: bool = True
+    enabled: bool = True              # False: exact depth (still mm, 0 outside the range)
 
     def depth_step(self, z: np.ndarray | float) -> np.ndarray | float:
         """Depth quantisation step at depth z, m: Z^2 / (f b) * step."""
@@ -120,55 +122,58 @@ def apply_depth_noise(z: np.ndarray, noise: KinectDepthNoise, image_focal_px: fl
     0 where the sensor gives no value."""
     z = np.asarray(z, dtype=np.float32)
     h, w = z.shape
-    valid = (z > 0) & (z < noise.far_m)
+    if not noise.enabled:
+        inside = (z >= noise.near_m) & (z <= noise.far_m)
+        return np.where(inside, np.rint(z * np.float32(1000.0)), 0).astype(np.uint16)
     fb = np.float32(noise.ir_focal_px * noise.baseline_m)
-    disp = np.where(valid, fb / np.where(valid, z, 1.0), np.float32(0.0))
-    if noise.projector_shadow:
-        # Projector b to the right of the camera (seen from behind it, as on a Kinect v1):
-        # a pixel u at depth Z is lit at projector column u - s(Z), s = f b / Z px. It is in
-        # shadow if some pixel to its right is lit at a column left of it (then that
-        # pixel's surface is nearer and on the projector's ray).
-        shift = disp * np.float32(image_focal_px / noise.ir_focal_px)
-        col = np.arange(w, dtype=np.float32) - shift
-        col[~valid] = np.inf
-        right_min = np.minimum.accumulate(col[:, ::-1], axis=1)[:, ::-1]
-        shadow = np.zeros_like(valid)
-        shadow[:, :-1] = col[:, :-1] > right_min[:, 1:] + np.float32(0.5)
-        valid &= ~shadow
-    # Edges: a depth step to a 4-neighbour beyond edge_jump_m.
-    jump = np.float32(noise.edge_jump_m)
-    dx = np.abs(np.diff(z, axis=1)) > jump
-    dy = np.abs(np.diff(z, axis=0)) > jump
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disp = fb / z  # inf (nothing hit) -> 0; 0 disparity means "no value" below
+        disp[z >= noise.far_m] = 0.0
+        if noise.projector_shadow:
+            # Projector b to the right of the camera (seen from behind it, as on a Kinect
+            # v1): a pixel u at depth Z is lit at projector column u - s(Z), s = f b / Z px.
+            # It is in shadow if a pixel to its right is lit at a column left of it (that
+            # pixel's surface is nearer, on the projector's ray). Empty pixels (s = 0)
+            # never shadow anything.
+            col = np.arange(w, dtype=np.float32) - disp * np.float32(image_focal_px
+                                                                    / noise.ir_focal_px)
+            right_min = np.minimum.accumulate(col[:, ::-1], axis=1)[:, ::-1]
+            shadow = col[:, :-1] > right_min[:, 1:] + np.float32(0.5)
+            disp[:, :-1][shadow] = 0.0
+        # Edges: a depth step to a 4-neighbour beyond edge_jump_m (or to nothing).
+        jump = np.float32(noise.edge_jump_m)
+        dx = np.abs(np.diff(z, axis=1)) > jump  # finite next to inf: an edge; inf-inf: not
+        dy = np.abs(np.diff(z, axis=0)) > jump
     edge = np.zeros((h, w), dtype=bool)
-    edge[:, 1:] |= dx
+    edge[:, 1:] = dx
     edge[:, :-1] |= dx
     edge[1:, :] |= dy
     edge[:-1, :] |= dy
-    edge &= valid
     ev, eu = np.nonzero(edge)
+    keep = disp[ev, eu] > 0
+    ev, eu = ev[keep], eu[keep]
     if len(ev):
         lost = rng.random(len(ev)) < noise.edge_drop
-        valid[ev[lost], eu[lost]] = False
+        disp[ev[lost], eu[lost]] = 0.0
         ev, eu = ev[~lost], eu[~lost]
         step = rng.integers(-1, 2, size=(2, len(ev)))  # lateral jitter: a neighbour's depth
         nv, nu = np.clip(ev + step[0], 0, h - 1), np.clip(eu + step[1], 0, w - 1)
-        src_valid = valid[nv, nu]
-        disp[ev, eu] = np.where(src_valid, disp[nv, nu], disp[ev, eu])
+        src = disp[nv, nu]
+        disp[ev, eu] = np.where(src > 0, src, disp[ev, eu])
     normals = bank.take() if bank is not None else rng.standard_normal(h * w, dtype=np.float32)
-    q = np.float32(1.0 / noise.disparity_step_px)
-    measured = np.rint((disp + np.float32(noise.disparity_sigma_px) * normals.reshape(h, w)) * q)
-    measured *= np.float32(noise.disparity_step_px)
+    empty = disp == 0
+    disp += np.float32(noise.disparity_sigma_px) * normals.reshape(h, w)
+    measured = np.rint(disp * np.float32(1.0 / noise.disparity_step_px))  # 1/8 px units
+    measured[empty] = 0.0
     n_drop = rng.binomial(h * w, noise.dropout)
     if n_drop:
-        flat = valid.reshape(-1)
-        flat[rng.integers(0, h * w, n_drop)] = False
-    with np.errstate(divide="ignore", invalid="ignore"):
-        depth_mm = np.float32(1000.0) * fb / measured
-    valid &= (measured > 0) & (depth_mm >= noise.near_m * 1000.0) & (depth_mm <= noise.far_m * 1000.0)
-    out = np.zeros((h, w), dtype=np.uint16)
-    np.rint(depth_mm, out=depth_mm)
-    out[valid] = depth_mm[valid].astype(np.uint16)
-    return out
+        measured.reshape(-1)[rng.integers(0, h * w, n_drop)] = 0.0
+    with np.errstate(divide="ignore"):
+        depth_mm = np.float32(1000.0 / noise.disparity_step_px) * fb / measured
+    inside = (depth_mm >= np.float32(noise.near_m * 1000.0)) & (
+        depth_mm <= np.float32(noise.far_m * 1000.0))
+    depth_mm += np.float32(0.5)  # round, not truncate, in the cast below
+    return np.where(inside, depth_mm, np.float32(0.0)).astype(np.uint16)
 
 
 class KinectRenderer:
