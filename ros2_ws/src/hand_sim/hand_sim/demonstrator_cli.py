@@ -12,17 +12,21 @@ time, joint angles and the 22 marker points in the camera optical frame).
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-from pathlib import Path
+from hand_sim.gl_preflight import require_gl_library
 
-import numpy as np
+require_gl_library("hand-demonstrator")  # before mujoco is imported below
 
-from hand_sim.demonstrator import DEFAULT_DISTANCE, Demonstrator
-from hand_sim.demonstrator_scene import FINGER_COLOURS, marker_finger
-from hand_sim.grasp_trajectories import GRASPS
-from hand_sim.kinect import KinectDepthNoise, KinectUnavailable
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from hand_sim.demonstrator import DEFAULT_DISTANCE, Demonstrator  # noqa: E402
+from hand_sim.demonstrator_scene import FINGER_COLOURS, marker_finger  # noqa: E402
+from hand_sim.grasp_trajectories import GRASPS  # noqa: E402
+from hand_sim.kinect import KinectDepthNoise, KinectUnavailable  # noqa: E402
 
 
 def depth_preview(depth_mm: np.ndarray, near: float = 600.0, far: float = 1400.0) -> np.ndarray:

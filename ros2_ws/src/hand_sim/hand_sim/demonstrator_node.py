@@ -12,16 +12,20 @@ default, no GPU or display needed).
 
 from __future__ import annotations
 
-import time
-from typing import Any
+from hand_sim.gl_preflight import require_gl_library
 
-import hand_runtime as rt
-from hand_runtime.fixed_layout_encoders import JointStateEncoder
-from hand_sim.camera_encoders import ImageEncoder, StampedEncoder
-from hand_sim.demonstrator import DEFAULT_DISTANCE, Demonstrator
-from hand_sim.demonstrator_scene import FINGER_COLOURS, marker_finger
-from hand_sim.grasp_trajectories import GRASPS
-from hand_sim.kinect import KinectDepthNoise, KinectIntrinsics
+require_gl_library("demonstrator_node")  # before mujoco is imported below
+
+import time  # noqa: E402
+from typing import Any  # noqa: E402
+
+import hand_runtime as rt  # noqa: E402
+from hand_runtime.fixed_layout_encoders import JointStateEncoder  # noqa: E402
+from hand_sim.camera_encoders import ImageEncoder, StampedEncoder  # noqa: E402
+from hand_sim.demonstrator import DEFAULT_DISTANCE, Demonstrator  # noqa: E402
+from hand_sim.demonstrator_scene import FINGER_COLOURS, marker_finger  # noqa: E402
+from hand_sim.grasp_trajectories import GRASPS  # noqa: E402
+from hand_sim.kinect import KinectDepthNoise, KinectIntrinsics  # noqa: E402
 
 OPTICAL_FRAME = "camera_rgb_optical_frame"  # the openni driver's frame name
 
@@ -134,7 +138,9 @@ class DemonstratorNode(rt.Node):
             self._frames, self._late, self._last_report = 0, 0, now
 
     def destroy_node(self) -> Any:
-        self.demo.close()  # the GL context must be freed explicitly
+        demo = getattr(self, "demo", None)  # absent when the constructor failed
+        if demo is not None:
+            demo.close()  # the GL context must be freed explicitly
         return super().destroy_node()
 
 
