@@ -8,13 +8,13 @@ simulated, and its joints follow the trajectory exactly.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
 
 from hand_description import HandModel, load_hand
-from hand_sim.demonstrator_scene import MARKER_GROUP, build_scene
+from hand_sim.demonstrator_scene import MARKER_GROUP, HeldObject, build_scene
 from hand_sim.grasp_trajectories import GRASPS, REST, Grasp, GraspTrajectory, posture
 from hand_sim.kinect import KinectDepthNoise, KinectIntrinsics, SimulatedKinect, camera_pose
 
@@ -59,12 +59,19 @@ def close_on_object(model: mujoco.MjModel, data: mujoco.MjData, hand: HandModel,
             mujoco.mj_kinematics(model, data)
             return min(mujoco.mj_geomDistance(model, data, g, gid, 0.2, None) for g in geoms)
 
-        if gap(1.0) > clearance:
+        # First contact along the path: coarse samples (a finger may pass through a thin
+        # object between two samples' worth of travel only if it is < 1/32 of the path),
+        # then bisection between the last free sample and the first touching one.
+        samples = np.linspace(0.0, 1.0, 33)
+        touching = [s for s in samples if gap(s) <= clearance]
+        if not touching:
             continue
-        if gap(0.0) <= clearance:
-            raise ValueError(f"{finger} already touches '{object_geom}' in the preshape")
-        lo, hi = 0.0, 1.0
-        for _ in range(18):
+        if touching[0] == 0.0:
+            raise ValueError(f"{finger} already touches '{object_geom}' at the start of a "
+                             "segment: the object is placed too close to the hand")
+        hi = touching[0]
+        lo = hi - samples[1]
+        for _ in range(14):
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if gap(mid) > clearance else (lo, mid)
         out[idx] = start[idx] + lo * (target[idx] - start[idx])
@@ -89,16 +96,27 @@ class Demonstrator:
         self.grasp: Grasp = GRASPS[grasp]
         self.intrinsics = intrinsics or KinectIntrinsics()
         self.distance, self.drift = float(distance), float(drift)
-        self.model = build_scene(self.hand, self.grasp.held, distance, self.intrinsics.fovy_deg,
-                                 self.intrinsics.width, self.intrinsics.height)
-        self.data = mujoco.MjData(self.model)
         names, limits = self.hand.joint_names, self.hand.joint_limits
         rest = posture(names, **REST)
         pre = posture(names, **self.grasp.preshape)
         closed = np.clip(posture(names, **self.grasp.closed), limits[:, 0], limits[:, 1])
-        if self.grasp.held is not None:
-            closed = close_on_object(self.model, self.data, self.hand, self.grasp.held.name,
-                                     pre, closed, self.grasp.contact_fingers)
+        held = self.grasp.held
+        if held is not None and np.isnan(held.pos).any():  # BETWEEN_THUMB_AND_INDEX
+            held = self._between_thumb_and_index(held, closed)
+        self.held = held
+        self.model = build_scene(self.hand, held, distance, self.intrinsics.fovy_deg,
+                                 self.intrinsics.width, self.intrinsics.height)
+        self.data = mujoco.MjData(self.model)
+        if held is not None:
+            # Open hand -> rest -> preshape -> closed, each finger stopping on the object.
+            fingers = self.grasp.contact_fingers
+            open_hand = np.zeros_like(rest)
+            rest = close_on_object(self.model, self.data, self.hand, held.name, open_hand,
+                                   rest, fingers)
+            pre = close_on_object(self.model, self.data, self.hand, held.name, rest, pre,
+                                  fingers)
+            closed = close_on_object(self.model, self.data, self.hand, held.name, pre, closed,
+                                     fingers)
         self.closed_posture = closed
         self.trajectory = GraspTrajectory(names, limits, rest, pre, closed, speed, loop)
         self._forearm = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "forearm")
@@ -107,6 +125,27 @@ class Demonstrator:
                                        for n in self.hand.marker_names])
         self.kinect = SimulatedKinect(self.model, "kinect", self.intrinsics, noise, seed)
         self.camera_id = self.kinect.renderer.camera_id
+
+    def _between_thumb_and_index(self, held: HeldObject, closed: np.ndarray) -> HeldObject:
+        """A sphere midway between the thumb and index pads of the closed posture, sized
+        so both close on it (1.5 mm short of their closed target)."""
+        model = build_scene(self.hand, None, self.distance, self.intrinsics.fovy_deg,
+                            self.intrinsics.width, self.intrinsics.height)
+        data = mujoco.MjData(model)
+        flat = closed.copy()
+        flat[[self.hand.joint_names.index(n)
+              for n in ("forearm_roll", "wrist_yaw", "wrist_pitch")]] = 0.0
+        data.qpos[self.hand.qpos_index] = flat  # wrist straight: palm frame = forearm frame
+        mujoco.mj_kinematics(model, data)
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+               for n in ("thumb_distal_geom", "index_distal_geom")]
+        fromto = np.zeros(6)
+        gap = mujoco.mj_geomDistance(model, data, ids[0], ids[1], 0.2, fromto)
+        forearm = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "forearm")
+        centre_world = 0.5 * (fromto[:3] + fromto[3:])
+        centre = (centre_world - data.xpos[forearm]) @ data.xmat[forearm].reshape(3, 3)
+        radius = float(np.clip(gap / 2 + 0.0015, 0.004, 0.015))
+        return replace(held, pos=tuple(centre), size=(radius,))
 
     @property
     def marker_names(self) -> list[str]:

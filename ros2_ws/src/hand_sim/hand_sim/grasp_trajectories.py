@@ -31,6 +31,9 @@ SPHERE_RADIUS = 0.0275
 _Q90X = (0.7071068, 0.7071068, 0.0, 0.0)  # object z axis along the palm's y (across)
 
 FINGERS = ("thumb", "index", "middle", "ring", "little")
+# A held sphere's position given as this: midway between the thumb and index pads of the
+# closed target posture, sized to touch both (a pinch closes on it whatever the hand).
+BETWEEN_THUMB_AND_INDEX = (np.nan, np.nan, np.nan)
 # Finger onset lags, s (at speed 1): index leads, the ulnar fingers follow (chosen).
 FINGER_LAG = {"thumb": 0.02, "index": 0.0, "middle": 0.03, "ring": 0.06, "little": 0.09}
 
@@ -61,7 +64,8 @@ class Grasp:
     held: HeldObject | None
     preshape: dict
     closed: dict
-    contact_fingers: tuple[str, ...] = FINGERS  # fingers that stop on the object
+    contact_fingers: tuple[str, ...] = FINGERS  # fingers that stop on the object (all that
+    # would pass through it: a finger never goes through the object)
 
 
 # Rest: the relaxed human hand is slightly flexed (chosen).
@@ -96,8 +100,7 @@ GRASPS: dict[str, Grasp] = {g.name: g for g in [
                         little=(0.0, 1.1, 1.4, 0.7), wrist=(0.0, 0.0, 0.1)),
           closed=dict(thumb=(0.3, 1.0, 0.9), index=(0.0, 1.1, 1.5, 0.9),
                       middle=(0.0, 1.3, 1.7, 1.0), ring=(0.0, 1.4, 1.8, 1.0),
-                      little=(0.0, 1.5, 1.8, 1.0), wrist=(0.0, 0.0, 0.1)),
-          contact_fingers=("thumb", "index")),
+                      little=(0.0, 1.5, 1.8, 1.0), wrist=(0.0, 0.0, 0.1))),
     Grasp("prehensile", "seed 004: prehensile (power) grasp of a 2.75 cm sphere",
           HeldObject("sphere", "sphere", (SPHERE_RADIUS,), (0.085, 0.0, 0.0125 + 0.031),
                      rgba=(0.85, 0.35, 0.20, 1.0)),
@@ -118,16 +121,15 @@ GRASPS: dict[str, Grasp] = {g.name: g for g in [
           closed=dict(thumb=(1.0, 1.0, 0.4), index=(0.1, 1.5, 0.15, 0.1),
                       middle=(0.0, 1.5, 0.15, 0.1), ring=(0.1, 1.5, 0.15, 0.1),
                       little=(0.15, 1.5, 0.15, 0.1), wrist=(0.0, 0.0, 0.0))),
-    Grasp("pinch", "seed 000: fingertip grasp of a light object (a 1 g, 1.6 cm bead)",
-          HeldObject("bead", "sphere", (0.008,), (0.059, -0.024, 0.062),
+    Grasp("pinch", "seed 000: fingertip grasp of a light object (a 1 g bead)",
+          HeldObject("bead", "sphere", (0.008,), BETWEEN_THUMB_AND_INDEX,
                      rgba=(0.95, 0.95, 0.95, 1.0)),
           preshape=dict(thumb=(0.9, 0.2, 0.1), index=(0.0, 0.3, 0.3, 0.1),
                         middle=(0.0, 0.3, 0.35, 0.15), ring=(0.0, 0.35, 0.4, 0.2),
                         little=(0.0, 0.4, 0.45, 0.2), wrist=(0.0, 0.0, 0.1)),
           closed=dict(thumb=(1.05, 1.0, 0.6), index=(-0.1, 1.2, 1.0, 0.4),
                       middle=(0.0, 0.5, 0.6, 0.3), ring=(0.0, 0.6, 0.7, 0.35),
-                      little=(0.0, 0.7, 0.8, 0.4), wrist=(0.0, 0.0, 0.1)),
-          contact_fingers=("thumb", "index")),
+                      little=(0.0, 0.7, 0.8, 0.4), wrist=(0.0, 0.0, 0.1))),
     Grasp("open_close", "open/close cycles: fist and open hand", None,
           preshape=dict(thumb=(0.4, 0.0, 0.0), index=(0.15, 0.0, 0.0, 0.0),
                         middle=(0.0, 0.0, 0.0, 0.0), ring=(0.1, 0.0, 0.0, 0.0),
@@ -181,8 +183,8 @@ class GraspTrajectory:
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Joint positions (rad) and velocities (rad/s) at time t (s)."""
         tj = np.full(len(self.joint_names), float(t)) - self._lag
-        if self.loop:
-            tj = np.mod(tj, self.period)
+        if self.loop:  # every finger starts at rest, then cycles
+            tj = np.where(tj < 0, 0.0, np.mod(tj, self.period))
         tj = np.clip(tj, 0.0, self.period)
         seg = np.clip(np.searchsorted(self._starts, tj, side="right") - 1, 0,
                       len(self._durations) - 1)
