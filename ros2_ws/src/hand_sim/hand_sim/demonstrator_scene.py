@@ -33,9 +33,9 @@ FINGER_COLOURS: dict[str, tuple[float, float, float]] = {
 }
 SKIN_RGBA = (0.87, 0.66, 0.53, 1.0)
 SLEEVE_RGBA = (0.16, 0.20, 0.30, 1.0)
-MARKER_GROUP = 2
+MARKER_GROUP = 2  # geom group of the marker spheres (visible, never collide)
 HAND_YAW_DEG = 25.0   # about the vertical: the thumb side turned toward the camera
-HAND_TILT_DEG = 20.0  # fingertips leaning away from the camera  # geom group of the marker spheres (visible, never collide)
+HAND_TILT_DEG = 20.0  # fingertips leaning away from the camera
 
 
 def marker_finger(marker: str) -> str:
@@ -106,6 +106,8 @@ def build_scene(hand: HandModel, held: HeldObject | None, distance: float, fovy_
     spec = mujoco.MjSpec.from_file(str(hand.mjcf_path))
     spec.visual.quality.offsamples = 0   # measured: multisampling and shadows cost 5-8x
     spec.visual.quality.shadowsize = 0   # on Mesa's llvmpipe
+    spec.visual.quality.numslices = 16   # 6 mm markers are ~10 px wide: 16 facets do, and
+    spec.visual.quality.numstacks = 8    # save ~20 % of a frame against the default 28/16
     spec.visual.global_.offwidth = width
     spec.visual.global_.offheight = height
     spec.visual.headlight.ambient = [0.25, 0.25, 0.25]
@@ -156,11 +158,14 @@ def build_scene(hand: HandModel, held: HeldObject | None, distance: float, fovy_
     spec.add_material(name="table", textures=["", "wood"], texrepeat=[6, 6], specular=0.2)
     world = spec.worldbody
     wall_y = camera[1] + distance + 0.60
-    world.add_geom(name="wall", type=mujoco.mjtGeom.mjGEOM_BOX, size=[1.6, 0.01, 1.0],
+    world.add_geom(name="wall", type=mujoco.mjtGeom.mjGEOM_BOX,
+                   size=[1.6, 0.01, 1.0],
                    pos=[0.0, wall_y, 1.0], material="wall", contype=0, conaffinity=0)
-    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.8, 0.35, 0.02],
+    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX,
+                   size=[0.8, 0.35, 0.02],
                    pos=[0.0, wall_y - 0.40, 0.62], material="table", contype=0, conaffinity=0)
-    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1],
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE,
+                   size=[3, 3, 0.1],
                    rgba=[0.35, 0.33, 0.32, 1], contype=0, conaffinity=0)
     world.add_light(name="key", pos=[-0.6, camera[1] + 0.1, 1.9], dir=[0.45, 0.55, -0.7],
                     type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, diffuse=[0.65, 0.62, 0.58],

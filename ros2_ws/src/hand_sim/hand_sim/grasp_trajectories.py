@@ -74,7 +74,7 @@ REST = dict(thumb=(0.3, 0.1, 0.1), index=(0.05, 0.15, 0.2, 0.1), middle=(0.0, 0.
 
 GRASPS: dict[str, Grasp] = {g.name: g for g in [
     Grasp("cylindrical", "seed 003: cylindrical grasp (a 6 cm bottle across the palm)",
-          HeldObject("bottle", "cylinder", (0.03, 0.09), (0.072, 0.0, 0.0125 + 0.032), _Q90X,
+          HeldObject("bottle", "cylinder", (0.03, 0.09), (0.075, 0.0, 0.0125 + 0.038), _Q90X,
                      (0.20, 0.45, 0.30, 1.0)),
           preshape=dict(thumb=(0.9, 0.1, 0.0), index=(0.05, 0.3, 0.2, 0.1),
                         middle=(0.0, 0.3, 0.2, 0.1), ring=(0.0, 0.3, 0.2, 0.1),
