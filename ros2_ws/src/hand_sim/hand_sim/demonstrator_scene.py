@@ -106,8 +106,6 @@ def build_scene(hand: HandModel, held: HeldObject | None, distance: float, fovy_
     spec = mujoco.MjSpec.from_file(str(hand.mjcf_path))
     spec.visual.quality.offsamples = 0   # measured: multisampling and shadows cost 5-8x
     spec.visual.quality.shadowsize = 0   # on Mesa's llvmpipe
-    spec.visual.quality.numslices = 16   # 6 mm markers are ~10 px wide: 16 facets do, and
-    spec.visual.quality.numstacks = 8    # save ~20 % of a frame against the default 28/16
     spec.visual.global_.offwidth = width
     spec.visual.global_.offheight = height
     spec.visual.headlight.ambient = [0.25, 0.25, 0.25]
