@@ -29,7 +29,7 @@ from hand_sim.grasp_trajectories import GRASPS  # noqa: E402
 from hand_sim.kinect import KinectDepthNoise, KinectUnavailable  # noqa: E402
 
 
-def depth_preview(depth_mm: np.ndarray, near: float = 600.0, far: float = 1400.0) -> np.ndarray:
+def depth_preview(depth_mm: np.ndarray, near: float = 650.0, far: float = 1000.0) -> np.ndarray:
     """uint16 mm -> RGB uint8: turbo colour map from near (red) to far (blue), 0 black."""
     from matplotlib import colormaps
 

@@ -94,14 +94,16 @@ def test_rendered_depth_and_intrinsics_match_ray_casting():
         uv = np.array([(u, v) for u in range(200, 440, 7) for v in range(120, 420, 7)])
         expected = ray_depth(demo.model, demo.data, demo.intrinsics, uv)
     got = depth[uv[:, 1], uv[:, 0]]
-    # away from silhouettes (where a 1/2 px offset changes the surface), 1 mm
+    # away from silhouettes (where a 1/2 px offset changes the surface): the rendered
+    # surfaces are polygons (MuJoCo's default 28 x 16 facets), mj_ray's are exact
     grid = expected.reshape(len(range(200, 440, 7)), -1)
     smooth = np.ones_like(grid, dtype=bool)
     smooth[1:-1, 1:-1] = (np.abs(np.diff(grid, axis=0))[:-1, 1:-1] < 0.01) & \
         (np.abs(np.diff(grid, axis=1))[1:-1, :-1] < 0.01)
     smooth = smooth.reshape(-1)
     assert smooth.sum() > 500
-    np.testing.assert_allclose(got[smooth], expected[smooth], atol=1e-3)
+    err = np.abs(got[smooth] - expected[smooth])
+    assert np.median(err) < 2e-4 and np.percentile(err, 99) < 1e-3 and err.max() < 3e-3
 
 
 @pytest.mark.parametrize("distance", [0.75, 2.0])
