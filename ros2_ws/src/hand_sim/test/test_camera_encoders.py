@@ -48,7 +48,7 @@ def test_camera_info_bytes_equal_the_general_codec():
     assert fast == messages.serialize(info)
     back = STORE.deserialize_cdr(fast, "sensor_msgs/msg/CameraInfo")
     k = np.array(back.k).reshape(3, 3)
-    # 43 deg vertical field of view over 480 rows: f = 240 / tan(21.5 deg) = 608.9 px
+    # 43 deg vertical field of view over 480 rows: f = 240 / tan(21.5 deg) = 609.3 px
     assert k[0, 0] == pytest.approx(240 / np.tan(np.radians(21.5)))
     assert (k[0, 2], k[1, 2]) == (319.5, 239.5)
     assert back.p[0] == k[0, 0] and back.p[3] == 0.0
