@@ -49,16 +49,19 @@ def main() -> int:
         depth_enc = ImageEncoder("camera_rgb_optical_frame", intr.width, intr.height, "16UC1")
         times: dict[str, list[float]] = {"render": [], "depth model": [], "encode": [],
                                          "two-pass mujoco.Renderer": []}
+        cpu: list[float] = []  # process CPU time of render + depth model (all threads)
         baseline = mujoco.Renderer(demo.model, intr.height, intr.width)
         try:
             for k in range(args.frames + 3):
                 demo.pose(1.0 + k / 30.0)
+                c0 = time.process_time()
                 t0 = time.perf_counter()
                 rgb, depth = kinect.renderer.render(demo.data)
                 t1 = time.perf_counter()
                 depth_mm = apply_depth_noise(depth, kinect.noise, intr.focal, kinect.rng,
                                              kinect._bank)
                 t2 = time.perf_counter()
+                c1 = time.process_time()
                 rgb_enc.encode(1, 0, rgb)
                 depth_enc.encode(1, 0, depth_mm)
                 t3 = time.perf_counter()
@@ -71,6 +74,7 @@ def main() -> int:
                 if k >= 3:  # the first frames compile shaders
                     for key, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
                         times[key].append(dt)
+                    cpu.append(c1 - c0)
         finally:
             baseline.close()
 
@@ -81,6 +85,10 @@ def main() -> int:
     two_pass = _median_ms(times["two-pass mujoco.Renderer"])
     print(f"RGB-D frame (render + depth model): {frame:.2f} ms of {PERIOD * 1e3:.1f} ms")
     print(f"ratio frame / period: {frame / (PERIOD * 1e3):.2f} (goal < 0.5)")
+    cpu_ms = _median_ms(cpu)
+    print(f"CPU time of render + depth model per frame: {cpu_ms:.2f} ms, ratio "
+          f"{cpu_ms / (PERIOD * 1e3):.2f} (what the wall time is on an idle machine; under "
+          f"load the wall time grows with the other processes' share)")
     print(f"ratio one-pass render / two-pass mujoco.Renderer: "
           f"{_median_ms(times['render']) / two_pass:.2f}")
     print(f"(MUJOCO_GL={os.environ.get('MUJOCO_GL')}; {os.cpu_count()} CPUs; load average "

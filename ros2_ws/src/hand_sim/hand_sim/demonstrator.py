@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from hand_description import HandModel, load_hand
-from hand_sim.demonstrator_scene import MARKER_GROUP, HeldObject, build_scene
+from hand_sim.demonstrator_scene import MARKER_GROUP, STATIC_GROUP, HeldObject, build_scene
 from hand_sim.grasp_trajectories import GRASPS, REST, Grasp, GraspTrajectory, posture
 from hand_sim.kinect import KinectDepthNoise, KinectIntrinsics, SimulatedKinect, camera_pose
 
@@ -123,7 +123,8 @@ class Demonstrator:
         self._forearm_pos0 = self.model.body_pos[self._forearm].copy()
         self._marker_sites = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, n)
                                        for n in self.hand.marker_names])
-        self.kinect = SimulatedKinect(self.model, "kinect", self.intrinsics, noise, seed)
+        self.kinect = SimulatedKinect(self.model, "kinect", self.intrinsics, noise, seed,
+                                      static_group=STATIC_GROUP)
         self.camera_id = self.kinect.renderer.camera_id
 
     def _between_thumb_and_index(self, held: HeldObject, closed: np.ndarray) -> HeldObject:

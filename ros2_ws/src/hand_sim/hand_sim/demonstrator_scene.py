@@ -34,6 +34,7 @@ FINGER_COLOURS: dict[str, tuple[float, float, float]] = {
 SKIN_RGBA = (0.87, 0.66, 0.53, 1.0)
 SLEEVE_RGBA = (0.16, 0.20, 0.30, 1.0)
 MARKER_GROUP = 2  # geom group of the marker spheres (visible, never collide)
+STATIC_GROUP = 3  # geom group of the scenery that never moves (rendered once per pose)
 HAND_YAW_DEG = 25.0   # about the vertical: the thumb side turned toward the camera
 HAND_TILT_DEG = 20.0  # fingertips leaning away from the camera
 
@@ -156,13 +157,13 @@ def build_scene(hand: HandModel, held: HeldObject | None, distance: float, fovy_
     spec.add_material(name="table", textures=["", "wood"], texrepeat=[6, 6], specular=0.2)
     world = spec.worldbody
     wall_y = camera[1] + distance + 0.60
-    world.add_geom(name="wall", type=mujoco.mjtGeom.mjGEOM_BOX,
+    world.add_geom(name="wall", group=STATIC_GROUP, type=mujoco.mjtGeom.mjGEOM_BOX,
                    size=[1.6, 0.01, 1.0],
                    pos=[0.0, wall_y, 1.0], material="wall", contype=0, conaffinity=0)
-    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX,
+    world.add_geom(name="table", group=STATIC_GROUP, type=mujoco.mjtGeom.mjGEOM_BOX,
                    size=[0.8, 0.35, 0.02],
                    pos=[0.0, wall_y - 0.40, 0.62], material="table", contype=0, conaffinity=0)
-    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE,
+    world.add_geom(name="floor", group=STATIC_GROUP, type=mujoco.mjtGeom.mjGEOM_PLANE,
                    size=[3, 3, 0.1],
                    rgba=[0.35, 0.33, 0.32, 1], contype=0, conaffinity=0)
     world.add_light(name="key", pos=[-0.6, camera[1] + 0.1, 1.9], dir=[0.45, 0.55, -0.7],

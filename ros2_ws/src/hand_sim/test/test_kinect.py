@@ -223,3 +223,22 @@ def test_apply_depth_noise_on_empty_image_is_all_invalid():
     z = np.full((480, 640), np.inf, dtype=np.float32)
     out = apply_depth_noise(z, KinectDepthNoise(), 609.0, np.random.default_rng(0))
     assert out.dtype == np.uint16 and not out.any()
+
+
+def test_static_background_compositing_is_exact():
+    """Scenery rendered once and composited by depth gives the very pixels of a full
+    render, frame after frame, while the hand moves in front of it."""
+    from hand_sim.demonstrator import Demonstrator
+
+    with Demonstrator("precision", drift=0.1) as demo:
+        renderer = demo.kinect.renderer
+        assert renderer.static_group is not None
+        for t in (0.0, 1.3, 2.7):
+            demo.pose(t)
+            rgb, depth = renderer.render(demo.data)
+            renderer.static_group, group = None, renderer.static_group
+            full_rgb, full_depth = renderer.render(demo.data)
+            renderer.static_group = group
+            np.testing.assert_array_equal(rgb, full_rgb)
+            np.testing.assert_array_equal(depth, full_depth)
+            assert np.isfinite(depth).mean() > 0.99  # the wall is in it
