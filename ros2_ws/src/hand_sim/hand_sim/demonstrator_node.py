@@ -7,7 +7,8 @@ default) demonstrator/joint_states (the 22 human joints, rad, rad/s) and
 demonstrator/markers (visualization_msgs/MarkerArray: the 22 true marker points in
 frame camera_rgb_optical_frame, id = index in the marker order, text = marker name,
 colour = the marker's colour). Renders offscreen with MuJoCo on Mesa (MUJOCO_GL=egl by
-default, no GPU or display needed).
+default, no GPU or display needed), and only while the colour or depth image has a
+subscriber.
 """
 
 from __future__ import annotations
@@ -115,13 +116,20 @@ class DemonstratorNode(rt.Node):
         start = time.monotonic()
         stamp = self.get_clock().now().nanoseconds
         sec, nanosec = divmod(stamp, 1_000_000_000)
-        frame = self.demo.frame(stamp * 1e-9 - self._t0)
-        self._rgb[0].publish(self._rgb[1].encode(sec, nanosec, frame.rgb))
-        self._depth[0].publish(self._depth[1].encode(sec, nanosec, frame.depth_mm))
+        t = stamp * 1e-9 - self._t0
+        # Rendering is most of the CPU: skip it while no one watches the camera (the
+        # ground truth is still published; it costs next to nothing).
+        if any(pub.get_subscription_count() for pub in (self._rgb[0], self._depth[0])):
+            frame = self.demo.frame(t)
+            q, qd, markers = frame.joint_positions, frame.joint_velocities, frame.markers
+            self._rgb[0].publish(self._rgb[1].encode(sec, nanosec, frame.rgb))
+            self._depth[0].publish(self._depth[1].encode(sec, nanosec, frame.depth_mm))
+        else:
+            q, qd = self.demo.pose(t)
+            markers = self.demo.markers_in_camera()
         self._info[0].publish(self._info[1].encode(sec, nanosec))
-        self._joints[0].publish(self._joints[1].encode(sec, nanosec, frame.joint_positions,
-                                                       frame.joint_velocities, []))
-        for m, p in zip(self._marker_array.markers, frame.markers.tolist()):
+        self._joints[0].publish(self._joints[1].encode(sec, nanosec, q, qd, []))
+        for m, p in zip(self._marker_array.markers, markers.tolist()):
             m.header.stamp.sec, m.header.stamp.nanosec = sec, nanosec
             m.pose.position.x, m.pose.position.y, m.pose.position.z = p
         self._markers_pub.publish(self._marker_array)

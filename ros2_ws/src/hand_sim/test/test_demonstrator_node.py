@@ -1,6 +1,7 @@
 """demonstrator_node in its own process (started the way a user does, with `hand run`),
 watched over real DDS on loopback: rates by `hand topic hz`, content by a probe node."""
 
+import os
 import subprocess
 import sys
 import time
@@ -112,3 +113,24 @@ def test_help_lists_parameters():
     assert result.returncode == 0
     for name in ("grasp", "loop", "speed", "distance", "drift", "rate", "depth_noise"):
         assert name in result.stdout
+
+
+def _cpu_seconds(pid):
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def test_no_rendering_without_camera_subscribers(rt_node):
+    """Ground truth keeps coming; the renderer (most of the CPU) rests."""
+    got = []
+    with NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node"]) as proc:
+        rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
+                                    "/hand/demonstrator/joint_states", got.append, 10)
+        assert spin_until(rt_node, lambda: len(got) >= 10, 40), proc.output
+        cpu0, n0, t0 = _cpu_seconds(proc.proc.pid), len(got), time.monotonic()
+        spin_until(rt_node, lambda: False, 3.0)
+        cpu, frames = _cpu_seconds(proc.proc.pid) - cpu0, len(got) - n0
+        wall = time.monotonic() - t0
+    assert frames / wall > 10  # still publishing (30 Hz when the machine allows)
+    assert cpu / frames < 0.006, (cpu, frames)  # rendering takes ~15 ms of CPU a frame
