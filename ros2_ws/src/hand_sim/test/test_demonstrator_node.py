@@ -122,15 +122,24 @@ def _cpu_seconds(pid):
 
 
 def test_no_rendering_without_camera_subscribers(rt_node):
-    """Ground truth keeps coming; the renderer (most of the CPU) rests."""
-    got = []
+    """Ground truth keeps coming; the renderer (most of the CPU) rests until someone
+    subscribes to the images. Both phases measured in the same run: CPU per frame."""
+    got, images = [], []
+
+    def cpu_per_frame(proc, seconds=3.0):
+        cpu0, n0 = _cpu_seconds(proc.proc.pid), len(got)
+        spin_until(rt_node, lambda: False, seconds)
+        return (_cpu_seconds(proc.proc.pid) - cpu0) / max(1, len(got) - n0), len(got) - n0
+
     with NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node"]) as proc:
         rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
                                     "/hand/demonstrator/joint_states", got.append, 10)
         assert spin_until(rt_node, lambda: len(got) >= 10, 40), proc.output
-        cpu0, n0, t0 = _cpu_seconds(proc.proc.pid), len(got), time.monotonic()
-        spin_until(rt_node, lambda: False, 3.0)
-        cpu, frames = _cpu_seconds(proc.proc.pid) - cpu0, len(got) - n0
-        wall = time.monotonic() - t0
-    assert frames / wall > 10  # still publishing (30 Hz when the machine allows)
-    assert cpu / frames < 0.006, (cpu, frames)  # rendering takes ~15 ms of CPU a frame
+        idle, idle_frames = cpu_per_frame(proc)
+        rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/Image"),
+                                    "/camera/rgb/image_raw", images.append,
+                                    rt.qos_profile_sensor_data, raw=True)
+        assert spin_until(rt_node, lambda: len(images) >= 3, 20), proc.output
+        watched, _ = cpu_per_frame(proc)
+    assert idle_frames >= 20  # ground truth still published without camera subscribers
+    assert idle < 0.5 * watched, (idle, watched)
