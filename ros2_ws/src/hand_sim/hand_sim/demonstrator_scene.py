@@ -107,6 +107,8 @@ def build_scene(hand: HandModel, held: HeldObject | None, distance: float, fovy_
     spec = mujoco.MjSpec.from_file(str(hand.mjcf_path))
     spec.visual.quality.offsamples = 0   # measured: multisampling and shadows cost 5-8x
     spec.visual.quality.shadowsize = 0   # on Mesa's llvmpipe
+    spec.visual.quality.numslices = 20   # facets: the CPU rasteriser's cost grows with them;
+    spec.visual.quality.numstacks = 12   # 20 x 12 keeps every surface within ~1 mm of true
     spec.visual.global_.offwidth = width
     spec.visual.global_.offheight = height
     spec.visual.headlight.ambient = [0.25, 0.25, 0.25]
