@@ -134,7 +134,8 @@ def test_no_rendering_without_camera_subscribers(rt_node):
     with NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node"]) as proc:
         rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
                                     "/hand/demonstrator/joint_states", got.append, 10)
-        assert spin_until(rt_node, lambda: len(got) >= 10, 40), proc.output
+        # past start-up (imports, discovery), which costs more than a few frames
+        assert spin_until(rt_node, lambda: len(got) >= 40, 60), proc.output
         idle, idle_frames = cpu_per_frame(proc)
         rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/Image"),
                                     "/camera/rgb/image_raw", images.append,
