@@ -4,7 +4,6 @@ watched over real DDS on loopback: rates by `hand topic hz`, content by a probe 
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
