@@ -1,0 +1,91 @@
+"""The servo-bus interface: send batches of Futaba packets to RS-485 segments, get results.
+
+A transport (`can_bus.CanServoBus`, `serial_bus.SerialServoBus`) moves bytes; what the bytes
+mean is decided here, once, for every transport: `interpret` finds the reply a request
+asked for in whatever the line returned (noise, the host's own echo, partial bytes).
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+from enum import Enum
+
+from hand_servo_bridge import protocol as p
+
+
+class BusUnavailable(RuntimeError):
+    """The adapter is gone (unplugged, bus-off, port closed): reopen() and try again."""
+
+
+class Outcome(str, Enum):
+    OK = "ok"                  # the reply asked for arrived, checksum and section right
+    NO_REPLY_WANTED = "sent"   # long, broadcast or no-reply packets
+    TIMEOUT = "timeout"        # nothing (or not enough) came back in time
+    CORRUPT = "corrupt"        # bytes came back but no valid matching reply among them
+    REJECTED = "rejected"      # the gateway refused the packet (it did not parse)
+    LINK_LOST = "link lost"    # the gateway did not answer the whole batch
+
+
+@dataclass(frozen=True)
+class Result:
+    command: p.Command
+    outcome: Outcome
+    reply: p.Reply | p.Acknowledge | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.outcome in (Outcome.OK, Outcome.NO_REPLY_WANTED)
+
+
+def interpret(packet: bytes, raw: bytes, timed_out: bool = False) -> Result:
+    """The result of one request from the raw bytes the line gave back."""
+    command = p.decode_command(packet)
+    if not command.wants_reply():
+        return Result(command, Outcome.NO_REPLY_WANTED)
+    parser = p.StreamParser(expect_ack=command.reply_request == p.ReplyRequest.ACK)
+    found = parser.feed(raw) + parser.give_up_partial()
+    for item in found:
+        if p.matches(command, item):
+            return Result(command, Outcome.OK, item)  # type: ignore[arg-type]
+    if not raw or (timed_out and not found and parser.bad_packets == 0):
+        return Result(command, Outcome.TIMEOUT)
+    return Result(command, Outcome.CORRUPT)
+
+
+def reply_time_s(command: p.Command, baud: int, return_delay_index: int) -> float:
+    """Line time from the end of the request to the end of its reply."""
+    if not command.wants_reply():
+        return 0.0
+    section = command.expected_reply()
+    size = 1 if section is None else p.FIXED_BYTES + section[1]
+    return p.return_delay_s(return_delay_index) + p.wire_time_s(size, baud)
+
+
+class ServoBus(abc.ABC):
+    """One or more RS-485 segments. Segments run in parallel; on one segment packets go
+    one at a time, each waiting for its reply (the protocol allows one outstanding)."""
+
+    n_segments: int
+
+    @abc.abstractmethod
+    def transact(self, batches: dict[int, list[bytes]], timeout: float) -> dict[int, list[Result]]:
+        """Run each segment's packets in order; all segments at once. A segment whose
+        link did not answer within `timeout` gets LINK_LOST for every packet. Raises
+        BusUnavailable when the adapter itself fails."""
+
+    @abc.abstractmethod
+    def reopen(self) -> None:
+        """Close whatever is open and open the adapter again (raises BusUnavailable)."""
+
+    @abc.abstractmethod
+    def close(self) -> None: ...
+
+    @property
+    def description(self) -> str:
+        return type(self).__name__
+
+
+def lost(packets: list[bytes]) -> list[Result]:
+    """Every packet of a batch the link lost: not even writes are known to have arrived."""
+    return [Result(p.decode_command(packet), Outcome.LINK_LOST) for packet in packets]

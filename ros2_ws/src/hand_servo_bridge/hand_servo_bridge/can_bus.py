@@ -1,0 +1,130 @@
+"""The `can` transport: Futaba packets to the forearm gateway over any python-can interface.
+
+Each segment's batch is one ISO-TP message on that segment's request ID; the gateway runs
+the packets on its RS-485 line and answers with one message of records (gateway_frames).
+All segments' requests go out before any response is awaited, so segments overlap.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+import can
+
+from hand_servo_bridge import gateway_frames as gf
+from hand_servo_bridge.bus import BusUnavailable, Outcome, Result, ServoBus, interpret, lost
+from hand_servo_bridge.can_link import (
+    REQUEST_ID_BASE, RESPONSE_ID_BASE, IsoTpLink, segment_ids, wait_until,
+)
+
+
+class CanServoBus(ServoBus):
+    def __init__(self, segments: list[int], open_bus: Callable[[], can.BusABC],
+                 fd: bool = False, request_id_base: int = REQUEST_ID_BASE,
+                 response_id_base: int = RESPONSE_ID_BASE, name: str = "can") -> None:
+        self.segments = list(segments)
+        self.n_segments = len(self.segments)
+        self._open_bus = open_bus
+        self.fd = fd
+        self._ids = (request_id_base, response_id_base)
+        self._name = name
+        self._seq = 0
+        self.link: IsoTpLink | None = None
+        self.stale_responses = 0
+        self.reopen()
+
+    @classmethod
+    def from_config(cls, segments: list[int], interface: str, channel: str,
+                    fd: bool = False, bitrate: int | None = None,
+                    options: dict[str, Any] | None = None, **kwargs: Any) -> CanServoBus:
+        """Any python-can interface: socketcan, slcan, pcan, kvaser, socketcand, virtual..."""
+        config: dict[str, Any] = {"interface": interface, "channel": channel, "fd": fd}
+        if bitrate:
+            config["bitrate"] = bitrate
+        config.update(options or {})
+        if interface == "slcan":
+            config.pop("fd", None)
+            config.setdefault("sleep_after_open", 0.0)
+
+        def open_bus() -> can.BusABC:
+            return can.Bus(**config)
+
+        return cls(segments, open_bus, fd=fd, name=f"{interface}:{channel}", **kwargs)
+
+    @property
+    def description(self) -> str:
+        return f"CAN{'-FD' if self.fd else ''} {self._name}"
+
+    def reopen(self) -> None:
+        self.close()
+        try:
+            bus = self._open_bus()
+        except (can.CanError, OSError, ValueError) as exc:
+            raise BusUnavailable(f"cannot open CAN bus {self._name}: {exc}") from exc
+        link = IsoTpLink(bus, fd=self.fd)
+        for segment in self.segments:
+            request, response = segment_ids(segment, *self._ids)
+            link.add(segment, txid=request, rxid=response)
+        self.link = link
+
+    def close(self) -> None:
+        if self.link is not None:
+            try:
+                self.link.bus.shutdown()
+            except Exception:  # noqa: BLE001 - a dead adapter may fail to close; it is gone
+                pass
+            self.link = None
+
+    def transact(self, batches: dict[int, list[bytes]], timeout: float) -> dict[int, list[Result]]:
+        link = self.link
+        if link is None:
+            raise BusUnavailable("CAN bus is closed")
+        self._seq = (self._seq + 1) & 0xFF
+        seq = self._seq
+        pending = {s: packets for s, packets in batches.items() if packets}
+        for segment, packets in pending.items():
+            while link.recv(segment) is not None:  # a late answer to an earlier batch
+                self.stale_responses += 1
+            link.send(segment, gf.encode_request(seq, packets))
+        results: dict[int, list[Result]] = {s: [] for s in batches}
+        answers: dict[int, bytes] = {}
+
+        def collect() -> bool:
+            for segment in pending:
+                if segment in answers:
+                    continue
+                payload = link.recv(segment)
+                while payload is not None:
+                    if payload[:1] == bytes([seq]):
+                        answers[segment] = payload
+                        break
+                    self.stale_responses += 1
+                    payload = link.recv(segment)
+            return len(answers) == len(pending)
+
+        wait_until(link, collect, time.monotonic() + timeout)
+        for segment, packets in pending.items():
+            results[segment] = self._results(packets, answers.get(segment))
+        return results
+
+    @staticmethod
+    def _results(packets: list[bytes], payload: bytes | None) -> list[Result]:
+        if payload is None:
+            return lost(packets)
+        try:
+            _, records = gf.decode_response(payload)
+        except gf.FrameError:
+            return lost(packets)
+        out = []
+        for i, packet in enumerate(packets):
+            if i >= len(records):
+                out.extend(lost(packets[i:]))
+                break
+            record = records[i]
+            if record.status == gf.RecordStatus.REJECTED:
+                out.append(Result(interpret(packet, b"").command, Outcome.REJECTED))
+            else:
+                out.append(interpret(packet, record.raw,
+                                     timed_out=record.status == gf.RecordStatus.TIMEOUT))
+        return out

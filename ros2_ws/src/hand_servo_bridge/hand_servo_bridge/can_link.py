@@ -1,0 +1,138 @@
+"""ISO-TP (ISO 15765-2, the `can-isotp` package) endpoints sharing one python-can bus.
+
+One endpoint per RS-485 segment, each with its own CAN ID pair. The endpoints are
+can-isotp's thread-free TransportLayerLogic, driven from one loop (`poll`), so many
+segments cost no extra threads and a frame is handled as soon as it is read. Used by the
+bridge (requests out, responses in) and by the emulated gateway (the other way round).
+On a CAN-FD bus the endpoints send 64-byte frames: a message of up to 62 bytes is then a
+single frame.
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import can
+import isotp
+
+from hand_servo_bridge.bus import BusUnavailable
+
+REQUEST_ID_BASE = 0x600   # bridge -> gateway, + segment
+RESPONSE_ID_BASE = 0x680  # gateway -> bridge, + segment
+
+
+def segment_ids(segment: int, request_base: int = REQUEST_ID_BASE,
+                response_base: int = RESPONSE_ID_BASE) -> tuple[int, int]:
+    return request_base + segment, response_base + segment
+
+
+def isotp_params(fd: bool) -> dict[str, Any]:
+    """Block size 0 and STmin 0: after one flow control the sender streams the rest (the
+    gateway has a 4 KiB buffer per segment, see README)."""
+    return {"stmin": 0, "blocksize": 0, "tx_padding": 0xCC, "can_fd": fd,
+            "tx_data_length": 64 if fd else 8, "rx_flowcontrol_timeout": 200,
+            "rx_consecutive_frame_timeout": 200, "max_frame_size": 4095}
+
+
+@dataclass
+class _Endpoint:
+    stack: isotp.TransportLayerLogic
+    inbox: collections.deque = field(default_factory=collections.deque)
+
+
+class IsoTpLink:
+    """Endpoints keyed by a name (the segment); `txid` is what this side sends on."""
+
+    def __init__(self, bus: can.BusABC, fd: bool = False) -> None:
+        self.bus = bus
+        self.fd = fd
+        self._by_rxid: dict[int, _Endpoint] = {}
+        self._by_key: dict[int, _Endpoint] = {}
+        self.error_frames = 0
+        self.frames_in = 0
+        self.frames_out = 0
+
+    def add(self, key: int, txid: int, rxid: int) -> None:
+        inbox: collections.deque = collections.deque()
+
+        def rxfn() -> isotp.CanMessage | None:
+            return inbox.popleft() if inbox else None
+
+        def txfn(msg: isotp.CanMessage) -> None:
+            self._send(can.Message(arbitration_id=msg.arbitration_id, data=msg.data,
+                                   is_extended_id=msg.is_extended_id, is_fd=msg.is_fd,
+                                   bitrate_switch=msg.bitrate_switch, check=True))
+
+        address = isotp.Address(isotp.AddressingMode.Normal_11bits, txid=txid, rxid=rxid)
+        stack = isotp.TransportLayerLogic(rxfn, txfn, address, params=isotp_params(self.fd))
+        endpoint = _Endpoint(stack, inbox)
+        self._by_rxid[rxid] = endpoint
+        self._by_key[key] = endpoint
+
+    def _send(self, msg: can.Message) -> None:
+        try:
+            self.bus.send(msg, timeout=0.05)
+            self.frames_out += 1
+        except (can.CanError, OSError, ValueError) as exc:
+            raise BusUnavailable(f"CAN send failed: {exc}") from exc
+
+    def send(self, key: int, payload: bytes) -> None:
+        self._by_key[key].stack.send(payload)
+        self._process()
+
+    def recv(self, key: int) -> bytes | None:
+        stack = self._by_key[key].stack
+        return bytes(stack.recv()) if stack.available() else None
+
+    def reset(self) -> None:
+        for endpoint in self._by_key.values():
+            endpoint.inbox.clear()
+            endpoint.stack.reset()
+
+    def poll(self, timeout: float) -> None:
+        """Read frames for up to `timeout` s (returns at the first batch read) and run
+        every endpoint's state machine."""
+        try:
+            msg = self.bus.recv(timeout)
+            while msg is not None:
+                self._dispatch(msg)
+                msg = self.bus.recv(0.0)
+        except (can.CanError, OSError, ValueError) as exc:
+            raise BusUnavailable(f"CAN receive failed: {exc}") from exc
+        self._process()
+
+    def _dispatch(self, msg: can.Message) -> None:
+        if msg.is_error_frame:
+            self.error_frames += 1
+            return
+        if msg.is_remote_frame:
+            return
+        endpoint = self._by_rxid.get(msg.arbitration_id)
+        if endpoint is not None:
+            self.frames_in += 1
+            endpoint.inbox.append(isotp.CanMessage(
+                arbitration_id=msg.arbitration_id, data=bytes(msg.data),
+                extended_id=msg.is_extended_id, is_fd=msg.is_fd,
+                bitrate_switch=msg.bitrate_switch))
+
+    def _process(self) -> None:
+        for endpoint in self._by_key.values():
+            endpoint.stack.process()
+            while endpoint.inbox:  # a frame that arrived mid-process
+                endpoint.stack.process()
+
+    def busy(self) -> bool:
+        return any(e.stack.transmitting() for e in self._by_key.values())
+
+
+def wait_until(link: IsoTpLink, done: Callable[[], bool], deadline: float,
+               slice_s: float = 0.0005) -> bool:
+    while not done():
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return False
+        link.poll(min(slice_s, left))
+    return True
