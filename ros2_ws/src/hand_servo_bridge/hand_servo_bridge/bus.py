@@ -38,7 +38,7 @@ class Result:
         return self.outcome in (Outcome.OK, Outcome.NO_REPLY_WANTED)
 
 
-def interpret(packet: bytes, raw: bytes, timed_out: bool = False) -> Result:
+def interpret(packet: bytes, raw: bytes) -> Result:
     """The result of one request from the raw bytes the line gave back."""
     command = p.decode_command(packet)
     if not command.wants_reply():
@@ -48,8 +48,9 @@ def interpret(packet: bytes, raw: bytes, timed_out: bool = False) -> Result:
     for item in found:
         if p.matches(command, item):
             return Result(command, Outcome.OK, item)  # type: ignore[arg-type]
-    if not raw or (timed_out and not found and parser.bad_packets == 0):
-        return Result(command, Outcome.TIMEOUT)
+    answers = [x for x in found if not isinstance(x, p.Command)]  # drop the echo
+    if not answers and parser.bad_packets == 0:
+        return Result(command, Outcome.TIMEOUT)  # nothing but echo and noise came back
     return Result(command, Outcome.CORRUPT)
 
 

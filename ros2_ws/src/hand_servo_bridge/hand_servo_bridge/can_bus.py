@@ -105,6 +105,8 @@ class CanServoBus(ServoBus):
 
         wait_until(link, collect, time.monotonic() + timeout)
         for segment, packets in pending.items():
+            if segment not in answers:  # do not let a half-sent message block the next
+                link.reset(segment)
             results[segment] = self._results(packets, answers.get(segment))
         return results
 
@@ -125,6 +127,5 @@ class CanServoBus(ServoBus):
             if record.status == gf.RecordStatus.REJECTED:
                 out.append(Result(interpret(packet, b"").command, Outcome.REJECTED))
             else:
-                out.append(interpret(packet, record.raw,
-                                     timed_out=record.status == gf.RecordStatus.TIMEOUT))
+                out.append(interpret(packet, record.raw))
         return out

@@ -87,10 +87,12 @@ class IsoTpLink:
         stack = self._by_key[key].stack
         return bytes(stack.recv()) if stack.available() else None
 
-    def reset(self) -> None:
-        for endpoint in self._by_key.values():
-            endpoint.inbox.clear()
-            endpoint.stack.reset()
+    def reset(self, key: int | None = None) -> None:
+        """Drop what one endpoint (or every endpoint) is sending or receiving."""
+        for k, endpoint in self._by_key.items():
+            if key is None or k == key:
+                endpoint.inbox.clear()
+                endpoint.stack.reset()
 
     def poll(self, timeout: float) -> None:
         """Read frames for up to `timeout` s (returns at the first batch read) and run

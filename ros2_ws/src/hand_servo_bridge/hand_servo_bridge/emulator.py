@@ -332,7 +332,6 @@ class Segment:
             command = p.decode_command(packet)
         except p.ProtocolError:
             return None, line
-        emu.advance()
         reply: bytes | None = None
         with emu.lock:
             if command.is_long:

@@ -1,0 +1,390 @@
+"""The bridge's core: one bus cycle writes every goal and polls servos; the servo readings
+become drum angles, tensions, tendon excursions and joint angles. No middleware here.
+
+Per cycle and segment, in this order on the line: the goal long packet (address 1Eh, one
+entry per powered servo), a torque long packet when something must change (enable after
+goal = present, estop off/brake), then one status read (memory 42-59) per servo due.
+
+Estimation (DESIGN.md eq. (3), seed 003_9124894946db046b): the servo current gives the drum
+torque tau = K_t I, so the tension f = tau / r_w; the series spring f = k (r_w theta -
+delta_h(q)) then gives the tendon excursion delta_h = r_w theta - f / k, and each finger's
+joint angles solve delta_h(q) = excursion by Gauss-Newton on hand_description's delta_h
+with its Jacobian d delta_h / dq = P(q)^T.
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+
+from hand_description import HandModel
+from hand_servo_bridge import protocol as p
+from hand_servo_bridge.bus import BusUnavailable, Outcome, Result, ServoBus
+from hand_servo_bridge.servo_map import SERVO_RANGE, ServoMap
+
+
+PRIOR_WEIGHT = 0.003  # m/rad: a slack tendon's joint leans to its rest, 3 mm per rad
+
+
+class Level(IntEnum):  # diagnostic_msgs/DiagnosticStatus levels
+    OK = 0
+    WARN = 1
+    ERROR = 2
+    STALE = 3
+
+
+@dataclass
+class BridgeConfig:
+    torque_per_amp: float = 0.74        # N*m/A, calibrated per servo type (see README)
+    estop_mode: str = "off"             # "off" (limp) or "brake"
+    watchdog_s: float = 0.5             # commands older than this are stale
+    watchdog_mode: str = "hold"         # "hold" present position, or "brake"
+    error_window: int = 20              # outcomes remembered per servo
+    max_consecutive_failures: int = 3   # then the servo is in error (reported, polled slowly)
+    error_poll_every: int = 10          # cycles between polls of a servo in error
+    link_timeout_s: float = 0.1         # wait for a segment's answer to one batch
+    reopen_period_s: float = 0.5        # between attempts to reopen a failed bus
+    slack_tension: float = 0.3          # N: below it a tendon tells nothing about q
+    temperature_resume: float = 60.0    # degC: re-enable a cut-off servo below this
+    enable_on_start: bool = True
+    estimator_iterations: int = 3
+
+    def __post_init__(self) -> None:
+        if self.estop_mode not in ("off", "brake") or self.watchdog_mode not in ("hold", "brake"):
+            raise ValueError("estop_mode must be off|brake, watchdog_mode hold|brake")
+        if self.torque_per_amp <= 0 or self.watchdog_s <= 0:
+            raise ValueError("torque_per_amp and watchdog_s must be > 0")
+
+
+@dataclass
+class ServoState:
+    angle: float = float("nan")       # REP 103 servo angle, rad
+    speed: float = 0.0
+    current: float = 0.0
+    temperature: float = float("nan")
+    voltage: float = float("nan")
+    flags: int = 0
+    read_at: float = -1.0             # monotonic time of the last good reply
+    polled_cycle: int = -10**9
+    torque: p.TorqueMode | None = None  # what we last made it, None: unknown
+    outcomes: collections.deque = field(default_factory=lambda: collections.deque(maxlen=20))
+    consecutive_failures: int = 0
+    timeouts: int = 0
+    corrupt: int = 0
+    link_lost: int = 0
+    in_error: bool = False
+    error_reason: str = ""
+
+
+class BridgeCore:
+    def __init__(self, hand: HandModel, servo_map: ServoMap, bus: ServoBus,
+                 config: BridgeConfig | None = None) -> None:
+        self.hand = hand
+        self.map = servo_map.ordered_as(hand.servo_names)
+        self.bus = bus
+        self.config = config or BridgeConfig()
+        n = len(self.map.servos)
+        self.states = [ServoState(outcomes=collections.deque(maxlen=self.config.error_window))
+                       for _ in range(n)]
+        self.segments = {s: self.map.on_segment(s) for s in self.map.segments}
+        lo, hi = hand.ctrl_range.T
+        servo_lo = np.array([min(m.to_output(-SERVO_RANGE), m.to_output(SERVO_RANGE))
+                             for m in self.map.servos])
+        servo_hi = np.array([max(m.to_output(-SERVO_RANGE), m.to_output(SERVO_RANGE))
+                             for m in self.map.servos])
+        self.lower, self.upper = np.maximum(lo, servo_lo), np.minimum(hi, servo_hi)
+        self.targets = np.full(n, np.nan)
+        self.command_time = -np.inf
+        self.estopped = False
+        self.want_torque = self.config.enable_on_start
+        self.cycles = 0
+        self.bus_state = "open"
+        self.bus_error = ""
+        self.bus_reopens = 0
+        self._next_reopen = 0.0
+        self.links_lost = 0
+        self.last_cycle_s = 0.0
+        self._held = np.full(n, np.nan)
+        self._setup_estimator()
+
+    # -- inputs ---------------------------------------------------------------------------
+    def command(self, indices: np.ndarray, drum_angles: np.ndarray,
+                now: float | None = None) -> None:
+        """Servo targets (drum or joint angles, rad) for the given servo indices."""
+        self.targets[indices] = drum_angles
+        self.command_time = time.monotonic() if now is None else now
+
+    def set_estop(self, active: bool) -> None:
+        self.estopped = bool(active)
+        if not active:
+            self.targets[:] = np.nan  # resume by holding where the hand is
+            self.command_time = -np.inf
+
+    # -- one cycle ------------------------------------------------------------------------
+    def cycle(self, now: float | None = None) -> bool:
+        """One bus cycle; False when the bus is down (it is reopened in the background)."""
+        start = time.monotonic()
+        now = start if now is None else now
+        if self.bus_state != "open" and not self._reopen(now):
+            return False
+        batches, plan = self._plan(now)
+        try:
+            results = self.bus.transact(batches, self.config.link_timeout_s)
+        except BusUnavailable as exc:
+            self.bus_state, self.bus_error = "down", str(exc)
+            self._next_reopen = now + self.config.reopen_period_s
+            for state in self.states:
+                state.torque = None  # an adapter that comes back may find servos reset
+            return False
+        self._apply(results, plan, now)
+        self.cycles += 1
+        self.last_cycle_s = time.monotonic() - start
+        return True
+
+    def _reopen(self, now: float) -> bool:
+        if now < self._next_reopen:
+            return False
+        try:
+            self.bus.reopen()
+        except BusUnavailable as exc:
+            self.bus_error = str(exc)
+            self._next_reopen = now + self.config.reopen_period_s
+            return False
+        self.bus_state, self.bus_error = "open", ""
+        self.bus_reopens += 1
+        return True
+
+    def _commanded(self, now: float) -> np.ndarray:
+        """Goal per servo (output angle, rad): the command, clamped, or a hold."""
+        present = self.output_angles()
+        stale = now - self.command_time > self.config.watchdog_s
+        goal = np.where(np.isnan(self.targets) | stale, np.nan, self.targets)
+        # Hold: keep the position held when the command went stale (or never came).
+        hold = np.isnan(goal)
+        self._held = np.where(hold & np.isnan(self._held), present, self._held)
+        self._held[~hold] = np.nan
+        goal = np.where(hold, self._held, goal)
+        return self.clamp(goal)
+
+    def clamp(self, goal: np.ndarray) -> np.ndarray:
+        """Within each servo's range, and no drum past the angle that gives a tendon its
+        rated tension at the estimated posture: theta <= (f_rated / k + delta_h(q)) / r_w."""
+        goal = np.clip(goal, self.lower, self.upper)
+        limit = (self.hand.rated_tension / self.hand.spring_stiffness + self.excursion_at_q) \
+            / self.hand.drum_radius
+        d = self.drum_servos
+        goal[d] = np.minimum(goal[d], limit)
+        return goal
+
+    def _plan(self, now: float) -> tuple[dict[int, list[bytes]], dict[int, list[int | None]]]:
+        cfg = self.config
+        batches: dict[int, list[bytes]] = {}
+        plan: dict[int, list[int | None]] = {}  # servo index per packet (None: a long packet)
+        brake = p.TorqueMode.BRAKE
+        goal = self._commanded(now)
+        stale = now - self.command_time > cfg.watchdog_s and not np.isnan(self.targets).all()
+        stop_mode = None
+        if self.estopped:
+            stop_mode = brake if cfg.estop_mode == "brake" else p.TorqueMode.OFF
+        elif stale and cfg.watchdog_mode == "brake":
+            stop_mode = brake
+        for segment, members in self.segments.items():
+            packets: list[bytes] = []
+            who: list[int | None] = []
+            if stop_mode is not None:  # every servo of the segment, every cycle: idempotent
+                packets.append(p.long_packet(0x24, [(self.map.servos[i].servo_id,
+                                                     bytes([stop_mode])) for i in members]))
+                who.append(None)
+                for i in members:
+                    self.states[i].torque = stop_mode
+            else:
+                powered, enable = [], []
+                for i in members:
+                    st = self.states[i]
+                    if st.in_error or np.isnan(st.angle) or np.isnan(goal[i]):
+                        continue
+                    if st.torque == p.TorqueMode.ON:
+                        powered.append(i)
+                    elif self.want_torque and self._may_enable(st):
+                        enable.append(i)
+                entries = [(self.map.servos[i].servo_id, p.encode_field(
+                    "goal_position", self.map.servos[i].to_servo(goal[i]))) for i in powered]
+                # goal = present position before torque on: no jump on enable
+                entries += [(self.map.servos[i].servo_id,
+                             p.encode_field("goal_position", self.states[i].angle))
+                            for i in enable]
+                if entries:
+                    packets.append(p.long_packet(0x1E, entries))
+                    who.append(None)
+                if enable:
+                    packets.append(p.long_packet(0x24, [(self.map.servos[i].servo_id,
+                                                         bytes([p.TorqueMode.ON])) for i in enable]))
+                    who.append(None)
+                    for i in enable:
+                        self.states[i].torque = p.TorqueMode.ON
+            for i in self._due(members):
+                packets.append(p.read_packet(self.map.servos[i].servo_id,
+                                             p.ReplyRequest.MEMORY_42_59))
+                who.append(i)
+                self.states[i].polled_cycle = self.cycles
+            batches[segment], plan[segment] = packets, who
+        return batches, plan
+
+    def _may_enable(self, st: ServoState) -> bool:
+        hot = st.flags & p.ReplyFlag.TEMPERATURE_ERROR
+        return not hot or st.temperature < self.config.temperature_resume
+
+    def _due(self, members: list[int]) -> list[int]:
+        out = []
+        for i in members:
+            st = self.states[i]
+            if st.in_error and self.cycles - st.polled_cycle < self.config.error_poll_every:
+                continue
+            out.append(i)
+        return out
+
+    def _apply(self, results: dict[int, list[Result]], plan: dict[int, list[int | None]],
+               now: float) -> None:
+        for segment, who in plan.items():
+            got = results.get(segment, [])
+            if got and all(r.outcome == Outcome.LINK_LOST for r in got):
+                self.links_lost += 1
+                for i in self.segments[segment]:
+                    self.states[i].torque = None  # writes may not have arrived
+            for k, index in enumerate(who):
+                if index is None or k >= len(got):
+                    continue
+                self._record(index, got[k], now)
+        self._estimate()
+
+    def _record(self, i: int, result: Result, now: float) -> None:
+        st, cfg = self.states[i], self.config
+        ok = result.outcome == Outcome.OK and isinstance(result.reply, p.Reply)
+        st.outcomes.append(ok)
+        if not ok:
+            st.consecutive_failures += 1
+            if result.outcome == Outcome.TIMEOUT:
+                st.timeouts += 1
+            elif result.outcome == Outcome.LINK_LOST:
+                st.link_lost += 1
+            else:
+                st.corrupt += 1
+            if st.consecutive_failures >= cfg.max_consecutive_failures and not st.in_error:
+                st.in_error, st.error_reason = True, f"{st.consecutive_failures} polls failed " \
+                    f"in a row (last: {result.outcome.value})"
+            return
+        values = result.reply.values()  # type: ignore[union-attr]
+        angle = values["present_position"]
+        if not abs(angle) <= SERVO_RANGE + 0.05 or not 0 <= values["present_voltage"] < 30:
+            st.corrupt += 1  # passed XOR but not physics: the checksum's blind spot
+            st.outcomes[-1] = False
+            return
+        was_error = st.in_error
+        st.consecutive_failures = 0
+        st.in_error, st.error_reason = False, ""
+        if was_error:
+            st.torque = None  # it may have power-cycled: run the enable sequence again
+        st.angle, st.speed = angle, values["present_speed"]
+        st.current, st.temperature = values["present_current"], values["present_temperature"]
+        st.voltage, st.flags, st.read_at = values["present_voltage"], result.reply.flags, now
+        if st.flags & p.ReplyFlag.TEMPERATURE_ERROR:
+            st.torque = p.TorqueMode.OFF  # the servo cut its own torque
+
+    # -- estimation -----------------------------------------------------------------------
+    def _setup_estimator(self) -> None:
+        hand = self.hand
+        servo_index = {n: i for i, n in enumerate(hand.servo_names)}
+        joint_index = {n: i for i, n in enumerate(hand.joint_names)}
+        self.tendon_servo = np.array([servo_index[t.replace("_tendon", "_servo")]
+                                      for t in hand.tendon_names])
+        self.tendon_joint = np.array([joint_index[t.replace("_tendon", "")]
+                                      for t in hand.tendon_names])
+        self.drum_servos = self.tendon_servo
+        direct = [i for i, m in enumerate(self.map.servos) if m.drum_radius == 0]
+        self.direct_servos = np.array(direct, dtype=int)
+        self.direct_joints = np.array([joint_index[self.map.servos[i].name.replace("_servo", "")]
+                                       for i in direct], dtype=int)
+        self.radius = np.array([m.drum_radius for m in self.map.servos])
+        n = hand.n_joints
+        self.q = np.zeros(n)
+        self.qd = np.zeros(n)
+        self.excursion_at_q = hand.delta_h(self.q)
+        self.tensions = np.zeros(hand.n_tendons)
+        self.excursions = np.zeros(hand.n_tendons)
+        self.excursion_rates = np.zeros(hand.n_tendons)
+        self.joint_efforts = np.zeros(n)
+        self._q_time: float | None = None
+
+    def output_angles(self) -> np.ndarray:
+        """Drum (or joint) angle of each servo from its last reading, rad (nan: none yet)."""
+        return np.array([m.to_output(s.angle) for m, s in zip(self.map.servos, self.states)])
+
+    def output_speeds(self) -> np.ndarray:
+        return np.array([m.sign * s.speed for m, s in zip(self.map.servos, self.states)])
+
+    def servo_torques(self) -> np.ndarray:
+        """|tau| = K_t I, N*m (the current says nothing of its sign): pulling on a drum."""
+        return np.array([s.current for s in self.states]) * self.config.torque_per_amp
+
+    def _estimate(self) -> None:
+        hand = self.hand
+        theta = self.output_angles()
+        known = ~np.isnan(theta)
+        if not known.any():
+            return
+        d = self.drum_servos
+        torque = self.servo_torques()
+        self.tensions = np.where(known[d], torque[d] / self.radius[d], self.tensions)
+        excursion = self.radius[d] * theta[d] - self.tensions / hand.spring_stiffness
+        self.excursions = np.where(known[d], excursion, self.excursions)
+        self.excursion_rates = np.where(known[d], self.radius[d] * self.output_speeds()[d], 0.0)
+        q = self.q.copy()
+        dj = self.direct_joints
+        q[dj] = np.where(known[self.direct_servos], theta[self.direct_servos], q[dj])
+        # A taut tendon pins its joints through delta_h(q) = excursion. A slack one pulls
+        # nothing, so its joint rests where its return spring puts it: a weak prior there.
+        taut = known[d] & (self.tensions > self.config.slack_tension)
+        cols = self.tendon_joint
+        lo, hi = hand.joint_limits[cols].T
+        rest = hand.joint_springref[cols]
+        prior = np.where(taut, 0.0, PRIOR_WEIGHT)
+        for _ in range(self.config.estimator_iterations):
+            dh = hand.delta_h(q)
+            jac = hand.P(q)[cols].T * taut[:, None]  # d delta_h / dq, taut rows only
+            residual = np.where(taut, self.excursions - dh, 0.0)
+            normal = jac.T @ jac + np.diag(prior ** 2 + 1e-9)
+            step = np.linalg.solve(normal, jac.T @ residual + prior ** 2 * (rest - q[cols]))
+            q[cols] = np.clip(q[cols] + step, lo, hi)
+        self.excursion_at_q = hand.delta_h(q)
+        now = time.monotonic()
+        if self._q_time is not None and now > self._q_time:
+            rate = (q - self.q) / (now - self._q_time)
+            self.qd = 0.7 * self.qd + 0.3 * rate  # light low-pass of the finite difference
+        self._q_time = now
+        self.q = q
+        self.joint_efforts = hand.P(q) @ self.tensions
+
+    # -- reporting ------------------------------------------------------------------------
+    def servo_level(self, i: int, now: float) -> tuple[Level, str]:
+        st = self.states[i]
+        if self.bus_state != "open":
+            return Level.ERROR, f"bus down: {self.bus_error}"
+        if st.in_error:
+            return Level.ERROR, st.error_reason
+        if st.flags & p.ReplyFlag.TEMPERATURE_ERROR:
+            return Level.ERROR, f"over temperature ({st.temperature:.0f} degC): torque cut"
+        if st.read_at < 0:
+            return Level.STALE, "no reply yet"
+        if st.flags & p.ReplyFlag.TEMPERATURE_ALARM:
+            return Level.WARN, f"temperature alarm ({st.temperature:.0f} degC)"
+        failures = st.outcomes.count(False)
+        if failures:
+            return Level.WARN, f"{failures} of the last {len(st.outcomes)} polls failed"
+        if self.estopped:
+            return Level.WARN, "estop: torque off" if self.config.estop_mode == "off" else \
+                "estop: brake"
+        return Level.OK, "ok"

@@ -1,0 +1,162 @@
+"""The bridge core against the emulated hand over python-can's virtual bus (in process)."""
+
+import time
+
+import numpy as np
+
+from hand_servo_bridge import protocol as p
+from hand_servo_bridge.bridge import Level
+
+from hand_description import load_hand
+
+HAND = load_hand("pupin")
+
+N = len(HAND.servo_names)
+INDEX_MCP = HAND.servo_names.index("index_mcp_servo")
+
+
+def pretensioned(index_mcp=1.2):
+    targets = np.zeros(N)
+    targets[:20] = 0.3  # every finger drum a little past slack
+    targets[INDEX_MCP] = index_mcp
+    return targets
+
+
+def drive(rig, targets, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rig.core.command(np.arange(N), targets)
+        rig.core.cycle()
+
+
+def levels(core):
+    now = time.monotonic()
+    return [core.servo_level(i, now)[0] for i in range(N)]
+
+
+def test_enable_holds_present_position_then_estimates_match_truth(rig):
+    r = rig()
+    r.run(3)
+    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}
+    before = r.emulator.truth()["drums"]
+    r.run(10)  # no command yet: hold
+    assert np.abs(r.emulator.truth()["drums"] - before).max() < 0.02  # no jump on enable
+    drive(r, pretensioned(), 3.0)
+    truth = r.emulator.truth()
+    assert truth["joints"][HAND.joint_names.index("index_mcp")] > 0.5  # it moved
+    assert np.abs(r.core.q - truth["joints"]).max() < 0.05
+    taut = truth["tensions"] > 1.0
+    assert taut.sum() >= 15
+    rel = np.abs(r.core.tensions[taut] - truth["tensions"][taut]) / truth["tensions"][taut]
+    assert rel.max() < 0.15
+    assert all(level == Level.OK for level in levels(r.core))
+
+
+def test_commands_are_clamped_to_rated_tension_and_range(rig):
+    r = rig()
+    r.run(3)
+    targets = pretensioned(index_mcp=100.0)  # far past range and rated tension
+    drive(r, targets, 2.5)
+    truth = r.emulator.truth()
+    assert truth["drums"].max() <= 5.0 + 1e-3
+    assert truth["tensions"].max() <= HAND.rated_tension * 1.05
+
+
+def test_estop_reaches_every_servo_within_one_cycle(rig):
+    r = rig()
+    r.run(3)
+    r.core.set_estop(True)
+    r.core.cycle()
+    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.OFF}
+    r.core.set_estop(False)
+    r.run(3)
+    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}
+
+
+def test_estop_brake_mode(rig):
+    r = rig(estop_mode="brake")
+    r.run(3)
+    r.core.set_estop(True)
+    r.core.cycle()
+    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.BRAKE}
+
+
+def test_watchdog_holds_when_commands_stop(rig):
+    r = rig(watchdog_s=0.2)
+    r.run(3)
+    drive(r, pretensioned(), 1.5)
+    r.run(1)
+    time.sleep(0.3)
+    r.run(5)  # stale: hold where it is
+    held = r.emulator.truth()["drums"].copy()
+    r.run(10)
+    assert np.abs(r.emulator.truth()["drums"] - held).max() < 0.05
+
+
+def test_dropped_and_corrupt_replies_are_survived_and_reported(rig):
+    r = rig()
+    r.run(3)
+    r.emulator.faults.drop_rate = 0.2
+    r.emulator.faults.corrupt_rate = 0.2
+    r.emulator.faults.noise = True
+    r.emulator.faults.echo = True
+    r.run(30)
+    assert any(level == Level.WARN for level in levels(r.core))
+    assert sum(s.corrupt for s in r.core.states) > 0
+    assert sum(s.timeouts for s in r.core.states) > 0
+    r.emulator.faults.clear()
+    for _ in range(80):  # servos in error are polled every 10 cycles; the window is 20
+        r.run(1)
+        if all(level == Level.OK for level in levels(r.core)):
+            break
+    assert all(level == Level.OK for level in levels(r.core))
+
+
+def test_mute_servo_goes_to_error_and_recovers(rig):
+    r = rig()
+    r.run(3)
+    r.emulator.faults.mute.add("index_pip_servo")
+    r.run(6)
+    i = HAND.servo_names.index("index_pip_servo")
+    level, message = r.core.servo_level(i, time.monotonic())
+    assert level == Level.ERROR and "in a row" in message
+    assert sum(lv == Level.ERROR for lv in levels(r.core)) == 1
+    r.emulator.faults.mute.clear()
+    r.run(15)  # polled every error_poll_every cycles
+    assert r.core.servo_level(i, time.monotonic())[0] != Level.ERROR
+
+
+def test_over_temperature_cut_off_reported_and_recovered(rig):
+    r = rig(thermal_time_constant=0.5)
+    r.run(3)
+    r.emulator.overheat("middle_mcp_servo", 100.0)
+    time.sleep(0.05)
+    r.run(3)
+    i = HAND.servo_names.index("middle_mcp_servo")
+    level, message = r.core.servo_level(i, time.monotonic())
+    assert level == Level.ERROR and "temperature" in message
+    assert r.emulator.torque_modes()["middle_mcp_servo"] == p.TorqueMode.OFF
+    end = time.monotonic() + 5.0
+    while time.monotonic() < end and r.emulator.torque_modes()["middle_mcp_servo"] != p.TorqueMode.ON:
+        r.run(1)
+    assert r.emulator.torque_modes()["middle_mcp_servo"] == p.TorqueMode.ON
+    assert r.core.servo_level(i, time.monotonic())[0] == Level.OK
+
+
+def test_gateway_disappears_and_returns(rig):
+    r = rig(link_timeout_s=0.05)
+    r.run(3)
+    r.emulator.faults.gateway_down = True
+    r.run(5)
+    assert r.core.links_lost >= 5
+    assert all(level == Level.ERROR for level in levels(r.core))
+    r.emulator.faults.gateway_down = False
+    r.run(15)
+    assert all(level in (Level.OK, Level.WARN) for level in levels(r.core))
+    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}
+
+
+def test_can_fd_link(rig):
+    r = rig(fd=True)
+    drive(r, pretensioned(), 1.5)
+    assert np.abs(r.core.q - r.emulator.truth()["joints"]).max() < 0.05
