@@ -1,0 +1,243 @@
+"""The servo bridge node: the real hand's Futaba bus on the same topics as hand_sim.
+
+Subscribes actuator_commands (servo drum angle targets, rad) and estop (std_msgs/Bool);
+publishes actuator_states (measured drum angle, speed, torque), tendon_forces (estimated
+excursion and tension), joint_states (estimated angles from the tendon excursions) in the
+node's namespace (/hand by default), and /diagnostics (one status per servo and one for
+the bus). The bus runs in its own thread, as fast as the bus allows (or at `rate`).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+import hand_runtime as rt
+from hand_description import load_hand
+from hand_runtime.command_validation import CommandRejected, CommandValidator, StampOrder
+from hand_runtime.fixed_layout_encoders import JointStateEncoder
+from hand_servo_bridge import protocol as p
+from hand_servo_bridge.bridge import BridgeConfig, BridgeCore, Level
+from hand_servo_bridge.bus import BusUnavailable, ServoBus
+from hand_servo_bridge.servo_map import ServoMap, load_servo_map
+
+
+def open_bus(params: dict[str, Any], servo_map: ServoMap) -> ServoBus:
+    """The transport the parameters name (a bus that cannot open yet is retried)."""
+    if params["transport"] == "can":
+        from hand_servo_bridge.can_bus import CanServoBus
+
+        options = {}
+        if params["can_interface"] == "slcan":
+            options["tty_baudrate"] = 115200
+        while True:
+            try:
+                return CanServoBus.from_config(
+                    servo_map.segments, params["can_interface"], params["can_channel"],
+                    fd=params["can_fd"], bitrate=params["can_bitrate"] or None, options=options)
+            except BusUnavailable as exc:
+                print(f"bridge_node: {exc}; retrying", flush=True)
+                time.sleep(0.5)
+    if params["transport"] == "serial":
+        from hand_servo_bridge.serial_bus import SerialServoBus
+
+        ports = [s.strip() for s in params["serial_ports"].split(",") if s.strip()]
+        if len(ports) != len(servo_map.segments):
+            raise ValueError(f"serial_ports needs one port per segment "
+                             f"({len(servo_map.segments)}), got {len(ports)}")
+        return SerialServoBus(dict(zip(servo_map.segments, ports)), servo_map.baud,
+                              servo_map.return_delay_index)
+    raise ValueError(f"transport must be can or serial, got {params['transport']!r}")
+
+
+class BridgeNode(rt.Node):
+    PARAMETERS = [
+        rt.ParameterSpec("preset", "pupin", "hand preset (hand_description) or YAML file"),
+        rt.ParameterSpec("servo_map", "", "servo map YAML (default: hand_bringup's "
+                         "config/servo_map.yaml): segment, id, sign, zero, drum_radius"),
+        rt.ParameterSpec("transport", "can", "can (forearm gateway over python-can) or "
+                         "serial (RS-485 adapters, one per segment)"),
+        rt.ParameterSpec("can_interface", "socketcan", "python-can interface: socketcan, "
+                         "slcan, pcan, kvaser, socketcand, virtual, ..."),
+        rt.ParameterSpec("can_channel", "can0", "python-can channel (slcan: the tty path)"),
+        rt.ParameterSpec("can_fd", False, "CAN-FD bus: 64-byte frames"),
+        rt.ParameterSpec("can_bitrate", 0, "nominal bit rate to set, bit/s (0: as set up)"),
+        rt.ParameterSpec("serial_ports", "", "transport serial: comma-separated ports in "
+                         "segment order, e.g. /dev/ttyUSB0,/dev/ttyUSB1"),
+        rt.ParameterSpec("rate", 0.0, "bus cycles per second, Hz (0: as fast as the bus "
+                         "allows)"),
+        rt.ParameterSpec("torque_per_amp", 0.74, "calibrated servo torque constant, N*m/A "
+                         "(tension = K_t * current / drum radius)"),
+        rt.ParameterSpec("estop_mode", "off", "what estop does: off (limp) or brake"),
+        rt.ParameterSpec("watchdog", 0.5, "s without actuator_commands before they are stale"),
+        rt.ParameterSpec("watchdog_mode", "hold", "stale commands: hold (present position) "
+                         "or brake"),
+        rt.ParameterSpec("link_timeout", 0.1, "s to wait for a segment's answer per cycle"),
+        rt.ParameterSpec("max_consecutive_failures", 3, "failed polls in a row before a "
+                         "servo is reported in error"),
+        rt.ParameterSpec("error_window", 20, "polls per servo remembered for diagnostics"),
+        rt.ParameterSpec("enable_on_start", True, "torque on at start (goal = present first)"),
+        rt.ParameterSpec("diagnostics_period", 0.5, "s between /diagnostics messages"),
+    ]
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("hand_servo_bridge", namespace="/hand", **kwargs)
+        self.p = rt.declare_parameters(self, self.PARAMETERS)
+        self.hand = load_hand(self.p["preset"])
+        self.map = load_servo_map(self.p["servo_map"] or None)
+        config = BridgeConfig(
+            torque_per_amp=float(self.p["torque_per_amp"]), estop_mode=self.p["estop_mode"],
+            watchdog_s=float(self.p["watchdog"]), watchdog_mode=self.p["watchdog_mode"],
+            link_timeout_s=float(self.p["link_timeout"]),
+            max_consecutive_failures=int(self.p["max_consecutive_failures"]),
+            error_window=int(self.p["error_window"]),
+            enable_on_start=bool(self.p["enable_on_start"]))
+        if self.p["rate"] < 0:
+            raise ValueError("parameter rate must be >= 0")
+        self.bus = open_bus(self.p, self.map)
+        self.core = BridgeCore(self.hand, self.map, self.bus, config)
+        self.lock = threading.Lock()
+        self.validator = CommandValidator(self.hand.servo_names, self.core.lower,
+                                          self.core.upper)
+        self.stamp_order = StampOrder()
+        js = rt.msg_type("sensor_msgs/msg/JointState")
+        self.pubs = {
+            "joints": (self.create_publisher(js, "joint_states", 10),
+                       JointStateEncoder(self.hand.joint_names)),
+            "tendons": (self.create_publisher(js, "tendon_forces", 10),
+                        JointStateEncoder(self.hand.tendon_names)),
+            "servos": (self.create_publisher(js, "actuator_states", 10),
+                       JointStateEncoder(self.hand.servo_names)),
+        }
+        self.diag_pub = self.create_publisher(
+            rt.msg_type("diagnostic_msgs/msg/DiagnosticArray"), "/diagnostics", 10)
+        self.create_subscription(js, "actuator_commands", self._on_command, 10)
+        self.create_subscription(rt.msg_type("std_msgs/msg/Bool"), "estop", self._on_estop,
+                                 rt.qos_profile_latched)
+        self._levels: list[int] = []
+        self._next_diag = 0.0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True, name="servo-bus")
+        self._thread.start()
+        self.get_logger().info(f"bridging {len(self.map.servos)} servos on "
+                               f"{len(self.map.segments)} segments over {self.bus.description}")
+
+    # -- inputs --------------------------------------------------------------------------
+    def _on_command(self, msg: Any) -> None:
+        try:
+            self.stamp_order.check(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+            cmd = self.validator.check(list(msg.name), msg.position)
+        except CommandRejected as exc:
+            self.get_logger().warning(f"ignoring actuator_commands: {exc}",
+                                      throttle_duration_sec=1.0)
+            return
+        if cmd.clamped:
+            self.get_logger().warning(f"clamped servo targets to their range: "
+                                      f"{', '.join(cmd.clamped)}", throttle_duration_sec=1.0)
+        with self.lock:
+            if self.core.estopped:
+                self.get_logger().warning("estop active: ignoring actuator_commands",
+                                          throttle_duration_sec=1.0)
+                return
+            self.core.command(np.asarray(cmd.indices), np.asarray(cmd.values, dtype=float))
+
+    def _on_estop(self, msg: Any) -> None:
+        with self.lock:
+            if bool(msg.data) != self.core.estopped:
+                self.get_logger().warning(
+                    f"ESTOP: torque {self.core.config.estop_mode}" if msg.data else
+                    "estop released: holding the present position")
+            self.core.set_estop(bool(msg.data))
+
+    # -- the bus thread ------------------------------------------------------------------
+    def _run(self) -> None:
+        period = 1.0 / self.p["rate"] if self.p["rate"] > 0 else 0.0
+        next_time = time.monotonic()
+        while not self._stop.is_set():
+            with self.lock:
+                ok = self.core.cycle()
+            if ok:
+                self._publish_state()
+            else:
+                self.get_logger().error(f"servo bus down: {self.core.bus_error}; reopening",
+                                        throttle_duration_sec=2.0)
+                time.sleep(0.05)
+            self._maybe_diagnose()
+            if period:
+                next_time += period
+                delay = next_time - time.monotonic()
+                if delay > 0:
+                    self._stop.wait(delay)
+                else:
+                    next_time = time.monotonic()
+
+    def _publish_state(self) -> None:
+        core = self.core
+        sec, nanosec = divmod(self.get_clock().now().nanoseconds, 1_000_000_000)
+        readouts = {
+            "joints": (core.q, core.qd, core.joint_efforts),
+            "tendons": (core.excursions, core.excursion_rates, core.tensions),
+            "servos": (np.nan_to_num(core.output_angles()), core.output_speeds(),
+                       core.servo_torques()),
+        }
+        for key, (pub, encoder) in self.pubs.items():
+            pub.publish(encoder.encode(sec, nanosec, *readouts[key]))
+
+    def _maybe_diagnose(self) -> None:
+        now = time.monotonic()
+        levels = [int(self.core.servo_level(i, now)[0]) for i in range(len(self.map.servos))]
+        if now < self._next_diag and levels == self._levels:
+            return
+        self._levels = levels
+        self._next_diag = now + self.p["diagnostics_period"]
+        self.diag_pub.publish(self._diagnostics(now))
+
+    def _diagnostics(self, now: float) -> Any:
+        status_cls = rt.msg_type("diagnostic_msgs/msg/DiagnosticStatus")
+        kv = rt.msg_type("diagnostic_msgs/msg/KeyValue")
+        core, name = self.core, self.get_name()
+        statuses = []
+        rate = 1.0 / core.last_cycle_s if core.last_cycle_s > 0 else 0.0
+        bus_level = Level.ERROR if core.bus_state != "open" else Level.OK
+        statuses.append(status_cls(
+            level=int(bus_level), name=f"{name}: bus", hardware_id=self.bus.description,
+            message="open" if core.bus_state == "open" else f"down: {core.bus_error}",
+            values=[kv(key=k, value=str(v)) for k, v in (
+                ("state", core.bus_state), ("reopens", core.bus_reopens),
+                ("cycles", core.cycles), ("cycle_rate_Hz", f"{rate:.1f}"),
+                ("links_lost", core.links_lost), ("estop", str(core.estopped).lower()))]))
+        for i, (mount, st) in enumerate(zip(core.map.servos, core.states)):
+            level, message = core.servo_level(i, now)
+            torque = "unknown" if st.torque is None else p.TorqueMode(st.torque).name.lower()
+            statuses.append(status_cls(
+                level=int(level), name=f"{name}: {mount.name}", message=message,
+                hardware_id=f"segment {mount.segment} id {mount.servo_id}",
+                values=[kv(key=k, value=v) for k, v in (
+                    ("temperature_degC", f"{st.temperature:.0f}"),
+                    ("voltage_V", f"{st.voltage:.2f}"), ("current_A", f"{st.current:.3f}"),
+                    ("flags", f"0x{st.flags:02X}"), ("torque", torque),
+                    ("timeouts", str(st.timeouts)), ("corrupt", str(st.corrupt)),
+                    ("link_lost", str(st.link_lost)),
+                    ("consecutive_failures", str(st.consecutive_failures)),
+                    ("age_s", f"{now - st.read_at:.3f}" if st.read_at >= 0 else "inf"),
+                    ("bus", core.bus_state))]))
+        array = rt.msg_type("diagnostic_msgs/msg/DiagnosticArray")(status=statuses)
+        array.header.stamp = self.get_clock().now().to_msg()
+        return array
+
+    def destroy_node(self) -> Any:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.bus.close()
+        return super().destroy_node()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return rt.run_node(BridgeNode, executable="bridge_node", description=__doc__, argv=argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
