@@ -3,6 +3,7 @@ for a bench without the gateway. Segments run in parallel (a thread per port).""
 
 from __future__ import annotations
 
+import termios
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -57,7 +58,7 @@ class SerialServoBus(ServoBus):
         for segment, future in futures.items():
             try:
                 out[segment] = future.result()
-            except (serial.SerialException, OSError) as exc:
+            except (serial.SerialException, OSError, termios.error) as exc:
                 raise BusUnavailable(f"serial port failed: {exc}") from exc
         return out
 
