@@ -1,6 +1,10 @@
 """The bridge's core: one bus cycle writes every goal and polls servos; the servo readings
 become drum angles, tensions, tendon excursions and joint angles. No middleware here.
 
+Pipelined: each cycle submits its batch, then collects the batch before it, so the gateway
+always has the next batch queued and its lines never wait for CAN or for this process.
+An estop batch is not left in the pipeline: cycle() returns once it is on every servo.
+
 Per cycle and segment, in this order on the line: the goal long packet (address 1Eh, one
 entry per powered servo), a torque long packet when something must change (enable after
 goal = present, estop off/brake), then one status read (memory 42-59) per servo due.
@@ -52,6 +56,7 @@ class BridgeConfig:
     temperature_resume: float = 60.0    # degC: re-enable a cut-off servo below this
     enable_on_start: bool = True
     estimator_iterations: int = 3
+    pipeline: bool = True               # submit the next batch before collecting this one
 
     def __post_init__(self) -> None:
         if self.estop_mode not in ("off", "brake") or self.watchdog_mode not in ("hold", "brake"):
@@ -109,6 +114,7 @@ class BridgeCore:
         self.links_lost = 0
         self.last_cycle_s = 0.0
         self._held = np.full(n, np.nan)
+        self._inflight: tuple[object, dict[int, list[int | None]]] | None = None
         self._setup_estimator()
 
     # -- inputs ---------------------------------------------------------------------------
@@ -133,14 +139,24 @@ class BridgeCore:
             return False
         batches, plan = self._plan(now)
         try:
-            results = self.bus.transact(batches, self.config.link_timeout_s)
+            token = self.bus.submit(batches)
+            if self._inflight is not None:  # the batch before this one: its results
+                previous, previous_plan = self._inflight
+                self._inflight = None
+                self._apply(self.bus.collect(previous, self.config.link_timeout_s),
+                            previous_plan, now)
+            self._inflight = (token, plan)
+            if self.estopped or not self.config.pipeline:
+                # estop is not left in the pipeline: it is on every servo when cycle() returns
+                self._inflight = None
+                self._apply(self.bus.collect(token, self.config.link_timeout_s), plan, now)
         except BusUnavailable as exc:
+            self._inflight = None
             self.bus_state, self.bus_error = "down", str(exc)
             self._next_reopen = now + self.config.reopen_period_s
             for state in self.states:
                 state.torque = None  # an adapter that comes back may find servos reset
             return False
-        self._apply(results, plan, now)
         self.cycles += 1
         self.last_cycle_s = time.monotonic() - start
         return True
@@ -312,12 +328,17 @@ class BridgeCore:
         n = hand.n_joints
         self.q = np.zeros(n)
         self.qd = np.zeros(n)
+        self._rest_lengths = hand.tendon_lengths(None)
         self.excursion_at_q = hand.delta_h(self.q)
         self.tensions = np.zeros(hand.n_tendons)
         self.excursions = np.zeros(hand.n_tendons)
         self.excursion_rates = np.zeros(hand.n_tendons)
         self.joint_efforts = np.zeros(n)
         self._q_time: float | None = None
+
+    def _delta_h(self, q: np.ndarray) -> np.ndarray:
+        """hand_description's delta_h(q) with the q = 0 lengths computed once."""
+        return self._rest_lengths - self.hand.tendon_lengths(q)
 
     def output_angles(self) -> np.ndarray:
         """Drum (or joint) angle of each servo from its last reading, rad (nan: none yet)."""
@@ -352,14 +373,15 @@ class BridgeCore:
         lo, hi = hand.joint_limits[cols].T
         rest = hand.joint_springref[cols]
         prior = np.where(taut, 0.0, PRIOR_WEIGHT)
+        # The Jacobian is evaluated once per cycle (a chord method): warm-started from the
+        # last cycle, q moves little between cycles, and P costs more than delta_h.
+        jac = hand.P(q)[cols].T * taut[:, None]  # d delta_h / dq, taut rows only
+        normal = jac.T @ jac + np.diag(prior ** 2 + 1e-9)
         for _ in range(self.config.estimator_iterations):
-            dh = hand.delta_h(q)
-            jac = hand.P(q)[cols].T * taut[:, None]  # d delta_h / dq, taut rows only
-            residual = np.where(taut, self.excursions - dh, 0.0)
-            normal = jac.T @ jac + np.diag(prior ** 2 + 1e-9)
+            residual = np.where(taut, self.excursions - self._delta_h(q), 0.0)
             step = np.linalg.solve(normal, jac.T @ residual + prior ** 2 * (rest - q[cols]))
             q[cols] = np.clip(q[cols] + step, lo, hi)
-        self.excursion_at_q = hand.delta_h(q)
+        self.excursion_at_q = self._delta_h(q)
         now = time.monotonic()
         if self._q_time is not None and now > self._q_time:
             rate = (q - self.q) / (now - self._q_time)

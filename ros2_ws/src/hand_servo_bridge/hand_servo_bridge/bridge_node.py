@@ -30,9 +30,14 @@ def open_bus(params: dict[str, Any], servo_map: ServoMap) -> ServoBus:
     if params["transport"] == "can":
         from hand_servo_bridge.can_bus import CanServoBus
 
-        options = {}
+        options: dict[str, Any] = {}
         if params["can_interface"] == "slcan":
             options["tty_baudrate"] = 115200
+        if params["can_interface"] == "socketcand":
+            options.update(host=params["can_host"], port=int(params["can_port"]),
+                           tcp_tune=True)
+        if params["can_interface"] == "udp_multicast":
+            raise ValueError("udp_multicast is not allowed: it leaves loopback")
         while True:
             try:
                 return CanServoBus.from_config(
@@ -63,6 +68,8 @@ class BridgeNode(rt.Node):
         rt.ParameterSpec("can_interface", "socketcan", "python-can interface: socketcan, "
                          "slcan, pcan, kvaser, socketcand, virtual, ..."),
         rt.ParameterSpec("can_channel", "can0", "python-can channel (slcan: the tty path)"),
+        rt.ParameterSpec("can_host", "127.0.0.1", "socketcand: server host"),
+        rt.ParameterSpec("can_port", 29536, "socketcand: server TCP port"),
         rt.ParameterSpec("can_fd", False, "CAN-FD bus: 64-byte frames"),
         rt.ParameterSpec("can_bitrate", 0, "nominal bit rate to set, bit/s (0: as set up)"),
         rt.ParameterSpec("serial_ports", "", "transport serial: comma-separated ports in "

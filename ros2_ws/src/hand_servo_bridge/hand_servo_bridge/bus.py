@@ -75,6 +75,14 @@ class ServoBus(abc.ABC):
         link did not answer within `timeout` gets LINK_LOST for every packet. Raises
         BusUnavailable when the adapter itself fails."""
 
+    def submit(self, batches: dict[int, list[bytes]]) -> object:
+        """Start a transaction without waiting (a bus that can queue one batch behind
+        another on the line overrides this); collect() waits for its results."""
+        return batches
+
+    def collect(self, token: object, timeout: float) -> dict[int, list[Result]]:
+        return self.transact(token, timeout)  # type: ignore[arg-type]
+
     @abc.abstractmethod
     def reopen(self) -> None:
         """Close whatever is open and open the adapter again (raises BusUnavailable)."""

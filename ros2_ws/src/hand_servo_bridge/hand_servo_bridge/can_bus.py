@@ -32,6 +32,7 @@ class CanServoBus(ServoBus):
         self._seq = 0
         self.link: IsoTpLink | None = None
         self.stale_responses = 0
+        self._answers: dict[tuple[int, int], bytes] = {}
         self.reopen()
 
     @classmethod
@@ -43,8 +44,9 @@ class CanServoBus(ServoBus):
         if bitrate:
             config["bitrate"] = bitrate
         config.update(options or {})
-        if interface == "slcan":
+        if interface in ("slcan", "socketcand"):
             config.pop("fd", None)
+        if interface == "slcan":
             config.setdefault("sleep_after_open", 0.0)
 
         def open_bus() -> can.BusABC:
@@ -77,38 +79,50 @@ class CanServoBus(ServoBus):
             self.link = None
 
     def transact(self, batches: dict[int, list[bytes]], timeout: float) -> dict[int, list[Result]]:
+        return self.collect(self.submit(batches), timeout)
+
+    def submit(self, batches: dict[int, list[bytes]]) -> object:
+        """Send every segment's batch now. The gateway queues a batch that arrives while
+        the one before is still on its line, so a caller may submit the next batch before
+        collecting this one: the line never waits for CAN or for the host."""
         link = self.link
         if link is None:
             raise BusUnavailable("CAN bus is closed")
         self._seq = (self._seq + 1) & 0xFF
-        seq = self._seq
         pending = {s: packets for s, packets in batches.items() if packets}
         for segment, packets in pending.items():
-            while link.recv(segment) is not None:  # a late answer to an earlier batch
-                self.stale_responses += 1
-            link.send(segment, gf.encode_request(seq, packets))
-        results: dict[int, list[Result]] = {s: [] for s in batches}
-        answers: dict[int, bytes] = {}
+            link.send(segment, gf.encode_request(self._seq, packets))
+        return self._seq, pending, {s: [] for s in batches}
+
+    def collect(self, token: object, timeout: float) -> dict[int, list[Result]]:
+        link = self.link
+        if link is None:
+            raise BusUnavailable("CAN bus is closed")
+        seq, pending, results = token  # type: ignore[misc]
 
         def collect() -> bool:
-            for segment in pending:
-                if segment in answers:
-                    continue
-                payload = link.recv(segment)
-                while payload is not None:
-                    if payload[:1] == bytes([seq]):
-                        answers[segment] = payload
-                        break
-                    self.stale_responses += 1
-                    payload = link.recv(segment)
-            return len(answers) == len(pending)
+            self._drain(link)
+            return all((s, seq) in self._answers for s in pending)
 
         wait_until(link, collect, time.monotonic() + timeout)
         for segment, packets in pending.items():
-            if segment not in answers:  # do not let a half-sent message block the next
+            payload = self._answers.pop((segment, seq), None)
+            if payload is None:  # do not let a half-sent message block the next
                 link.reset(segment)
-            results[segment] = self._results(packets, answers.get(segment))
+            results[segment] = self._results(packets, payload)
+        # Anything older than this batch will never be wanted.
+        for key in [k for k in self._answers if (seq - k[1]) & 0xFF < 128 and k[1] != seq]:
+            del self._answers[key]
+            self.stale_responses += 1
         return results
+
+    def _drain(self, link: IsoTpLink) -> None:
+        for segment in self.segments:
+            payload = link.recv(segment)
+            while payload is not None:
+                if payload:
+                    self._answers[(segment, payload[0])] = payload
+                payload = link.recv(segment)
 
     @staticmethod
     def _results(packets: list[bytes], payload: bytes | None) -> list[Result]:

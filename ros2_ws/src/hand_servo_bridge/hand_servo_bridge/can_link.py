@@ -11,6 +11,8 @@ single frame.
 from __future__ import annotations
 
 import collections
+import logging
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -19,6 +21,12 @@ import can
 import isotp
 
 from hand_servo_bridge.bus import BusUnavailable
+
+# can-isotp logs every abandoned transfer at WARNING; the bridge counts and reports them
+# on /diagnostics instead, so only errors are let through.
+logging.getLogger("isotp").setLevel(logging.ERROR)
+# python-can's socketcand client warns on every TCP read that ends mid-message (normal).
+logging.getLogger("can.interfaces.socketcand.socketcand").setLevel(logging.ERROR)
 
 REQUEST_ID_BASE = 0x600   # bridge -> gateway, + segment
 RESPONSE_ID_BASE = 0x680  # gateway -> bridge, + segment
@@ -51,6 +59,7 @@ class IsoTpLink:
         self.fd = fd
         self._by_rxid: dict[int, _Endpoint] = {}
         self._by_key: dict[int, _Endpoint] = {}
+        self.lock = threading.RLock()  # one thread may poll while another sends
         self.error_frames = 0
         self.frames_in = 0
         self.frames_out = 0
@@ -80,8 +89,9 @@ class IsoTpLink:
             raise BusUnavailable(f"CAN send failed: {exc}") from exc
 
     def send(self, key: int, payload: bytes) -> None:
-        self._by_key[key].stack.send(payload)
-        self._process()
+        with self.lock:
+            self._by_key[key].stack.send(payload)
+            self._process()
 
     def recv(self, key: int) -> bytes | None:
         stack = self._by_key[key].stack
@@ -98,13 +108,14 @@ class IsoTpLink:
         """Read frames for up to `timeout` s (returns at the first batch read) and run
         every endpoint's state machine."""
         try:
-            msg = self.bus.recv(timeout)
-            while msg is not None:
-                self._dispatch(msg)
-                msg = self.bus.recv(0.0)
+            msg = self.bus.recv(timeout)  # blocks outside the lock: senders may go on
+            with self.lock:
+                while msg is not None:
+                    self._dispatch(msg)
+                    msg = self.bus.recv(0.0)
+                self._process()
         except (can.CanError, OSError, ValueError) as exc:
             raise BusUnavailable(f"CAN receive failed: {exc}") from exc
-        self._process()
 
     def _dispatch(self, msg: can.Message) -> None:
         if msg.is_error_frame:
@@ -122,16 +133,21 @@ class IsoTpLink:
 
     def _process(self) -> None:
         for endpoint in self._by_key.values():
-            endpoint.stack.process()
+            stack = endpoint.stack
+            # An idle endpoint has nothing to do: skip it (the loop is the hot path).
+            if not (endpoint.inbox or stack.transmitting() or not stack.tx_queue.empty()
+                    or stack.rx_state != stack.RxState.IDLE):
+                continue
+            stack.process()
             while endpoint.inbox:  # a frame that arrived mid-process
-                endpoint.stack.process()
+                stack.process()
 
     def busy(self) -> bool:
         return any(e.stack.transmitting() for e in self._by_key.values())
 
 
 def wait_until(link: IsoTpLink, done: Callable[[], bool], deadline: float,
-               slice_s: float = 0.0005) -> bool:
+               slice_s: float = 0.002) -> bool:
     while not done():
         left = deadline - time.monotonic()
         if left <= 0:

@@ -1,9 +1,11 @@
 """The servo-bus hardware emulator: the forearm gateway and 23 Futaba servos, with the hand
 behind them simulated by hand_sim's MuJoCo plant.
 
-transport can: an slcan CAN adapter on a pseudo-terminal at `link` (the bridge opens it
-with can_interface:=slcan can_channel:=<link>), or, with can_interface set, the gateway
-on any python-can bus. transport serial: one pseudo-terminal per segment,
+transport can, `serve` slcan: an slcan CAN adapter on a pseudo-terminal at `link` (the
+bridge opens it with can_interface:=slcan can_channel:=<link>); socketcand: a socketcand
+server on 127.0.0.1:`port` (can_interface:=socketcand can_channel:=can0, with
+host 127.0.0.1 and the port); bus: the gateway on the python-can bus named by
+can_interface and can_channel (e.g. socketcan can0 with a real adapter). transport serial: one pseudo-terminal per segment,
 `<link>-segment<N>`.
 
 Publishes the truth for tests and operators: emulator/joint_states,
@@ -39,8 +41,11 @@ class EmulatorNode(rt.Node):
         rt.ParameterSpec("transport", "can", "can (gateway) or serial (RS-485 lines)"),
         rt.ParameterSpec("link", DEFAULT_LINK, "path of the pseudo-terminal to create "
                          "(serial: <link>-segment<N>)"),
-        rt.ParameterSpec("can_interface", "", "serve the gateway on this python-can "
-                         "interface instead of an slcan pty (e.g. socketcan)"),
+        rt.ParameterSpec("serve", "slcan", "transport can: slcan (a pty at link), "
+                         "socketcand (TCP on 127.0.0.1:port) or bus (can_interface)"),
+        rt.ParameterSpec("port", 29536, "socketcand TCP port on 127.0.0.1 (0: any free)"),
+        rt.ParameterSpec("can_interface", "", "serve bus: the python-can interface of the "
+                         "gateway (e.g. socketcan); never udp_multicast"),
         rt.ParameterSpec("can_channel", "", "python-can channel for can_interface"),
         rt.ParameterSpec("can_fd", False, "CAN-FD: 64-byte frames"),
         rt.ParameterSpec("thermal_time_constant", 60.0, "s, servo winding temperature"),
@@ -100,7 +105,8 @@ class EmulatorNode(rt.Node):
             raise ValueError(f"transport must be can or serial, got {self.p['transport']!r}")
         from hand_servo_bridge.gateway_emulator import GatewayEmulator
 
-        if self.p["can_interface"]:
+        serve = self.p["serve"]
+        if serve == "bus":
             interface, channel, fd = (self.p["can_interface"], self.p["can_channel"],
                                       self.p["can_fd"])
             if interface == "udp_multicast":
@@ -110,7 +116,16 @@ class EmulatorNode(rt.Node):
                 return can.Bus(interface=interface, channel=channel, fd=fd)
 
             self.where = f"python-can {interface}:{channel}"
-        else:
+        elif serve == "socketcand":
+            from hand_servo_bridge.socketcand_server import SocketcandServer
+
+            if self.p["can_fd"]:
+                raise ValueError("socketcand carries classic CAN only: can_fd must be false")
+            server = SocketcandServer(int(self.p["port"]))
+            self.ports = [server]
+            open_bus = server.bus
+            self.where = f"socketcand on 127.0.0.1:{server.port}"
+        elif serve == "slcan":
             port = PtyPort(link)
             self.ports = [port]
 
@@ -120,6 +135,8 @@ class EmulatorNode(rt.Node):
                 return SlcanDeviceBus(port)
 
             self.where = f"slcan on {link}"
+        else:
+            raise ValueError(f"serve must be slcan, socketcand or bus, got {serve!r}")
         self.gateway = GatewayEmulator(self.emulator, open_bus, fd=self.p["can_fd"]).start()
 
     # -- faults ---------------------------------------------------------------------------
@@ -152,7 +169,12 @@ class EmulatorNode(rt.Node):
         self.get_logger().warning(f"fault: {msg.data}")
 
     def _unplug(self, seconds: float) -> None:
+        from hand_servo_bridge.socketcand_server import SocketcandServer
+
         for port in self.ports:
+            if isinstance(port, SocketcandServer):
+                port.unplug(seconds)
+                return
             port.unplug()
 
         def replug() -> None:

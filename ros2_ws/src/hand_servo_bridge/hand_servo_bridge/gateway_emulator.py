@@ -67,7 +67,9 @@ class SegmentWorker:
                     records.append(gf.Record(gf.RecordStatus.TIMEOUT))
                 else:
                     records.append(gf.Record(gf.RecordStatus.REPLY, raw))
-                _sleep_until(line_free)  # the next packet waits for this one's reply
+            # The answer leaves when the line would have carried the last reply: the host
+            # sees the same timing as if each packet had waited for the one before.
+            _sleep_until(line_free)
             self.batches += 1
             self.send(self.segment.segment, gf.encode_response(seq, records))
 
@@ -105,7 +107,13 @@ class GatewayEmulator:
             self.link = None
 
     def _queue_response(self, segment: int, payload: bytes) -> None:
-        self._outbox.put((segment, payload))
+        link = self.link
+        if link is None or self.emulator.faults.gateway_down:
+            return
+        try:
+            link.send(segment, payload)  # straight out: the link's lock orders the frames
+        except BusUnavailable:
+            pass  # the link thread sees the failed bus and reconnects
 
     def _connect(self) -> IsoTpLink:
         link = IsoTpLink(self._open_bus(), fd=self.fd)
@@ -136,14 +144,10 @@ class GatewayEmulator:
                 link.bus.recv(0.002)
                 link.reset()
                 continue
-            link.poll(0.0005)
+            link.poll(0.005)
             for segment, worker in self.workers.items():
                 payload = link.recv(segment)
                 while payload is not None:
                     if not self.emulator.faults.gateway_down:
                         worker.inbox.put(payload)
                     payload = link.recv(segment)
-            while not self._outbox.empty():
-                segment, payload = self._outbox.get_nowait()
-                if not self.emulator.faults.gateway_down:
-                    link.send(segment, payload)

@@ -12,7 +12,7 @@ import serial
 from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bus import BusUnavailable, Result, ServoBus, interpret, reply_time_s
 
-REPLY_MARGIN_S = 0.002  # USB adapters add about a millisecond each way
+REPLY_MARGIN_S = 0.010  # USB adapters add 1-16 ms (FTDI latency timer) each way
 
 
 class SerialServoBus(ServoBus):

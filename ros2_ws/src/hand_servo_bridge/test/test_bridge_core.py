@@ -29,6 +29,15 @@ def drive(rig, targets, seconds):
         rig.core.cycle()
 
 
+def run_until(rig, predicate, cycles):
+    """Cycle until predicate() holds (True) or `cycles` have run (False)."""
+    for _ in range(cycles):
+        rig.core.cycle()
+        if predicate():
+            return True
+    return False
+
+
 def levels(core):
     now = time.monotonic()
     return [core.servo_level(i, now)[0] for i in range(N)]
@@ -36,8 +45,8 @@ def levels(core):
 
 def test_enable_holds_present_position_then_estimates_match_truth(rig):
     r = rig()
-    r.run(3)
-    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}
+    # read, then goal = present and torque on (pipelined: one batch behind)
+    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
     before = r.emulator.truth()["drums"]
     r.run(10)  # no command yet: hold
     assert np.abs(r.emulator.truth()["drums"] - before).max() < 0.02  # no jump on enable
@@ -69,8 +78,7 @@ def test_estop_reaches_every_servo_within_one_cycle(rig):
     r.core.cycle()
     assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.OFF}
     r.core.set_estop(False)
-    r.run(3)
-    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}
+    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
 
 
 def test_estop_brake_mode(rig):
@@ -122,8 +130,8 @@ def test_mute_servo_goes_to_error_and_recovers(rig):
     assert level == Level.ERROR and "in a row" in message
     assert sum(lv == Level.ERROR for lv in levels(r.core)) == 1
     r.emulator.faults.mute.clear()
-    r.run(15)  # polled every error_poll_every cycles
-    assert r.core.servo_level(i, time.monotonic())[0] != Level.ERROR
+    # polled every error_poll_every (10) cycles while in error
+    assert run_until(r, lambda: r.core.servo_level(i, time.monotonic())[0] != Level.ERROR, 25)
 
 
 def test_over_temperature_cut_off_reported_and_recovered(rig):
@@ -136,11 +144,8 @@ def test_over_temperature_cut_off_reported_and_recovered(rig):
     level, message = r.core.servo_level(i, time.monotonic())
     assert level == Level.ERROR and "temperature" in message
     assert r.emulator.torque_modes()["middle_mcp_servo"] == p.TorqueMode.OFF
-    end = time.monotonic() + 5.0
-    while time.monotonic() < end and r.emulator.torque_modes()["middle_mcp_servo"] != p.TorqueMode.ON:
-        r.run(1)
-    assert r.emulator.torque_modes()["middle_mcp_servo"] == p.TorqueMode.ON
-    assert r.core.servo_level(i, time.monotonic())[0] == Level.OK
+    assert run_until(r, lambda: r.emulator.torque_modes()["middle_mcp_servo"] == p.TorqueMode.ON
+                     and r.core.servo_level(i, time.monotonic())[0] == Level.OK, 300)
 
 
 def test_gateway_disappears_and_returns(rig):
@@ -151,9 +156,8 @@ def test_gateway_disappears_and_returns(rig):
     assert r.core.links_lost >= 5
     assert all(level == Level.ERROR for level in levels(r.core))
     r.emulator.faults.gateway_down = False
-    r.run(15)
-    assert all(level in (Level.OK, Level.WARN) for level in levels(r.core))
-    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}
+    assert run_until(r, lambda: all(level in (Level.OK, Level.WARN) for level in levels(r.core))
+                     and set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 40)
 
 
 def test_can_fd_link(rig):

@@ -29,10 +29,13 @@ def test_serial_lines_with_echo_noise_and_unplug():
     try:
         # A TTL line echoes the host's own bytes and adds noise: still read right.
         emulator.faults.echo = emulator.faults.noise = True
-        got = bus.transact({1: [p.read_packet(5, p.ReplyRequest.MEMORY_42_59),
-                                p.short_packet(5, 0x23, b"\x64", reply=p.ReplyRequest.ACK)]}, 0.1)
-        assert [r.outcome for r in got[1]] == [Outcome.OK, Outcome.OK]
-        assert isinstance(got[1][1].reply, p.Acknowledge) and got[1][1].reply.ok
+        got = bus.transact({1: [p.read_packet(5, p.ReplyRequest.MEMORY_42_59)]}, 0.1)
+        assert [r.outcome for r in got[1]] == [Outcome.OK]
+        # (noise before a one-byte ACK could itself read as 07h/08h: echo only here)
+        emulator.faults.noise = False
+        got = bus.transact({1: [p.short_packet(5, 0x23, b"\x64", reply=p.ReplyRequest.ACK)]}, 0.1)
+        assert [r.outcome for r in got[1]] == [Outcome.OK]
+        assert isinstance(got[1][0].reply, p.Acknowledge) and got[1][0].reply.ok
         emulator.faults.clear()
         for _ in range(5):
             core.cycle()

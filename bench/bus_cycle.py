@@ -1,0 +1,171 @@
+"""Full-hand servo-bus update rate: achieved by the bridge vs what the RS-485 lines allow.
+
+One full-hand update = every servo's goal written (one long packet per segment) and every
+servo's status (memory 42-59) read. The allowed rate is computed from first principles:
+per segment, the long packet's bytes plus, per servo, the 8-byte request, the return
+delay and the 26-byte reply, at 10 bits a byte; segments run in parallel, so the slowest
+segment sets the rate. The achieved rate is measured on the bridge core (this process)
+driving the emulator (`emulator_node`, another process: gateway, servos at the baud
+rate's timing, MuJoCo hand) through python-can's socketcand interface on 127.0.0.1; with
+--in-process, emulator and bridge share this process over python-can's virtual bus
+(optionally CAN-FD). The goal (issue 13) is ratio >= 0.8.
+
+Also printed, for the record: what a classic 1 Mbit/s CAN bus would allow for the same
+ISO-TP traffic (all segments share one CAN bus), which the virtual bus does not model.
+
+    python bench/bus_cycle.py [--seconds 4] [--bauds 115200 460800] [--in-process [--fd]]
+"""
+
+import os
+
+os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # DDS of the emulator: loopback
+
+import argparse
+import dataclasses
+import math
+import socket
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import can
+import numpy as np
+import yaml
+
+from hand_description import load_hand
+from hand_servo_bridge import protocol as p
+from hand_servo_bridge.bridge import BridgeCore
+from hand_servo_bridge.can_bus import CanServoBus
+from hand_servo_bridge.emulator import HandEmulator
+from hand_servo_bridge.gateway_emulator import GatewayEmulator
+from hand_servo_bridge.servo_map import default_servo_map_path, load_servo_map
+from hand_runtime.testing import NodeProcess
+
+STATUS = p.REPLY_SECTIONS[p.ReplyRequest.MEMORY_42_59][1]
+
+
+def allowed_rate(servo_map, baud):
+    worst = 0.0
+    for segment in servo_map.segments:
+        n = len(servo_map.on_segment(segment))
+        goal = p.FIXED_BYTES + n * (1 + 2)        # long packet: VID + 2-byte goal each
+        reads = n * (p.FIXED_BYTES + p.FIXED_BYTES + STATUS)
+        line = p.wire_time_s(goal + reads, baud) + n * p.return_delay_s(
+            servo_map.return_delay_index)
+        worst = max(worst, line)
+    return 1.0 / worst
+
+
+def can_classic_rate(servo_map, bitrate=1_000_000):
+    """ISO-TP frames per cycle on one shared classic CAN bus; ~ (47 + 8*8) * 1.2 bits a
+    frame (11-bit ID, 8 data bytes, bit stuffing)."""
+    frames = 0
+    for segment in servo_map.segments:
+        n = len(servo_map.on_segment(segment))
+        request = 1 + p.FIXED_BYTES + n * 3 + n * p.FIXED_BYTES
+        response = 1 + n * (2 + p.FIXED_BYTES + STATUS)
+        for size in (request, response):
+            frames += 1 + math.ceil(max(size - 6, 0) / 7) + 1  # FF/SF + CFs + one FC
+    return bitrate / (frames * 111 * 1.2)
+
+
+def run_core(core, hand, seconds):
+    n = len(hand.servo_names)
+    targets = np.zeros(n)
+    targets[:20] = 0.3
+    for _ in range(5):  # enable: goal = present, torque on
+        core.cycle()
+    full = cycles = 0
+    start, cpu = time.perf_counter(), time.process_time()
+    while time.perf_counter() - start < seconds:
+        core.command(np.arange(n), targets)
+        core.cycle()
+        cycles += 1
+        full += all(s.read_at > 0 and s.consecutive_failures == 0 for s in core.states)
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return full / elapsed, cpu / max(cycles, 1)
+
+
+def measure_in_process(hand, servo_map, seconds, fd):
+    channel = f"bench-{time.monotonic_ns()}"
+
+    def open_bus():
+        return can.Bus(interface="virtual", channel=channel)
+
+    emulator = HandEmulator(hand, servo_map)
+    emulator.start()
+    gateway = GatewayEmulator(emulator, open_bus, fd=fd).start()
+    bus = CanServoBus(servo_map.segments, open_bus, fd=fd)
+    try:
+        return run_core(BridgeCore(hand, servo_map, bus), hand, seconds)
+    finally:
+        bus.close()
+        gateway.stop()
+        emulator.stop()
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def measure_two_processes(hand, servo_map, seconds):
+    data = yaml.safe_load(default_servo_map_path().read_text())
+    data["baud"] = servo_map.baud
+    folder = Path(tempfile.mkdtemp(prefix="bus_cycle_"))
+    map_file = folder / "servo_map.yaml"
+    map_file.write_text(yaml.safe_dump(data))
+    port = free_port()
+    emulator = NodeProcess([sys.executable, "-m", "hand_servo_bridge.emulator_node",
+                            "--ros-args", "-p", "serve:=socketcand", "-p", f"port:={port}",
+                            "-p", f"servo_map:={map_file}"])
+    with emulator:
+        deadline = time.monotonic() + 60
+        while "emulating" not in emulator.output:
+            if time.monotonic() > deadline:
+                raise SystemExit(f"emulator did not start:\n{emulator.output}")
+            time.sleep(0.1)
+        bus = CanServoBus.from_config(servo_map.segments, "socketcand", "can0", options=dict(
+            host="127.0.0.1", port=port, tcp_tune=True))
+        try:
+            return run_core(BridgeCore(hand, servo_map, bus), hand, seconds)
+        finally:
+            bus.close()
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=4.0)
+    parser.add_argument("--bauds", type=int, nargs="+", default=[115200, 460800])
+    parser.add_argument("--in-process", action="store_true",
+                        help="emulator in this process, python-can virtual bus")
+    parser.add_argument("--fd", action="store_true",
+                        help="with --in-process: CAN-FD frames (64 bytes)")
+    args = parser.parse_args()
+    hand = load_hand("pupin")
+    base = load_servo_map()
+    link = ("python-can virtual bus, one process" if args.in_process else
+            "python-can socketcand on 127.0.0.1, emulator in another process")
+    print(f"{len(base.servos)} servos on {len(base.segments)} segments, return delay index "
+          f"{base.return_delay_index}, {'CAN-FD' if args.fd else 'classic CAN'} ISO-TP, {link}")
+    for baud in args.bauds:
+        servo_map = dataclasses.replace(base, baud=baud)
+        limit = allowed_rate(servo_map, baud)
+        achieved, cpu = (measure_in_process(hand, servo_map, args.seconds, args.fd)
+                         if args.in_process else
+                         measure_two_processes(hand, servo_map, args.seconds))
+        ratio = achieved / limit
+        print(f"baud {baud:>7}: achieved {achieved:6.1f} Hz full-hand updates, RS-485 allows "
+              f"{limit:6.1f} Hz, ratio {ratio:.2f} (goal >= 0.80) "
+              f"{'OK' if ratio >= 0.8 else 'BELOW GOAL'}; this process used "
+              f"{cpu * 1e3:.1f} ms CPU a cycle")
+    print(f"for the record: one classic 1 Mbit/s CAN bus carries about "
+          f"{can_classic_rate(base):.0f} full-hand cycles/s of this ISO-TP traffic")
+
+
+if __name__ == "__main__":
+    main()
