@@ -349,6 +349,8 @@ class Segment:
                     reply = servo.handle(command, command.data)
             emu._apply_commands()
         echo = packet if faults.echo else b""
+        if command.flags & p.Flag.FLASH_WRITE:
+            line += 1.0  # the servo writes flash for about 1 s and hears nothing meanwhile
         if not command.wants_reply():
             return (echo or None), line
         if reply is None or emu.rng.random() < faults.drop_rate:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -97,16 +98,20 @@ def parse_servo_map(data: dict[str, Any], source: str = "servo map") -> ServoMap
 
 
 def default_servo_map_path() -> Path:
-    """hand_bringup's config/servo_map.yaml (colcon install share dir, or the source tree)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = Path(get_package_share_directory("hand_bringup")) / "config" / "servo_map.yaml"
-        if path.exists():
-            return path
-    except Exception:  # noqa: BLE001 - no ament index: fall back to the source tree
-        pass
+    """hand_bringup's config/servo_map.yaml: in an ament prefix (colcon install, found
+    through AMENT_PREFIX_PATH as ament_index does), else in the source tree."""
+    relative = Path("share") / "hand_bringup" / "config" / "servo_map.yaml"
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if prefix and (Path(prefix) / relative).exists():
+            return Path(prefix) / relative
     import hand_bringup
-    return Path(hand_bringup.__file__).resolve().parents[1] / "config" / "servo_map.yaml"
+    here = Path(hand_bringup.__file__).resolve()
+    for parent in here.parents:
+        for candidate in (parent / "config" / "servo_map.yaml", parent / relative):
+            if candidate.exists():
+                return candidate
+    raise ServoMapError("cannot find hand_bringup's config/servo_map.yaml: give the "
+                        "servo_map parameter")
 
 
 def load_servo_map(path: str | Path | None = None) -> ServoMap:

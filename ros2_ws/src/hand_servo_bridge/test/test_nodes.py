@@ -166,6 +166,13 @@ def test_bridge_over_slcan_matches_emulator_truth_and_survives_faults(rt_node, h
     assert probe.drive(pretension(0.9), 20, lambda: probe.diag[
         "hand_servo_bridge: bus"].level == 0 and all_levels(lambda v: v == 0)())
 
+    # Bad commands are refused with a warning, never a crash or a command past a limit.
+    probe.commands.publish(JS(name=["no_such_servo"], position=[1.0]))
+    probe.commands.publish(JS(name=["index_mcp_servo"], position=[float("nan")]))
+    probe.commands.publish(JS(name=["index_mcp_servo", "index_pip_servo"], position=[1.0]))
+    probe.spin(0.5)
+    assert "ignoring actuator_commands" in bridge.output
+
     # estop: every servo's torque off.
     probe.estop.publish(Bool(data=True))
     assert probe.spin(5, lambda: len(probe.emulator_modes()) == N and set(
