@@ -74,6 +74,8 @@ class ServoState:
     voltage: float = float("nan")
     flags: int = 0
     read_at: float = -1.0             # monotonic time of the last good reply
+    read_cycle: int = -1              # the cycle whose batch gave that reply
+    enabled_cycle: int = 10**9        # the cycle whose batch turned the torque on
     polled_cycle: int = -10**9
     torque: p.TorqueMode | None = None  # what we last made it, None: unknown
     outcomes: collections.deque = field(default_factory=lambda: collections.deque(maxlen=20))
@@ -109,12 +111,14 @@ class BridgeCore:
         self.cycles = 0
         self.bus_state = "open"
         self.bus_error = ""
+        if getattr(bus, "open_error", ""):
+            self.bus_state, self.bus_error = "down", bus.open_error
         self.bus_reopens = 0
         self._next_reopen = 0.0
         self.links_lost = 0
         self.last_cycle_s = 0.0
         self._held = np.full(n, np.nan)
-        self._inflight: tuple[object, dict[int, list[int | None]]] | None = None
+        self._inflight: tuple[object, dict[int, list[int | None]], int] | None = None
         self._setup_estimator()
 
     # -- inputs ---------------------------------------------------------------------------
@@ -141,15 +145,16 @@ class BridgeCore:
         try:
             token = self.bus.submit(batches)
             if self._inflight is not None:  # the batch before this one: its results
-                previous, previous_plan = self._inflight
+                previous, previous_plan, previous_cycle = self._inflight
                 self._inflight = None
                 self._apply(self.bus.collect(previous, self.config.link_timeout_s),
-                            previous_plan, now)
-            self._inflight = (token, plan)
+                            previous_plan, now, previous_cycle)
+            self._inflight = (token, plan, self.cycles)
             if self.estopped or not self.config.pipeline:
                 # estop is not left in the pipeline: it is on every servo when cycle() returns
                 self._inflight = None
-                self._apply(self.bus.collect(token, self.config.link_timeout_s), plan, now)
+                self._apply(self.bus.collect(token, self.config.link_timeout_s), plan, now,
+                            self.cycles)
         except BusUnavailable as exc:
             self._inflight = None
             self.bus_state, self.bus_error = "down", str(exc)
@@ -224,9 +229,15 @@ class BridgeCore:
                     if st.in_error or np.isnan(st.angle) or np.isnan(goal[i]):
                         continue
                     if st.torque == p.TorqueMode.ON:
-                        powered.append(i)
+                        # Goals only once a reading from after the enable is in: the
+                        # servo holds where it was at enable; any older reading is stale.
+                        if st.read_cycle > st.enabled_cycle:
+                            powered.append(i)
                     elif self.want_torque and self._may_enable(st):
                         enable.append(i)
+                for i in members:
+                    if i not in powered:
+                        self._held[i] = np.nan  # re-taken from a reading once powered
                 entries = [(self.map.servos[i].servo_id, p.encode_field(
                     "goal_position", self.map.servos[i].to_servo(goal[i]))) for i in powered]
                 # goal = present position before torque on: no jump on enable
@@ -242,6 +253,7 @@ class BridgeCore:
                     who.append(None)
                     for i in enable:
                         self.states[i].torque = p.TorqueMode.ON
+                        self.states[i].enabled_cycle = self.cycles
             for i in self._due(members):
                 packets.append(p.read_packet(self.map.servos[i].servo_id,
                                              p.ReplyRequest.MEMORY_42_59))
@@ -264,7 +276,7 @@ class BridgeCore:
         return out
 
     def _apply(self, results: dict[int, list[Result]], plan: dict[int, list[int | None]],
-               now: float) -> None:
+               now: float, cycle: int) -> None:
         for segment, who in plan.items():
             got = results.get(segment, [])
             if got and all(r.outcome == Outcome.LINK_LOST for r in got):
@@ -274,10 +286,10 @@ class BridgeCore:
             for k, index in enumerate(who):
                 if index is None or k >= len(got):
                     continue
-                self._record(index, got[k], now)
+                self._record(index, got[k], now, cycle)
         self._estimate()
 
-    def _record(self, i: int, result: Result, now: float) -> None:
+    def _record(self, i: int, result: Result, now: float, cycle: int) -> None:
         st, cfg = self.states[i], self.config
         ok = result.outcome == Outcome.OK and isinstance(result.reply, p.Reply)
         st.outcomes.append(ok)
@@ -307,6 +319,7 @@ class BridgeCore:
         st.angle, st.speed = angle, values["present_speed"]
         st.current, st.temperature = values["present_current"], values["present_temperature"]
         st.voltage, st.flags, st.read_at = values["present_voltage"], result.reply.flags, now
+        st.read_cycle = cycle
         if st.flags & p.ReplyFlag.TEMPERATURE_ERROR:
             st.torque = p.TorqueMode.OFF  # the servo cut its own torque
 

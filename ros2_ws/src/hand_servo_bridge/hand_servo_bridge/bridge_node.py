@@ -21,7 +21,7 @@ from hand_runtime.command_validation import CommandRejected, CommandValidator, S
 from hand_runtime.fixed_layout_encoders import JointStateEncoder
 from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bridge import BridgeConfig, BridgeCore, Level
-from hand_servo_bridge.bus import BusUnavailable, ServoBus
+from hand_servo_bridge.bus import ServoBus
 from hand_servo_bridge.servo_map import ServoMap, load_servo_map
 
 
@@ -38,14 +38,9 @@ def open_bus(params: dict[str, Any], servo_map: ServoMap) -> ServoBus:
                            tcp_tune=True)
         if params["can_interface"] == "udp_multicast":
             raise ValueError("udp_multicast is not allowed: it leaves loopback")
-        while True:
-            try:
-                return CanServoBus.from_config(
-                    servo_map.segments, params["can_interface"], params["can_channel"],
-                    fd=params["can_fd"], bitrate=params["can_bitrate"] or None, options=options)
-            except BusUnavailable as exc:
-                print(f"bridge_node: {exc}; retrying", flush=True)
-                time.sleep(0.5)
+        return CanServoBus.from_config(
+            servo_map.segments, params["can_interface"], params["can_channel"],
+            fd=params["can_fd"], bitrate=params["can_bitrate"] or None, options=options)
     if params["transport"] == "serial":
         from hand_servo_bridge.serial_bus import SerialServoBus
 
@@ -131,6 +126,9 @@ class BridgeNode(rt.Node):
         self._thread.start()
         self.get_logger().info(f"bridging {len(self.map.servos)} servos on "
                                f"{len(self.map.segments)} segments over {self.bus.description}")
+        if getattr(self.bus, "open_error", ""):
+            self.get_logger().error(f"{self.bus.open_error}: retrying every "
+                                    f"{config.reopen_period_s} s")
 
     # -- inputs --------------------------------------------------------------------------
     def _on_command(self, msg: Any) -> None:
@@ -236,9 +234,12 @@ class BridgeNode(rt.Node):
         return array
 
     def destroy_node(self) -> Any:
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        self.bus.close()
+        # Also called after a failed __init__ (bad parameters): only what exists.
+        if hasattr(self, "_thread"):
+            self._stop.set()
+            self._thread.join(timeout=2.0)
+        if hasattr(self, "bus"):
+            self.bus.close()
         return super().destroy_node()
 
 

@@ -33,7 +33,11 @@ class CanServoBus(ServoBus):
         self.link: IsoTpLink | None = None
         self.stale_responses = 0
         self._answers: dict[tuple[int, int], bytes] = {}
-        self.reopen()
+        self.open_error = ""
+        try:
+            self.reopen()
+        except BusUnavailable as exc:  # not plugged in yet: the bridge reopens it later
+            self.open_error = str(exc)
 
     @classmethod
     def from_config(cls, segments: list[int], interface: str, channel: str,

@@ -218,13 +218,15 @@ class EmulatorNode(rt.Node):
         self.diag_pub.publish(array)
 
     def destroy_node(self) -> Any:
-        if self.gateway is not None:
+        # Also called after a failed __init__ (bad parameters): only what exists.
+        if getattr(self, "gateway", None) is not None:
             self.gateway.stop()
-        for line in self.lines:
+        for line in getattr(self, "lines", []):
             line.stop()
-        for port in self.ports:
+        for port in getattr(self, "ports", []):
             port.close()
-        self.emulator.stop()
+        if hasattr(self, "emulator"):
+            self.emulator.stop()
         return super().destroy_node()
 
 

@@ -25,7 +25,11 @@ class SerialServoBus(ServoBus):
         self._open: dict[int, serial.Serial] = {}
         self._pool = ThreadPoolExecutor(max_workers=max(1, len(self.ports)),
                                         thread_name_prefix="rs485")
-        self.reopen()
+        self.open_error = ""
+        try:
+            self.reopen()
+        except BusUnavailable as exc:  # not plugged in yet: the bridge reopens it later
+            self.open_error = str(exc)
 
     @property
     def description(self) -> str:

@@ -61,6 +61,34 @@ def test_enable_holds_present_position_then_estimates_match_truth(rig):
     assert all(level == Level.OK for level in levels(r.core))
 
 
+def test_enable_writes_goal_present_before_torque_on(rig):
+    """The bridge's own packets (not the servo's firmware rule): in the batch that turns a
+    servo on, a goal long packet comes first and holds that servo's present position."""
+    r = rig()
+    sent = []
+    submit = r.bus.submit
+    r.bus.submit = lambda batches: sent.append(batches) or submit(batches)
+    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
+    present = {s.servo_id: s.mount.to_servo(r.emulator.truth()["drums"][s.index])
+               for s in r.emulator.servos}
+    checked = set()
+    for batches in sent:
+        for packets in batches.values():
+            commands = [p.decode_command(x) for x in packets]
+            for k, cmd in enumerate(commands):
+                if not (cmd.is_long and cmd.address == 0x24):
+                    continue
+                on = {vid for vid, data in cmd.entries if data == bytes([p.TorqueMode.ON])}
+                goals = {vid: p.decode_field("goal_position", data)
+                         for c in commands[:k] if c.is_long and c.address == 0x1E
+                         for vid, data in c.entries}
+                for vid in on:
+                    assert vid in goals, f"servo {vid} enabled without a goal first"
+                    assert abs(goals[vid] - present[vid]) < 0.1
+                    checked.add(vid)
+    assert len(checked) == N
+
+
 def test_commands_are_clamped_to_rated_tension_and_range(rig):
     r = rig()
     r.run(3)

@@ -178,3 +178,19 @@ def test_bridge_over_slcan_matches_emulator_truth_and_survives_faults(rt_node, h
     assert probe.spin(5, lambda: len(probe.emulator_modes()) == N and set(
         probe.emulator_modes().values()) == {"off"}), probe.emulator_modes()
     assert "Traceback" not in bridge.output + emulator.output
+
+
+@pytest.mark.parametrize("module, param, message", [
+    ("bridge_node", "transport:=carrier_pigeon", "transport must be can or serial"),
+    ("bridge_node", "estop_mode:=maybe", "estop_mode must be"),
+    ("bridge_node", "servo_map:=/no/such/map.yaml", "cannot read servo map"),
+    ("emulator_node", "serve:=udp", "serve must be slcan, socketcand or bus"),
+])
+def test_bad_parameters_are_one_line_errors(module, param, message):
+    proc = NodeProcess.module(f"hand_servo_bridge.{module}", "--ros-args", "-p", param)
+    with proc:
+        deadline = time.monotonic() + 30
+        while proc.proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+    assert proc.proc.returncode == 2, proc.output
+    assert message in proc.output and "Traceback" not in proc.output
