@@ -194,3 +194,31 @@ def test_bad_parameters_are_one_line_errors(module, param, message):
             time.sleep(0.1)
     assert proc.proc.returncode == 2, proc.output
     assert message in proc.output and "Traceback" not in proc.output
+
+
+def test_bridge_over_rs485_ptys(rt_node):
+    """transport serial end to end: the emulator's RS-485 lines on ptys, one per segment."""
+    folder = tempfile.mkdtemp(prefix="hand_rs485_")
+    link = os.path.join(folder, "line")
+    segments = range(6)
+    ports = ",".join(f"{link}-segment{s}" for s in segments)
+    emulator = NodeProcess.module("hand_servo_bridge.emulator_node", "--ros-args",
+                                  "-p", "transport:=serial", "-p", f"link:={link}")
+    with emulator:
+        deadline = time.monotonic() + 30
+        while not all(os.path.exists(f"{link}-segment{s}") for s in segments):
+            assert time.monotonic() < deadline, emulator.output
+            time.sleep(0.1)
+        bridge = NodeProcess.module("hand_servo_bridge.bridge_node", "--ros-args",
+                                    "-p", "transport:=serial", "-p", f"serial_ports:={ports}",
+                                    "-p", "diagnostics_period:=0.2")
+        with bridge:
+            probe = Probe(rt_node)
+            assert probe.drive(pretension(0.6), 30, lambda: len(probe.bridge_levels()) == N
+                               and all(v == 0 for v in probe.bridge_levels().values())
+                               and "/hand/emulator/joint_states" in probe.latest), \
+                bridge.output + emulator.output
+            probe.drive(pretension(0.6), 2.0)
+            truth = probe.latest["/hand/emulator/joint_states"].position
+            est = probe.latest["/hand/joint_states"].position
+            assert np.abs(np.array(est) - np.array(truth)).max() < 0.05
