@@ -121,6 +121,7 @@ class BridgeNode(rt.Node):
                                  rt.qos_profile_latched)
         self._levels: list[int] = []
         self._next_diag = 0.0
+        self._last_diag = 0.0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True, name="servo-bus")
         self._thread.start()
@@ -181,6 +182,8 @@ class BridgeNode(rt.Node):
 
     def _publish_state(self) -> None:
         core = self.core
+        if any(st.read_at < 0 for st in core.states):
+            return  # no estimate before every servo has answered once (diagnostics: stale)
         sec, nanosec = divmod(self.get_clock().now().nanoseconds, 1_000_000_000)
         readouts = {
             "joints": (core.q, core.qd, core.joint_efforts),
@@ -194,9 +197,10 @@ class BridgeNode(rt.Node):
     def _maybe_diagnose(self) -> None:
         now = time.monotonic()
         levels = [int(self.core.servo_level(i, now)[0]) for i in range(len(self.map.servos))]
-        if now < self._next_diag and levels == self._levels:
+        changed = levels != self._levels and now - self._last_diag >= 0.1  # at most 10 Hz
+        if now < self._next_diag and not changed:
             return
-        self._levels = levels
+        self._levels, self._last_diag = levels, now
         self._next_diag = now + self.p["diagnostics_period"]
         self.diag_pub.publish(self._diagnostics(now))
 

@@ -5,8 +5,8 @@ transport can, `serve` slcan: an slcan CAN adapter on a pseudo-terminal at `link
 bridge opens it with can_interface:=slcan can_channel:=<link>); socketcand: a socketcand
 server on 127.0.0.1:`port` (can_interface:=socketcand can_channel:=can0, with
 host 127.0.0.1 and the port); bus: the gateway on the python-can bus named by
-can_interface and can_channel (e.g. socketcan can0 with a real adapter). transport serial: one pseudo-terminal per segment,
-`<link>-segment<N>`.
+can_interface and can_channel (e.g. socketcan can0 with a real adapter).
+transport serial: one pseudo-terminal per segment, `<link>-segment<N>`.
 
 Publishes the truth for tests and operators: emulator/joint_states,
 emulator/tendon_forces, emulator/actuator_states (same names and units as hand_sim) and
@@ -19,7 +19,6 @@ emulator/tendon_forces, emulator/actuator_states (same names and units as hand_s
 from __future__ import annotations
 
 import threading
-from pathlib import Path
 from typing import Any
 
 import can

@@ -85,7 +85,6 @@ class GatewayEmulator:
         self._open_bus = open_bus
         self.fd = fd
         self._ids = (request_id_base, response_id_base)
-        self._outbox: queue.Queue[tuple[int, bytes]] = queue.Queue()
         self.workers = {s: SegmentWorker(Segment(emulator, s), self._queue_response)
                         for s in emulator.map.segments}
         self._stop = threading.Event()
