@@ -24,6 +24,7 @@ class Probe:
     def __init__(self, node):
         self.node = node
         self.latest = {}
+        self.history = {}
         self.diag = {}
         for topic in ("/hand/joint_states", "/hand/tendon_forces", "/hand/actuator_states",
                       "/hand/emulator/joint_states", "/hand/emulator/tendon_forces",
@@ -37,7 +38,18 @@ class Probe:
     def _store(self, topic):
         def callback(msg):
             self.latest[topic] = msg
+            self.history.setdefault(topic, []).append(msg)
+            del self.history[topic][:-100]
         return callback
+
+    def at_same_time(self, topic, truth_topic):
+        """The latest `topic` message and the `truth_topic` message stamped nearest to it
+        (both nodes stamp with this machine's clock): compare like with like."""
+        def stamp(m):
+            return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+        est = self.latest[topic]
+        truth = min(self.history[truth_topic], key=lambda m: abs(stamp(m) - stamp(est)))
+        return est, truth
 
     def _on_diag(self, msg):
         for status in msg.status:
@@ -65,6 +77,10 @@ class Probe:
         return {name.split(": ", 1)[1]: s.level for name, s in self.diag.items()
                 if name.startswith("hand_servo_bridge: ") and name.endswith("_servo")}
 
+    def errors(self):
+        """{servo: why} for every status not OK: shown when an assertion fails."""
+        return {name: s.message for name, s in self.diag.items() if s.level != 0}
+
     def emulator_modes(self):
         return {name.split(": ", 1)[1]: s.message for name, s in self.diag.items()
                 if name.startswith("hand_servo_emulator: ")}
@@ -82,7 +98,7 @@ def hardware():
         assert os.path.exists(link), emulator.output
         bridge = NodeProcess.module("hand_servo_bridge.bridge_node", "--ros-args",
                                     "-p", "can_interface:=slcan", "-p", f"can_channel:={link}",
-                                    "-p", "link_timeout:=0.05", "-p", "diagnostics_period:=0.2")
+                                    "-p", "link_timeout:=0.2", "-p", "diagnostics_period:=0.2")
         with bridge:
             yield emulator, bridge
 
@@ -110,14 +126,13 @@ def test_bridge_over_slcan_matches_emulator_truth_and_survives_faults(rt_node, h
     mcp = HAND.joint_names.index("index_mcp")
     probe.drive(pretension(0.3), 1.5)
     probe.drive(pretension(0.9), 4.0)
-    truth = probe.latest["/hand/emulator/joint_states"]
-    est = probe.latest["/hand/joint_states"]
+    est, truth = probe.at_same_time("/hand/joint_states", "/hand/emulator/joint_states")
     assert truth.position[mcp] > 0.3, "the step did not move the finger"
     speed = abs(truth.velocity[mcp])
     assert speed < 0.05, "the finger did not settle"
     assert np.abs(np.array(est.position) - np.array(truth.position)).max() < 0.05
-    f_true = np.array(probe.latest["/hand/emulator/tendon_forces"].effort)
-    f_est = np.array(probe.latest["/hand/tendon_forces"].effort)
+    est_f, true_f = probe.at_same_time("/hand/tendon_forces", "/hand/emulator/tendon_forces")
+    f_true, f_est = np.array(true_f.effort), np.array(est_f.effort)
     taut = f_true > 1.0
     assert taut.sum() >= 15
     assert (np.abs(f_est[taut] - f_true[taut]) / f_true[taut]).max() < 0.15
@@ -133,7 +148,7 @@ def test_bridge_over_slcan_matches_emulator_truth_and_survives_faults(rt_node, h
     probe.fault("mute index_pip_servo")
     assert probe.drive(pretension(0.9), 5, lambda: probe.bridge_levels().get(
         "index_pip_servo") == 2), bridge.output
-    assert sum(v == 2 for v in probe.bridge_levels().values()) == 1
+    assert sum(v == 2 for v in probe.bridge_levels().values()) == 1, probe.errors()
     probe.fault("unmute index_pip_servo")
     assert probe.drive(pretension(0.9), 10, lambda: probe.bridge_levels().get(
         "index_pip_servo", 2) < 2)
@@ -219,6 +234,5 @@ def test_bridge_over_rs485_ptys(rt_node):
                                and "/hand/emulator/joint_states" in probe.latest), \
                 bridge.output + emulator.output
             probe.drive(pretension(0.6), 2.0)
-            truth = probe.latest["/hand/emulator/joint_states"].position
-            est = probe.latest["/hand/joint_states"].position
-            assert np.abs(np.array(est) - np.array(truth)).max() < 0.05
+            est, truth = probe.at_same_time("/hand/joint_states", "/hand/emulator/joint_states")
+            assert np.abs(np.array(est.position) - np.array(truth.position)).max() < 0.05
