@@ -67,12 +67,17 @@ def test_enable_writes_goal_present_before_torque_on(rig):
     r = rig()
     sent = []
     submit = r.bus.submit
-    r.bus.submit = lambda batches: sent.append(batches) or submit(batches)
+
+    def record(batches):  # each batch with the servos' true positions as it goes out
+        drums = r.emulator.truth()["drums"]
+        sent.append((batches, {s.servo_id: s.mount.to_servo(drums[s.index])
+                               for s in r.emulator.servos}))
+        return submit(batches)
+
+    r.bus.submit = record
     assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
-    present = {s.servo_id: s.mount.to_servo(r.emulator.truth()["drums"][s.index])
-               for s in r.emulator.servos}
     checked = set()
-    for batches in sent:
+    for batches, present in sent:
         for packets in batches.values():
             commands = [p.decode_command(x) for x in packets]
             for k, cmd in enumerate(commands):
