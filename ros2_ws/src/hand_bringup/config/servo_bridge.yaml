@@ -1,0 +1,20 @@
+# Parameters of the servo bus bridge (ROS 2 params-file format); the wiring is in
+# servo_map.yaml next to this file.
+#   ros2 run hand_servo_bridge bridge_node --ros-args --params-file <this file>
+hand_servo_bridge:
+  ros__parameters:
+    transport: can              # can (forearm gateway) or serial (RS-485 adapters)
+    can_interface: socketcan    # any python-can interface: socketcan, slcan, pcan, ...
+    can_channel: can0
+    can_fd: false
+    can_bitrate: 0              # 0: leave the adapter as the system set it up
+    rate: 0.0                   # 0: as fast as the bus allows
+    torque_per_amp: 0.74        # N*m/A, calibrate per servo type (package README)
+    estop_mode: "off"           # off (limp) or brake
+    watchdog: 0.5               # s
+    watchdog_mode: hold         # hold or brake
+    link_timeout: 0.1           # s
+    max_consecutive_failures: 3
+    error_window: 20
+    enable_on_start: true
+    diagnostics_period: 0.5
