@@ -109,6 +109,7 @@ class CanServoBus(ServoBus):
             return all((s, seq) in self._answers for s in pending)
 
         wait_until(link, collect, time.monotonic() + timeout)
+        self._check_bus_off(link)
         for segment, packets in pending.items():
             payload = self._answers.pop((segment, seq), None)
             if payload is None:  # do not let a half-sent message block the next
@@ -119,6 +120,17 @@ class CanServoBus(ServoBus):
             del self._answers[key]
             self.stale_responses += 1
         return results
+
+    @staticmethod
+    def _check_bus_off(link: IsoTpLink) -> None:
+        """Interfaces that know their controller state (pcan, kvaser, socketcan with
+        error frames, ...) report bus-off as BusState.ERROR: reopen the bus then."""
+        try:
+            state = link.bus.state
+        except (NotImplementedError, can.CanError, OSError):
+            return
+        if state == can.BusState.ERROR:
+            raise BusUnavailable("CAN controller is bus-off (error passive or worse)")
 
     def _drain(self, link: IsoTpLink) -> None:
         for segment in self.segments:

@@ -197,3 +197,35 @@ def test_can_fd_link(rig):
     r = rig(fd=True)
     drive(r, pretensioned(), 1.5)
     assert np.abs(r.core.q - r.emulator.truth()["joints"]).max() < 0.05
+
+
+def test_bus_off_reopens_the_bus(rig):
+    """A controller that reports bus-off (python-can's BusState.ERROR, as pcan, kvaser
+    and others do) makes the bridge report the bus down and reopen it."""
+    import can
+    from can.interfaces.virtual import VirtualBus
+
+    class BusOffOnce(VirtualBus):
+        fail = True
+
+        @property
+        def state(self):
+            return can.BusState.ERROR if BusOffOnce.fail else can.BusState.ACTIVE
+
+    r = rig()
+    run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
+    reopens = r.core.bus_reopens
+    r.bus._open_bus = lambda: BusOffOnce(channel=r.channel)
+    r.bus.reopen()  # now on a controller that is bus-off
+    r.core.cycle()
+    r.core.cycle()
+    assert r.core.bus_state == "down" and "bus-off" in r.core.bus_error
+    assert r.core.servo_level(0, time.monotonic())[0] == Level.ERROR
+    BusOffOnce.fail = False
+    end = time.monotonic() + 5.0  # reopened every reopen_period_s (0.5 s)
+    while time.monotonic() < end and not (r.core.bus_state == "open" and r.core.bus_reopens
+                                          > reopens and all(lv == Level.OK for lv in levels(r.core))):
+        if not r.core.cycle():
+            time.sleep(0.02)
+    assert r.core.bus_state == "open" and r.core.bus_reopens > reopens
+    assert all(lv == Level.OK for lv in levels(r.core))
