@@ -165,13 +165,20 @@ class BridgeNode(rt.Node):
         while not self._stop.is_set():
             with self.lock:
                 ok = self.core.cycle()
-            if ok:
-                self._publish_state()
-            else:
-                self.get_logger().error(f"servo bus down: {self.core.bus_error}; reopening",
-                                        throttle_duration_sec=2.0)
-                time.sleep(0.05)
-            self._maybe_diagnose()
+            if not rt.ok():  # the context is shutting down (SIGINT): publish nothing more
+                return
+            try:
+                if ok:
+                    self._publish_state()
+                else:
+                    self.get_logger().error(f"servo bus down: {self.core.bus_error}; "
+                                            "reopening", throttle_duration_sec=2.0)
+                    time.sleep(0.05)
+                self._maybe_diagnose()
+            except Exception:  # noqa: BLE001 - publishing raced the shutdown of the context
+                if rt.ok():
+                    raise
+                return
             if period:
                 next_time += period
                 delay = next_time - time.monotonic()

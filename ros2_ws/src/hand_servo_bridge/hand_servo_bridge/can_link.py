@@ -28,6 +28,7 @@ logging.getLogger("isotp").setLevel(logging.ERROR)
 # python-can's socketcand client warns on every TCP read that ends mid-message (normal).
 logging.getLogger("can.interfaces.socketcand.socketcand").setLevel(logging.ERROR)
 
+SEND_TIMEOUT_S = 0.2
 REQUEST_ID_BASE = 0x600   # bridge -> gateway, + segment
 RESPONSE_ID_BASE = 0x680  # gateway -> bridge, + segment
 
@@ -83,7 +84,9 @@ class IsoTpLink:
 
     def _send(self, msg: can.Message) -> None:
         try:
-            self.bus.send(msg, timeout=0.05)
+            # A full transmit queue for 0.2 s (an adapter that stalls: a USB hiccup, a
+            # loaded host) is a failure; a shorter stall is only a late frame.
+            self.bus.send(msg, timeout=SEND_TIMEOUT_S)
             self.frames_out += 1
         except (can.CanError, OSError, ValueError) as exc:
             raise BusUnavailable(f"CAN send failed: {exc}") from exc
