@@ -1,0 +1,231 @@
+"""The bridge core against the emulated hand over python-can's virtual bus (in process)."""
+
+import time
+
+import numpy as np
+
+from hand_servo_bridge import protocol as p
+from hand_servo_bridge.bridge import Level
+
+from hand_description import load_hand
+
+HAND = load_hand("pupin")
+
+N = len(HAND.servo_names)
+INDEX_MCP = HAND.servo_names.index("index_mcp_servo")
+
+
+def pretensioned(index_mcp=1.2):
+    targets = np.zeros(N)
+    targets[:20] = 0.3  # every finger drum a little past slack
+    targets[INDEX_MCP] = index_mcp
+    return targets
+
+
+def drive(rig, targets, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rig.core.command(np.arange(N), targets)
+        rig.core.cycle()
+
+
+def run_until(rig, predicate, cycles):
+    """Cycle until predicate() holds (True) or `cycles` have run (False)."""
+    for _ in range(cycles):
+        rig.core.cycle()
+        if predicate():
+            return True
+    return False
+
+
+def levels(core):
+    now = time.monotonic()
+    return [core.servo_level(i, now)[0] for i in range(N)]
+
+
+def test_enable_holds_present_position_then_estimates_match_truth(rig):
+    r = rig()
+    # read, then goal = present and torque on (pipelined: one batch behind)
+    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
+    before = r.emulator.truth()["drums"]
+    r.run(10)  # no command yet: hold
+    assert np.abs(r.emulator.truth()["drums"] - before).max() < 0.02  # no jump on enable
+    drive(r, pretensioned(), 3.0)
+    truth = r.emulator.truth()
+    assert truth["joints"][HAND.joint_names.index("index_mcp")] > 0.5  # it moved
+    assert np.abs(r.core.q - truth["joints"]).max() < 0.05
+    taut = truth["tensions"] > 1.0
+    assert taut.sum() >= 15
+    rel = np.abs(r.core.tensions[taut] - truth["tensions"][taut]) / truth["tensions"][taut]
+    assert rel.max() < 0.15
+    assert all(level == Level.OK for level in levels(r.core))
+
+
+def test_enable_writes_goal_present_before_torque_on(rig):
+    """The bridge's own packets (not the servo's firmware rule): in the batch that turns a
+    servo on, a goal long packet comes first and holds that servo's present position."""
+    r = rig()
+    sent = []
+    submit = r.bus.submit
+
+    def record(batches):  # each batch with the servos' true positions as it goes out
+        drums = r.emulator.truth()["drums"]
+        sent.append((batches, {s.servo_id: s.mount.to_servo(drums[s.index])
+                               for s in r.emulator.servos}))
+        return submit(batches)
+
+    r.bus.submit = record
+    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
+    checked = set()
+    for batches, present in sent:
+        for packets in batches.values():
+            commands = [p.decode_command(x) for x in packets]
+            for k, cmd in enumerate(commands):
+                if not (cmd.is_long and cmd.address == 0x24):
+                    continue
+                on = {vid for vid, data in cmd.entries if data == bytes([p.TorqueMode.ON])}
+                goals = {vid: p.decode_field("goal_position", data)
+                         for c in commands[:k] if c.is_long and c.address == 0x1E
+                         for vid, data in c.entries}
+                for vid in on:
+                    assert vid in goals, f"servo {vid} enabled without a goal first"
+                    assert abs(goals[vid] - present[vid]) < 0.1
+                    checked.add(vid)
+    assert len(checked) == N
+
+
+def test_commands_are_clamped_to_rated_tension_and_range(rig):
+    r = rig()
+    r.run(3)
+    targets = pretensioned(index_mcp=100.0)  # far past range and rated tension
+    drive(r, targets, 2.5)
+    truth = r.emulator.truth()
+    assert truth["drums"].max() <= 5.0 + 1e-3
+    assert truth["tensions"].max() <= HAND.rated_tension * 1.05
+
+
+def test_estop_reaches_every_servo_within_one_cycle(rig):
+    r = rig()
+    r.run(3)
+    r.core.set_estop(True)
+    r.core.cycle()
+    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.OFF}
+    r.core.set_estop(False)
+    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
+
+
+def test_estop_brake_mode(rig):
+    r = rig(estop_mode="brake")
+    r.run(3)
+    r.core.set_estop(True)
+    r.core.cycle()
+    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.BRAKE}
+
+
+def test_watchdog_holds_when_commands_stop(rig):
+    r = rig(watchdog_s=0.2)
+    r.run(3)
+    drive(r, pretensioned(), 1.5)
+    r.run(1)
+    time.sleep(0.3)
+    r.run(5)  # stale: hold where it is
+    held = r.emulator.truth()["drums"].copy()
+    r.run(10)
+    assert np.abs(r.emulator.truth()["drums"] - held).max() < 0.05
+
+
+def test_dropped_and_corrupt_replies_are_survived_and_reported(rig):
+    r = rig()
+    r.run(3)
+    r.emulator.faults.drop_rate = 0.2
+    r.emulator.faults.corrupt_rate = 0.2
+    r.emulator.faults.noise = True
+    r.emulator.faults.echo = True
+    r.run(30)
+    assert any(level == Level.WARN for level in levels(r.core))
+    assert sum(s.corrupt for s in r.core.states) > 0
+    assert sum(s.timeouts for s in r.core.states) > 0
+    r.emulator.faults.clear()
+    for _ in range(80):  # servos in error are polled every 10 cycles; the window is 20
+        r.run(1)
+        if all(level == Level.OK for level in levels(r.core)):
+            break
+    assert all(level == Level.OK for level in levels(r.core))
+
+
+def test_mute_servo_goes_to_error_and_recovers(rig):
+    r = rig()
+    r.run(3)
+    r.emulator.faults.mute.add("index_pip_servo")
+    r.run(6)
+    i = HAND.servo_names.index("index_pip_servo")
+    level, message = r.core.servo_level(i, time.monotonic())
+    assert level == Level.ERROR and "in a row" in message
+    assert sum(lv == Level.ERROR for lv in levels(r.core)) == 1
+    r.emulator.faults.mute.clear()
+    # polled every error_poll_every (10) cycles while in error
+    assert run_until(r, lambda: r.core.servo_level(i, time.monotonic())[0] != Level.ERROR, 25)
+
+
+def test_over_temperature_cut_off_reported_and_recovered(rig):
+    r = rig(thermal_time_constant=0.5)
+    r.run(3)
+    r.emulator.overheat("middle_mcp_servo", 100.0)
+    time.sleep(0.05)
+    r.run(3)
+    i = HAND.servo_names.index("middle_mcp_servo")
+    level, message = r.core.servo_level(i, time.monotonic())
+    assert level == Level.ERROR and "temperature" in message
+    assert r.emulator.torque_modes()["middle_mcp_servo"] == p.TorqueMode.OFF
+    assert run_until(r, lambda: r.emulator.torque_modes()["middle_mcp_servo"] == p.TorqueMode.ON
+                     and r.core.servo_level(i, time.monotonic())[0] == Level.OK, 300)
+
+
+def test_gateway_disappears_and_returns(rig):
+    r = rig(link_timeout_s=0.05)
+    r.run(3)
+    r.emulator.faults.gateway_down = True
+    r.run(5)
+    assert r.core.links_lost >= 5
+    assert all(level == Level.ERROR for level in levels(r.core))
+    r.emulator.faults.gateway_down = False
+    assert run_until(r, lambda: all(level in (Level.OK, Level.WARN) for level in levels(r.core))
+                     and set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 40)
+
+
+def test_can_fd_link(rig):
+    r = rig(fd=True)
+    drive(r, pretensioned(), 1.5)
+    assert np.abs(r.core.q - r.emulator.truth()["joints"]).max() < 0.05
+
+
+def test_bus_off_reopens_the_bus(rig):
+    """A controller that reports bus-off (python-can's BusState.ERROR, as pcan, kvaser
+    and others do) makes the bridge report the bus down and reopen it."""
+    import can
+    from can.interfaces.virtual import VirtualBus
+
+    class BusOffOnce(VirtualBus):
+        fail = True
+
+        @property
+        def state(self):
+            return can.BusState.ERROR if BusOffOnce.fail else can.BusState.ACTIVE
+
+    r = rig()
+    run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
+    reopens = r.core.bus_reopens
+    r.bus._open_bus = lambda: BusOffOnce(channel=r.channel)
+    r.bus.reopen()  # now on a controller that is bus-off
+    r.core.cycle()
+    r.core.cycle()
+    assert r.core.bus_state == "down" and "bus-off" in r.core.bus_error
+    assert r.core.servo_level(0, time.monotonic())[0] == Level.ERROR
+    BusOffOnce.fail = False
+    end = time.monotonic() + 5.0  # reopened every reopen_period_s (0.5 s)
+    while time.monotonic() < end and not (r.core.bus_state == "open" and r.core.bus_reopens
+                                          > reopens and all(lv == Level.OK for lv in levels(r.core))):
+        if not r.core.cycle():
+            time.sleep(0.02)
+    assert r.core.bus_state == "open" and r.core.bus_reopens > reopens
+    assert all(lv == Level.OK for lv in levels(r.core))
