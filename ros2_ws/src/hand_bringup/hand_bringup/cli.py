@@ -29,6 +29,7 @@ _SUBCOMMAND_MODULES = (
     "hand_bringup.service_cli",
     "hand_bringup.node_cli",
     "hand_bringup.param_cli",
+    "hand_bag.cli",
 )
 
 # Examples for `hand --help`, shown for the commands that are installed.
@@ -46,6 +47,7 @@ _EXAMPLES = {
     "service": [("hand service --help", "list and call services (like ros2 service)")],
     "node": [("hand node list", "nodes on the domain, ROS 2 ones too (like ros2 node list)")],
     "param": [("hand param get /hand_sim scene", "a node's parameters (like ros2 param)")],
+    "bag": [("hand bag record -o run1", "record every topic to MCAP (like ros2 bag)")],
 }
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import time
 import uuid
 from typing import Any, Callable
@@ -57,13 +58,20 @@ class Subscription:
         self.callback = callback
         self.raw = raw
         self.qos_profile = qos
+        self._with_info = _takes_message_info(callback)
         self._reader = node._reader(names.dds_topic(topic), self.type_name, qos)
 
     def dispatch(self) -> int:
         """Deliver every pending sample to the callback; the count delivered."""
         samples = self._reader.take()
-        for data, _info in samples:
-            self.callback(data if self.raw else messages.deserialize(data, self.type_name))
+        for data, info in samples:
+            msg = data if self.raw else messages.deserialize(data, self.type_name)
+            if self._with_info:
+                # rclpy's MessageInfo (Jazzy): unix ns stamped by the writer and on take.
+                self.callback(msg, {"source_timestamp": info.source_timestamp,
+                                    "received_timestamp": time.time_ns()})
+            else:
+                self.callback(msg)
         return len(samples)
 
     def get_publisher_count(self) -> int:
@@ -71,6 +79,22 @@ class Subscription:
 
     def destroy(self) -> None:
         self._reader.close()
+
+
+def _takes_message_info(callback: Callable[..., None]) -> bool:
+    """True for a callback of (msg, msg_info), as rclpy decides which form to call."""
+    try:
+        inspect.signature(callback).bind(object())
+        return False
+    except TypeError:
+        pass
+    except ValueError:
+        return False  # a builtin without a signature: call it with the message only
+    try:
+        inspect.signature(callback).bind(object(), object())
+        return True
+    except TypeError:
+        return False
 
 
 class Timer:
