@@ -1,0 +1,145 @@
+"""The recorder on the running sim (separate processes, real DDS on loopback), read back
+by two libraries that are not ours; and killed with SIGKILL."""
+
+import sys
+import time
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.records import Message
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+import hand_runtime as rt
+from bag_helpers import node_process, wait_for_output
+from hand_bag.bag_reader import BagReader
+from hand_runtime import messages
+from hand_runtime.testing import NodeProcess, spin_until
+
+WATCHED = {"/hand/joint_states": "sensor_msgs/msg/JointState",
+           "/hand/tendon_forces": "sensor_msgs/msg/JointState",
+           "/hand/index/tip_wrench": "geometry_msgs/msg/WrenchStamped",
+           "/tf": "tf2_msgs/msg/TFMessage"}
+
+
+@pytest.fixture(scope="module")
+def sim():
+    with NodeProcess([sys.executable, "-m", "hand_sim.sim_node"]) as proc:
+        yield proc
+
+
+class RawProbe:
+    """The test's own subscriber: every serialised message the sim published."""
+
+    def __init__(self, node):
+        self.node = node
+        self.seen = {t: [] for t in WATCHED}
+        for topic, type_name in WATCHED.items():
+            node.create_subscription(rt.msg_type(type_name), topic,
+                                     lambda data, t=topic: self.seen[t].append(bytes(data)),
+                                     rt.QoSProfile(depth=1000), raw=True)
+
+    def spin(self, seconds):
+        spin_until(self.node, lambda: False, seconds)
+
+
+def _contiguous_run(needle, haystack):
+    """needle appears in haystack as one unbroken run (no message lost, none reordered)."""
+    if not needle:
+        return False
+    try:
+        start = haystack.index(needle[0])
+    except ValueError:
+        return False
+    return haystack[start:start + len(needle)] == needle
+
+
+def test_recording_of_the_sim_reads_back_with_mcap_and_rosbags(sim, rt_node, tmp_path):
+    probe = RawProbe(rt_node)
+    assert spin_until(rt_node, lambda: all(probe.seen.values()), 30), sim.output[-2000:]
+    bag = tmp_path / "sim_run"
+    with node_process("hand_bag.recorder_node", "-o", str(bag), "--flush-period", "0.5",
+                      "--progress-period", "1") as rec:
+        assert wait_for_output(rec, "recording /tf", 30), rec.output
+        probe.spin(0.5)
+        # A topic that appears after the recorder started is found and recorded too.
+        late = rt_node.create_publisher(rt.msg_type("std_msgs/msg/String"), "/late/topic", 10)
+        assert spin_until(rt_node, lambda: late.get_subscription_count() > 0, 20), rec.output
+        late_sent = [f"late {i}" for i in range(20)]
+        for text in late_sent:
+            late.publish(rt.msg_type("std_msgs/msg/String")(data=text))
+            probe.spin(0.05)
+        probe.spin(2.0)
+        assert rec.stop() == 0, rec.output
+    probe.spin(0.5)
+    assert "msg/s" in rec.output and "MB/s" in rec.output  # progress lines
+
+    # Reader 1: the mcap library with mcap-ros2-support decoding.
+    (path,) = bag.glob("*.mcap")
+    recorded = {}
+    with open(path, "rb") as f:
+        for _s, channel, message, decoded in make_reader(
+                f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            recorded.setdefault(channel.topic, []).append((message, decoded))
+    for topic in WATCHED:
+        data = [m.data for m, _ in recorded[topic]]
+        assert len(data) > 100, topic
+        assert _contiguous_run(data, probe.seen[topic]), f"{topic}: lost or changed messages"
+    # (DDS pads the payload to 4 bytes, so compare what it says, not the bytes we sent.)
+    assert [d.data for _, d in recorded["/late/topic"]] == late_sent
+    js_msg, js = recorded["/hand/joint_states"][-1]
+    ours = messages.deserialize(js_msg.data, "sensor_msgs/msg/JointState")
+    assert list(js.name) == list(ours.name) and len(js.name) == 23
+    np.testing.assert_array_equal(js.position, ours.position)
+    assert all(m.publish_time <= m.log_time + 1_000_000 for m, _ in recorded["/tf"])
+
+    # Reader 2: rosbags' AnyReader on the bag directory (metadata.yaml).
+    with AnyReader([bag]) as reader:
+        by_topic = {}
+        for connection, t, raw in reader.messages():
+            by_topic.setdefault(connection.topic, []).append((t, bytes(raw)))
+        tw = [c for c in reader.connections if c.topic == "/hand/index/tip_wrench"][0]
+        last = reader.deserialize(by_topic[tw.topic][-1][1], tw.msgtype)
+    for topic, items in recorded.items():
+        assert by_topic[topic] == [(m.log_time, m.data) for m, _ in items]
+    assert last.header.frame_id == "index_tip"
+
+
+def test_selection_by_regex_and_exclude(sim, tmp_path):
+    bag = tmp_path / "wrenches"
+    with node_process("hand_bag.recorder_node", "-o", str(bag), "-e", "tip_wrench$",
+                      "-x", "thumb|little") as rec:
+        assert wait_for_output(rec, "recording /hand/ring/tip_wrench", 30), rec.output
+        time.sleep(1.0)
+    topics = set(BagReader(bag).topics)
+    assert topics == {"/hand/index/tip_wrench", "/hand/middle/tip_wrench",
+                      "/hand/ring/tip_wrench"}
+
+
+def test_sigkill_leaves_every_finished_chunk_readable(sim, tmp_path):
+    bag = tmp_path / "killed"
+    with node_process("hand_bag.recorder_node", "-o", str(bag), "--flush-period", "0.3",
+                      "--chunk-size", "65536", "--progress-period", "0") as rec:
+        assert wait_for_output(rec, "recording /tf", 30), rec.output
+        time.sleep(3.0)
+        killed_at = time.time_ns()
+        rec.proc.kill()
+        rec.proc.wait()
+    (path,) = bag.glob("*.mcap")
+    reader = BagReader(bag)
+    got = list(reader.messages())
+    (err,) = reader.errors
+    assert "footer" in str(err) or "truncated" in str(err)
+    # The mcap library reads the same messages before it too stops.
+    theirs = []
+    with pytest.raises(Exception):
+        for record in StreamReader(str(path)).records:
+            if isinstance(record, Message):
+                theirs.append(record.data)
+    assert [m.data for m in got] == theirs
+    assert len(got) > 1000
+    assert {"/hand/joint_states", "/clock", "/tf"} <= {m.topic for m in got}
+    # At most about one flush period (plus scheduling on a loaded machine) was lost.
+    assert killed_at - max(m.log_time for m in got) < 1.5e9
