@@ -52,11 +52,11 @@ class PlayerNode(rt.Node):
             raise ValueError("no bag given (player_node BAG, or -p bag:=BAG)")
         if self.p["start_offset"] < 0 or self.p["clock"] < 0 or self.p["delay"] < 0:
             raise ValueError("start_offset, clock and delay must be >= 0")
+        self.clock = PlaybackClock(self.p["rate"])
         self.reader = BagReader(self.p["bag"])
         self.reader.scan_topics()
         selection = TopicSelection.from_text(self.p["topics"], self.p["regex"],
                                              self.p["exclude"])
-        self.clock = PlaybackClock(self.p["rate"])
         self._publishers = {t.name: self._publisher(t) for t in self.reader.topics.values()
                             if selection.wants(t.name)}
         self._publishers = {k: v for k, v in self._publishers.items() if v is not None}
