@@ -113,6 +113,7 @@ class BagWriter:
         self._failed: BagWriteError | None = None
         self.message_count = 0
         self.bytes_in = 0
+        self._metadata_stale = False
         self._create_directory()
         self._open_file()
         self._write_metadata()
@@ -161,7 +162,7 @@ class BagWriter:
         topic = _Topic(TopicRecord(name, type_name, list(qos or []), type_hash), text)
         self._topics[name] = topic
         self._guard(self._register, topic)
-        self._write_metadata()
+        self._metadata_stale = True  # written at the next flush, split or close
 
     def has_topic(self, name: str) -> bool:
         return name in self._topics
@@ -169,20 +170,31 @@ class BagWriter:
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
         """Append one serialised message (bytes stored as they are)."""
-        self._check()
+        if self._failed is not None or self._writer is None:
+            self._check()
         entry = self._topics[topic]
-        if self._should_split(log_time_ns):
-            self.split()
         file = self._files[-1]
-        if not file.message_count:
+        if file.message_count:
+            if (self.max_bag_size or self.max_bag_duration_ns) \
+                    and self._should_split(log_time_ns):
+                self.split()
+                file = self._files[-1]
+                file.start_ns = file.end_ns = log_time_ns
+            elif log_time_ns > file.end_ns:
+                file.end_ns = log_time_ns
+            elif log_time_ns < file.start_ns:
+                file.start_ns = log_time_ns
+        else:
             file.start_ns = file.end_ns = log_time_ns
         entry.sequence += 1
-        self._guard(self._writer.add_message, entry.channel_id, log_time_ns, data,
-                    log_time_ns if publish_time_ns is None else publish_time_ns,
-                    entry.sequence)
+        try:
+            self._writer.add_message(entry.channel_id, log_time_ns, data,
+                                     log_time_ns if publish_time_ns is None
+                                     else publish_time_ns, entry.sequence)
+        except BagWriteError as exc:
+            self._failed = exc
+            raise
         file.message_count += 1
-        file.start_ns = min(file.start_ns, log_time_ns)
-        file.end_ns = max(file.end_ns, log_time_ns)
         entry.record.message_count += 1
         self.message_count += 1
         self.bytes_in += len(data)
@@ -201,6 +213,8 @@ class BagWriter:
         """Finish the chunk in progress: what was written so far survives a crash."""
         self._check()
         self._guard(self._writer.flush)
+        if self._metadata_stale:
+            self._write_metadata()
 
     def split(self) -> None:
         """Close the current file (with its summary) and continue in the next one."""
@@ -241,6 +255,7 @@ class BagWriter:
             raise
 
     def _write_metadata(self, quiet: bool = False) -> None:
+        self._metadata_stale = False
         try:
             metadata.write(self.directory, [t.record for t in self._topics.values()],
                            self._files)

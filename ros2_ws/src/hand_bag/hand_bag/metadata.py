@@ -13,6 +13,7 @@ import yaml
 from hand_bag import qos_profiles
 
 METADATA_FILE = "metadata.yaml"
+_Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml when present: ~20x faster
 
 
 @dataclass
@@ -67,7 +68,7 @@ def write(directory: Path, topics: list[TopicRecord], files: list[FileRecord]) -
         "custom_data": None,
         "ros_distro": "jazzy",
     }
-    text = yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
+    text = yaml.dump({"rosbag2_bagfile_information": info}, Dumper=_Dumper, sort_keys=False)
     tmp = directory / (METADATA_FILE + ".tmp")
     tmp.write_text(text)
     os.replace(tmp, directory / METADATA_FILE)

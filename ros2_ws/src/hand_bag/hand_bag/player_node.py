@@ -117,8 +117,10 @@ class PlayerNode(rt.Node):
                 self.exit_code = 1
                 for err in self.reader.errors:
                     self.get_logger().error(str(err))
+            elapsed = time.monotonic() - self._started
+            self.get_logger().info(f"played {self.played} messages in {elapsed:.3f} s "
+                                   f"({self.played / max(elapsed, 1e-9):.0f} msg/s)")
             time.sleep(_DRAIN_S)
-            self.get_logger().info(f"played {self.played} messages")
         except Exception as exc:  # noqa: BLE001 - reported, then the node stops
             self.exit_code = 1
             self.get_logger().error(f"playback failed: {exc}")
@@ -134,6 +136,7 @@ class PlayerNode(rt.Node):
             time.sleep(0.05)
         if self.p["delay"]:
             self._stop.wait(self.p["delay"])
+        self._started = time.monotonic()
 
     def _play_once(self) -> None:
         start, _end = self.reader.time_range()

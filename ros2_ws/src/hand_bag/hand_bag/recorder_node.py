@@ -40,8 +40,9 @@ class RecorderNode(rt.Node):
                          "this much is lost if the recorder is killed"),
         rt.ParameterSpec("discovery_period", 0.5, "seconds between looks for new topics"),
         rt.ParameterSpec("progress_period", 5.0, "seconds between progress lines (0: none)"),
-        rt.ParameterSpec("queue_depth", 1000, "subscription history per topic: how far the "
-                         "recorder may fall behind before a message is lost"),
+        rt.ParameterSpec("queue_depth", 5000, "subscription history per topic, messages: how "
+                         "far the recorder may fall behind (a stall of the process) before a "
+                         "message is lost; memory is used only while behind"),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
