@@ -67,6 +67,9 @@ class PlayerNode(rt.Node):
                              ("toggle_paused", self.clock.toggle)):
             self.create_service(trigger, f"~/{name}", self._service(name, action))
         self.played = 0
+        # The play thread must get the GIL back promptly when a deadline comes (default
+        # hand-off interval: 5 ms, the size of the timing budget).
+        sys.setswitchinterval(0.0005)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="bag-player", daemon=True)
         self._thread.start()

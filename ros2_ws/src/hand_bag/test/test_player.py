@@ -74,9 +74,10 @@ def test_play_then_record_gives_the_same_messages_in_order_and_time(tmp_path):
     orig = np.array([t for t, _, _ in events], dtype=np.int64)
     sent = np.array([m.publish_time for m in again], dtype=np.int64)
     received = np.array(sorted(m.log_time for m in again), dtype=np.int64)
-    sent_err = np.abs((sent - sent[0]) - (orig - orig[0])) / 1e6
+    # Timing relative to the bag's: each message's offset from the typical (median) one.
+    sent_err = np.abs((sent - orig) - np.median(sent - orig)) / 1e6
     assert sent_err.max() < 5.0, f"publish timing off by up to {sent_err.max():.2f} ms"
-    recv_err = np.abs((received - received[0]) - (orig - orig[0])) / 1e6
+    recv_err = np.abs((received - orig) - np.median(received - orig)) / 1e6
     assert np.percentile(recv_err, 99) < 5.0, f"receive timing p99 {np.percentile(recv_err, 99)}"
     qos = {t.name: t.qos for t in BagReader(out).topics.values()}
     assert qos["/hand/estop"][0]["durability"] == "transient_local"  # QoS as recorded
