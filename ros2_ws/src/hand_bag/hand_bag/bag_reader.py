@@ -243,6 +243,10 @@ class BagReader:
                 yield BagMessage(channel.topic, topic.type, message.data, message.log_time,
                                  message.publish_time, message.sequence)
         except BagCorruptError as exc:
+            self._note(exc)
+
+    def _note(self, exc: BagCorruptError) -> None:
+        if not any((e.path, e.offset) == (exc.path, exc.offset) for e in self.errors):
             self.errors.append(exc)
 
     def scan_topics(self) -> None:
@@ -260,7 +264,7 @@ class BagReader:
                         self._topic(channel, scan.schemas.get(channel.schema_id))
                     counts[channel.topic] = counts.get(channel.topic, 0) + 1
             except BagCorruptError as exc:
-                self.errors.append(exc)
+                self._note(exc)
         for name, n in counts.items():
             self.topics[name].message_count += n
 

@@ -33,6 +33,9 @@ LIBRARY = "hand_bag 0.1.0"
 class BagWriteError(OSError):
     """The bag cannot be written (bad path, disk full, ...); says where and why."""
 
+    def __str__(self) -> str:
+        return str(self.strerror)
+
 
 class _FileSink:
     """An MCAP output stream that hands every write to the kernel at once.

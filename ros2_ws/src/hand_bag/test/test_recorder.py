@@ -143,3 +143,34 @@ def test_sigkill_leaves_every_finished_chunk_readable(sim, tmp_path):
     assert {"/hand/joint_states", "/clock", "/tf"} <= {m.topic for m in got}
     # At most about one flush period (plus scheduling on a loaded machine) was lost.
     assert killed_at - max(m.log_time for m in got) < 1.5e9
+
+
+def test_unwritable_output_fails_at_start(tmp_path):
+    (tmp_path / "a_file").write_text("x")
+    with node_process("hand_bag.recorder_node", "-o", str(tmp_path / "a_file" / "bag")) as rec:
+        rec.proc.wait(timeout=30)
+    assert rec.proc.returncode == 2
+    assert "cannot create bag directory" in rec.output and "Not a directory" in rec.output
+
+
+def _limit_file_size():
+    import resource
+    import signal
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # past the limit, writes fail (EFBIG)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
+
+
+def test_disk_full_while_recording_is_named_and_the_bag_stays_readable(sim, tmp_path):
+    import subprocess
+    bag = tmp_path / "full"
+    proc = subprocess.run(
+        [sys.executable, "-m", "hand_bag.recorder_node", "-o", str(bag),
+         "--chunk-size", "16384", "--progress-period", "0"],
+        preexec_fn=_limit_file_size, capture_output=True, text=True, timeout=90)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "the file size limit was reached" in proc.stderr
+    assert "failed at byte offset" in proc.stderr
+    reader = BagReader(bag)
+    got = list(reader.messages())
+    assert len(got) > 500 and reader.errors
+    assert (bag / "metadata.yaml").is_file()
