@@ -52,19 +52,19 @@ class PlayerNode(rt.Node):
             raise ValueError("no bag given (player_node BAG, or -p bag:=BAG)")
         if self.p["start_offset"] < 0 or self.p["clock"] < 0 or self.p["delay"] < 0:
             raise ValueError("start_offset, clock and delay must be >= 0")
-        self.clock = PlaybackClock(self.p["rate"])
+        self.playback = PlaybackClock(self.p["rate"])
         self.reader = BagReader(self.p["bag"])
         self.reader.scan_topics()
         selection = TopicSelection.from_text(self.p["topics"], self.p["regex"],
                                              self.p["exclude"])
-        self._publishers = {t.name: self._publisher(t) for t in self.reader.topics.values()
+        self._bag_publishers = {t.name: self._publisher(t) for t in self.reader.topics.values()
                             if selection.wants(t.name)}
-        self._publishers = {k: v for k, v in self._publishers.items() if v is not None}
+        self._bag_publishers = {k: v for k, v in self._bag_publishers.items() if v is not None}
         self._clock_pub = self.create_publisher(
             rt.msg_type("rosgraph_msgs/msg/Clock"), "/clock", 10) if self.p["clock"] else None
         trigger = rt.srv_type("std_srvs/srv/Trigger")
-        for name, action in (("pause", self.clock.pause), ("resume", self.clock.resume),
-                             ("toggle_paused", self.clock.toggle)):
+        for name, action in (("pause", self.playback.pause), ("resume", self.playback.resume),
+                             ("toggle_paused", self.playback.toggle)):
             self.create_service(trigger, f"~/{name}", self._service(name, action))
         self.played = 0
         # The play thread must get the GIL back promptly when a deadline comes (default
@@ -103,7 +103,7 @@ class PlayerNode(rt.Node):
         def handle(_request: Any, response: Any) -> Any:
             action()
             response.success = True
-            response.message = "paused" if self.clock.paused else "playing"
+            response.message = "paused" if self.playback.paused else "playing"
             self.get_logger().info(f"{name}: {response.message}")
             return response
         return handle
@@ -134,7 +134,7 @@ class PlayerNode(rt.Node):
     def _prepare(self) -> None:
         deadline = time.monotonic() + self.p["wait_for_subscribers"]
         while time.monotonic() < deadline and not self._stop.is_set():
-            if all(p.get_subscription_count() for p in self._publishers.values()):
+            if all(p.get_subscription_count() for p in self._bag_publishers.values()):
                 break
             time.sleep(0.05)
         if self.p["delay"]:
@@ -144,14 +144,14 @@ class PlayerNode(rt.Node):
     def _play_once(self) -> None:
         start, _end = self.reader.time_range()
         start_ns = start + int(self.p["start_offset"] * 1e9)
-        self.clock.start(start_ns, paused=self.p["start_paused"] and not self.played)
+        self.playback.start(start_ns, paused=self.p["start_paused"] and not self.played)
         clock_period = int(1e9 / self.p["clock"]) if self.p["clock"] else 0
         self._next_clock = 0
-        for msg in self.reader.messages(set(self._publishers), start_ns):
+        for msg in self.reader.messages(set(self._bag_publishers), start_ns):
             if not self._wait_for(msg.log_time, clock_period):
                 return
-            self._publishers[msg.topic].publish(msg.data)
-            self.clock.last_bag_ns = msg.log_time
+            self._bag_publishers[msg.topic].publish(msg.data)
+            self.playback.last_bag_ns = msg.log_time
             self.played += 1
 
     def _wait_for(self, bag_ns: int, clock_period: int) -> bool:
@@ -160,7 +160,7 @@ class PlayerNode(rt.Node):
         while not self._stop.is_set():
             if clock_period:
                 self._publish_clock(clock_period)
-            wait = self.clock.wait_ns(bag_ns)
+            wait = self.playback.wait_ns(bag_ns)
             if wait <= 0:
                 return True
             if clock_period:
@@ -173,7 +173,7 @@ class PlayerNode(rt.Node):
         if now < self._next_clock:
             return
         self._next_clock = now + period
-        t = self.clock.bag_now()
+        t = self.playback.bag_now()
         msg = rt.msg_type("rosgraph_msgs/msg/Clock")()
         msg.clock.sec, msg.clock.nanosec = divmod(t, 1_000_000_000)
         self._clock_pub.publish(msg)

@@ -58,7 +58,7 @@ class RecorderNode(rt.Node):
                                 chunk_size=self.p["chunk_size"],
                                 max_bag_size=self.p["max_bag_size"],
                                 max_bag_duration_s=self.p["max_bag_duration"])
-        self._subscriptions: dict[str, Any] = {}
+        self._recorded: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self._progress = (time.monotonic(), 0, 0)
         self.create_timer(self.p["discovery_period"], self._discover)
@@ -71,7 +71,7 @@ class RecorderNode(rt.Node):
 
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
-            if name in self._subscriptions or name in self._skipped:
+            if name in self._recorded or name in self._skipped:
                 continue
             if not self.selection.wants(name):
                 continue
@@ -92,7 +92,7 @@ class RecorderNode(rt.Node):
         offered = [_profile_dict(p.qos_profile) for p in publishers]
         self.writer.add_topic(name, type_name, offered, type_hash=type_hash)
         want = qos_profiles.subscription_profile(offered, self.p["queue_depth"])
-        self._subscriptions[name] = self.create_subscription(
+        self._recorded[name] = self.create_subscription(
             msg_class, name, self._recorder_for(name), _rt_profile(want), raw=True)
         self.get_logger().info(f"recording {name} [{type_name}]")
 
@@ -111,7 +111,7 @@ class RecorderNode(rt.Node):
         dt = max(now - t0, 1e-9)
         self._progress = (now, n, b)
         self.get_logger().info(
-            f"{n} messages ({b / _MB:.1f} MB) on {len(self._subscriptions)} topics; "
+            f"{n} messages ({b / _MB:.1f} MB) on {len(self._recorded)} topics; "
             f"{(n - n0) / dt:.0f} msg/s, {(b - b0) / _MB / dt:.1f} MB/s; "
             f"file {self.writer.bytes_written / _MB:.1f} MB")
 

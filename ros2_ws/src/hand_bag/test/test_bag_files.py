@@ -256,7 +256,8 @@ def test_stream_reader_agrees_on_a_finished_bag(tmp_path):
     written = write_bag(tmp_path / "b", n=50, chunk_size=1024)
     (path,) = (tmp_path / "b").glob("*.mcap")
     from mcap.records import Message
-    theirs = [r.data for r in StreamReader(str(path)).records if isinstance(r, Message)]
+    theirs = [r.data for r in StreamReader(str(path), validate_crcs=True).records
+              if isinstance(r, Message)]
     ours = [m.data for m in BagReader(path).messages()]
     assert sorted(theirs) == sorted(ours) and len(ours) == 100
     shutil.rmtree(tmp_path / "b")
