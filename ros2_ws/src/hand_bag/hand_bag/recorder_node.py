@@ -4,6 +4,8 @@ serialised messages, untouched, into a rosbag2 MCAP bag."""
 from __future__ import annotations
 
 import argparse
+import signal
+import threading
 import time
 from typing import Any, Sequence
 
@@ -61,8 +63,11 @@ class RecorderNode(rt.Node):
         self._recorded: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self._progress = (time.monotonic(), 0, 0)
+        self._in_write = False
+        self._stop_requested = False
+        self._defer_stop_signals()
         self.create_timer(self.p["discovery_period"], self._discover)
-        self.create_timer(self.p["flush_period"], self.writer.flush)
+        self.create_timer(self.p["flush_period"], self._guarded(self.writer.flush))
         if self.p["progress_period"] > 0:
             self.create_timer(self.p["progress_period"], self._report_progress)
         self.get_logger().info(f"recording to {self.writer.directory} "
@@ -97,13 +102,42 @@ class RecorderNode(rt.Node):
         self.get_logger().info(f"recording {name} [{type_name}]")
 
     def _recorder_for(self, topic: str) -> Any:
-        write = self.writer.write
+        write = self._guarded(self.writer.write)
 
         def on_message(data: bytes, info: Any) -> None:
             # Receive time is the log time and the writer's stamp the publish time, as
             # rosbag2 stores them.
             write(topic, data, info["received_timestamp"], info["source_timestamp"])
         return on_message
+
+    def _guarded(self, fn: Any) -> Any:
+        """`fn` made uninterruptible by Ctrl-C / SIGTERM: a stop that arrives during a
+        write takes effect right after it, so the file is never left half-updated."""
+        def call(*args: Any) -> Any:
+            self._in_write = True
+            try:
+                return fn(*args)
+            finally:
+                self._in_write = False
+                if self._stop_requested:
+                    raise KeyboardInterrupt
+        return call
+
+    def _defer_stop_signals(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        stopping: list[int] = []
+
+        def handler(signum: int, frame: Any) -> None:
+            if stopping:
+                return  # the first signal started a clean stop; let it finish
+            stopping.append(signum)
+            self._stop_requested = True  # also ends the next write, should this raise be lost
+            if not self._in_write:
+                raise KeyboardInterrupt
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, handler)
 
     def _report_progress(self) -> None:
         t0, n0, b0 = self._progress

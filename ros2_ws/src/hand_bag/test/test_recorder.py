@@ -113,7 +113,10 @@ def test_selection_by_regex_and_exclude(sim, tmp_path):
                       "-x", "thumb|little") as rec:
         assert wait_for_output(rec, "recording /hand/ring/tip_wrench", 30), rec.output
         time.sleep(1.0)
-    topics = set(BagReader(bag).topics)
+        assert rec.stop(timeout=30) == 0, rec.output
+    reader = BagReader(bag)
+    assert reader.complete, rec.output
+    topics = set(reader.topics)
     assert topics == {"/hand/index/tip_wrench", "/hand/middle/tip_wrench",
                       "/hand/ring/tip_wrench"}
 
