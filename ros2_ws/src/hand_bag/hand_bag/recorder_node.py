@@ -66,13 +66,15 @@ class RecorderNode(rt.Node):
         self._in_write = False
         self._stop_requested = False
         self._defer_stop_signals()
-        self.create_timer(self.p["discovery_period"], self._discover)
+        # Every callback is guarded: a stop signal never lands inside Cyclone's callbacks
+        # (which would turn it into another error) or inside a write.
+        self.create_timer(self.p["discovery_period"], self._guarded(self._discover))
         self.create_timer(self.p["flush_period"], self._guarded(self.writer.flush))
         if self.p["progress_period"] > 0:
-            self.create_timer(self.p["progress_period"], self._report_progress)
+            self.create_timer(self.p["progress_period"], self._guarded(self._report_progress))
         self.get_logger().info(f"recording to {self.writer.directory} "
                                f"({self.p['compression']} chunks)")
-        self._discover()
+        self._guarded(self._discover)()
 
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
@@ -111,8 +113,8 @@ class RecorderNode(rt.Node):
         return on_message
 
     def _guarded(self, fn: Any) -> Any:
-        """`fn` made uninterruptible by Ctrl-C / SIGTERM: a stop that arrives during a
-        write takes effect right after it, so the file is never left half-updated."""
+        """`fn` made uninterruptible by Ctrl-C / SIGTERM: a stop that arrives during it
+        takes effect right after it, so the file is never left half-updated."""
         def call(*args: Any) -> Any:
             self._in_write = True
             try:
