@@ -58,7 +58,7 @@ def test_play_then_record_gives_the_same_messages_in_order_and_time(tmp_path):
         assert wait_for_output(rec, "recording to", 30), rec.output
         with node_process("hand_bag.player_node", str(source),
                           "--wait-for-subscribers", "30") as player:
-            player.proc.wait(timeout=60)
+            jitter = _sleeper_lateness_until(lambda: player.proc.poll() is not None, 60)
             assert player.proc.returncode == 0, player.output
             assert f"played {len(events)} messages" in player.output
         time.sleep(0.5)
@@ -76,11 +76,25 @@ def test_play_then_record_gives_the_same_messages_in_order_and_time(tmp_path):
     received = np.array(sorted(m.log_time for m in again), dtype=np.int64)
     # Timing relative to the bag's: each message's offset from the typical (median) one.
     sent_err = np.abs((sent - orig) - np.median(sent - orig)) / 1e6
-    assert sent_err.max() < 5.0, f"publish timing off by up to {sent_err.max():.2f} ms"
+    assert sent_err.max() < 5.0, (
+        f"publish timing off by up to {sent_err.max():.2f} ms; meanwhile a bare sleeper in "
+        f"the test process woke up to {jitter:.2f} ms late (machine load)")
     recv_err = np.abs((received - orig) - np.median(received - orig)) / 1e6
     assert np.percentile(recv_err, 99) < 5.0, f"receive timing p99 {np.percentile(recv_err, 99)}"
     qos = {t.name: t.qos for t in BagReader(out).topics.values()}
     assert qos["/hand/estop"][0]["durability"] == "transient_local"  # QoS as recorded
+
+
+def _sleeper_lateness_until(done, timeout):
+    """Wait for `done`, sleeping to 2 ms deadlines; the worst lateness seen, ms: how
+    promptly this machine wakes a sleeping process right now."""
+    start, worst, i = time.monotonic_ns(), 0.0, 0
+    while not done() and time.monotonic_ns() - start < timeout * 1e9:
+        i += 1
+        deadline = start + i * 2_000_000
+        time.sleep(max(deadline - time.monotonic_ns(), 0) / 1e9)
+        worst = max(worst, (time.monotonic_ns() - deadline) / 1e6)
+    return worst
 
 
 def _canonical(data, type_name):
