@@ -10,6 +10,7 @@ EPILOG = """examples:
   hand bag record -o grasp1 /hand/joint_states /hand/tendon_forces
   hand bag play grasp1 --rate 0.5 --loop
   hand bag info grasp1
+  hand bag reindex grasp1                         after a crash: summaries, metadata.yaml
   hand bag plot grasp1 -o grasp1.png --field /hand/joint_states.position[index_mcp]
 Each verb has its own --help. Bags are rosbag2 directories of MCAP files: ros2 bag,
 Foxglove, rosbags and the mcap tools open them.
@@ -30,6 +31,11 @@ def register(subparsers: Any) -> None:
     info = verbs.add_parser("info", help="what a bag holds (like ros2 bag info)")
     info.add_argument("bag", help="bag directory or .mcap file")
     info.set_defaults(func=_info)
+    reindex = verbs.add_parser(
+        "reindex", help="make a crashed recording whole: summaries and metadata.yaml "
+        "(like ros2 bag reindex)")
+    reindex.add_argument("bag", help="bag directory")
+    reindex.set_defaults(func=_reindex)
     plot = verbs.add_parser(
         "plot", help="PNG of joint positions vs targets, tendon tensions, any field",
         epilog="example: hand bag plot run1 -o run1.png --field /hand/joint_states."
@@ -64,6 +70,16 @@ def _info(args: argparse.Namespace) -> int:
     from hand_bag.bag_info import describe
     try:
         print(describe(args.bag))
+    except (FileNotFoundError, ValueError) as exc:
+        raise _usage_error(str(exc)) from None
+    return 0
+
+
+def _reindex(args: argparse.Namespace) -> int:
+    from hand_bag.bag_repair import reindex
+    try:
+        for line in reindex(args.bag):
+            print(line)
     except (FileNotFoundError, ValueError) as exc:
         raise _usage_error(str(exc)) from None
     return 0

@@ -147,6 +147,14 @@ def test_sigkill_leaves_every_finished_chunk_readable(sim, tmp_path):
     # At most about one flush period (plus scheduling on a loaded machine) was lost.
     assert killed_at - max(m.log_time for m in got) < 1.5e9
 
+    # `hand bag reindex` makes it whole: rosbags reads the directory, every message kept.
+    from hand_bringup.cli import main as hand
+    assert hand(["bag", "reindex", str(bag)]) == 0
+    assert BagReader(bag).complete
+    with AnyReader([bag]) as any_reader:
+        assert sorted((t, bytes(raw)) for _c, t, raw in any_reader.messages()) == \
+            sorted((m.log_time, m.data) for m in got)
+
 
 def test_unwritable_output_fails_at_start(tmp_path):
     (tmp_path / "a_file").write_text("x")
