@@ -27,12 +27,13 @@ if BACKEND == "rclpy":  # pragma: no cover - needs a ROS 2 install
         qos_profile_sensor_data, qos_profile_system_default,
     )
     from rclpy.parameter import Parameter
+    from rclpy.clock import Clock, ClockType
     from rclpy.duration import Duration
     from rclpy.time import Time
 
     qos_profile_latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 else:
-    from hand_runtime.clock import Duration, Time
+    from hand_runtime.clock import Clock, ClockType, Duration, Time
     from hand_runtime.dds import (
         Node, SingleThreadedExecutor, init, ok, shutdown, spin, spin_once,
         spin_until_future_complete, try_shutdown,
@@ -42,6 +43,12 @@ else:
         DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
         qos_profile_latched, qos_profile_sensor_data, qos_profile_system_default,
     )
+
+
+def steady_clock() -> Any:
+    """A STEADY_TIME clock: for timers that must run whatever use_sim_time says (the sim
+    steps on it, since it publishes the /clock that sim-time timers wait for)."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
 
 
 def msg_type(name: str) -> Any:
@@ -65,9 +72,9 @@ def srv_type(name: str) -> Any:
 
 
 __all__ = [
-    "BACKEND", "Duration", "DurabilityPolicy", "HistoryPolicy", "Node", "Parameter",
+    "BACKEND", "Clock", "ClockType", "Duration", "DurabilityPolicy", "HistoryPolicy", "Node", "Parameter",
     "ParameterSpec", "QoSProfile", "ReliabilityPolicy", "SingleThreadedExecutor", "Time",
     "declare_parameters", "init", "msg_type", "ok", "qos_profile_latched",
     "qos_profile_sensor_data", "qos_profile_system_default", "run_node", "shutdown", "spin",
-    "spin_once", "spin_until_future_complete", "srv_type", "try_shutdown",
+    "spin_once", "spin_until_future_complete", "srv_type", "steady_clock", "try_shutdown",
 ]

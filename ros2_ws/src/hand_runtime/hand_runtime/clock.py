@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 import time as _time
 from typing import Any
 
@@ -62,16 +63,37 @@ class Time:
         return f"Time(nanoseconds={self.nanoseconds})"
 
 
-class Clock:
-    """ROS time: the system clock, or the last /clock message once sim time is on."""
+class ClockType(enum.IntEnum):
+    """rclpy.clock.ClockType."""
 
-    def __init__(self) -> None:
+    UNINITIALIZED = 0
+    ROS_TIME = 1
+    SYSTEM_TIME = 2
+    STEADY_TIME = 3
+
+
+class Clock:
+    """ROS time: the system clock, or the last /clock message once sim time is on.
+    A STEADY_TIME clock is the monotonic clock and never follows /clock."""
+
+    def __init__(self, *, clock_type: ClockType = ClockType.ROS_TIME) -> None:
+        self.clock_type = ClockType(clock_type)
         self._sim_ns: int | None = None
-        self.use_sim_time = False
+        self._use_sim_time = False
+
+    @property
+    def use_sim_time(self) -> bool:
+        return self._use_sim_time
+
+    @use_sim_time.setter
+    def use_sim_time(self, enabled: bool) -> None:
+        self._use_sim_time = bool(enabled) and self.clock_type == ClockType.ROS_TIME
 
     def now(self) -> Time:
-        if self.use_sim_time:
+        if self._use_sim_time:
             return Time(nanoseconds=self._sim_ns or 0)
+        if self.clock_type == ClockType.STEADY_TIME:
+            return Time(nanoseconds=_time.monotonic_ns())
         return Time(nanoseconds=_time.time_ns())
 
     def set_sim_time(self, nanoseconds: int) -> None:

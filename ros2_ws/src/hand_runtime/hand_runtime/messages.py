@@ -11,11 +11,13 @@ from __future__ import annotations
 import keyword
 import struct
 from functools import lru_cache
+from types import SimpleNamespace
 from typing import Any, ClassVar
 
 import numpy as np
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 from rosbags.typesys.base import Nodetype
+from rosbags.typesys.store import Typestore
 
 # Services are not in the typestore; these are the definitions of ros2/common_interfaces
 # and ros2/rcl_interfaces (jazzy). Empty halves are one uint8, as rosidl generates them.
@@ -314,9 +316,41 @@ def _msgdef(ros_type: str) -> Any:
 
 
 def type_hash(ros_type: str) -> str:
-    """The REP 2011 type hash `RIHS01_<hex>` of a message type."""
+    """The REP 2011 type hash `RIHS01_<hex>` of a message type, as rosidl computes it."""
     registry().get(ros_type)
-    return registry().store.hash_rihs01(ros_type)
+    return rihs01(registry().store.fielddefs, ros_type)
+
+
+def rihs01(fielddefs: dict[str, Any], ros_type: str) -> str:
+    """REP 2011 hash over rosbags-style field definitions. rosidl turns a .msg `char`
+    into IDL `uint8` before hashing (rosidl_adapter's MSG_TYPE_TO_IDL), so `char` fields
+    hash as uint8; rosbags keeps them as char, which gives different hashes."""
+    return Typestore.hash_rihs01(  # type: ignore[arg-type]
+        SimpleNamespace(fielddefs=_CharAsUint8(fielddefs)), ros_type)
+
+
+class _CharAsUint8(dict):
+    """A read-through view of field definitions with `char` read as `uint8`."""
+
+    def __init__(self, fielddefs: dict[str, Any]) -> None:
+        super().__init__()
+        self._defs = fielddefs
+
+    def __getitem__(self, name: str) -> Any:
+        consts, fields = self._defs[name]
+        return consts, [(f, _char_to_uint8(d)) for f, d in fields]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._defs
+
+
+def _char_to_uint8(desc: Any) -> Any:
+    kind, rest = desc
+    if kind == Nodetype.BASE:
+        return (kind, ("uint8", rest[1])) if rest[0] == "char" else desc
+    if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+        return (kind, (_char_to_uint8(rest[0]), rest[1]))
+    return desc
 
 
 def all_type_names() -> list[str]:

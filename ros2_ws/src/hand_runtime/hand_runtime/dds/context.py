@@ -43,7 +43,7 @@ class Context:
         if self.args.log_level:
             logger.set_default_level(self.args.log_level)
         domain = config.domain_id() if domain_id is None else domain_id
-        self._domain = Domain(domain, config.cyclone_config())
+        self._domain = Domain(domain, config.cyclone_config() or None)
         self.participant = DomainParticipant(domain, qos=Qos(Policy.Userdata(b"enclave=/;")))
         self.topics = TopicCache(self.participant)
         self.guard = GuardCondition(self.participant)
@@ -76,7 +76,8 @@ class Context:
         """A reader of ros_discovery_info, made on first use; keeps the latest per process."""
         if self._graph_reader is None:
             topic = self.topics.get("ros_discovery_info", mirror(_GRAPH_TYPE))
-            qos = dds_qos(QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            qos = dds_qos(QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+                          _graph_user_data())
             self._graph_reader = SimpleNamespace(reader=RawReader(self.participant, topic, qos),
                                                  latest={})
             time.sleep(0.2)  # transient-local history arrives right after matching
@@ -88,7 +89,8 @@ class Context:
             return
         if self._graph_writer is None:
             topic = self.topics.get("ros_discovery_info", mirror(_GRAPH_TYPE))
-            self._graph_writer = RawWriter(self.participant, topic, dds_qos(qos_profile_latched))
+            self._graph_writer = RawWriter(self.participant, topic,
+                                           dds_qos(qos_profile_latched, _graph_user_data()))
         info_cls = messages.msg_type(_GRAPH_TYPE)
         node_cls = messages.msg_type("rmw_dds_common/msg/NodeEntitiesInfo")
         gid_cls = messages.msg_type("rmw_dds_common/msg/Gid")
@@ -101,6 +103,12 @@ class Context:
                 writer_gid_seq=[gid_cls(data=list(g)) for g in writers],
             ))
         self._graph_writer.write(messages.serialize(info))
+
+
+def _graph_user_data() -> bytes:
+    """ros_discovery_info carries a type hash too; without it every real ROS 2 process logs
+    "Failed to parse type hash ... USER_DATA '(null)'" for each of our participants."""
+    return f"typehash={messages.type_hash(_GRAPH_TYPE)};".encode()
 
 
 default_context = Context()

@@ -18,7 +18,8 @@ from rosbags.typesys.base import Nodetype
 from hand_runtime.messages import dds_type_name, registry
 
 _BASE: dict[str, Any] = {
-    "bool": bool, "byte": t.byte, "char": t.char, "int8": t.int8, "uint8": t.uint8,
+    # rosidl turns a .msg char into IDL uint8, so the DDS type has uint8 there.
+    "bool": bool, "byte": t.byte, "char": t.uint8, "int8": t.int8, "uint8": t.uint8,
     "int16": t.int16, "uint16": t.uint16, "int32": t.int32, "uint32": t.uint32,
     "int64": t.int64, "uint64": t.uint64, "float32": t.float32, "float64": t.float64,
     "string": str,

@@ -82,15 +82,28 @@ class Timer:
         self.timer_period_ns = int(period_s * 1e9)
         self.callback = callback
         self._clock = clock
+        self._sim = clock.use_sim_time
         self._next = self._now() + self.timer_period_ns
         self.cancelled = False
 
     def _now(self) -> int:
-        return self._clock.now().nanoseconds if self._clock.use_sim_time else time.monotonic_ns()
+        sim = self._clock.use_sim_time
+        now = self._clock.now().nanoseconds if sim else time.monotonic_ns()
+        if sim != self._sim:
+            # use_sim_time was switched: the old deadline is on the other time line, so
+            # start the period afresh on the new one (rcl resets timers on a time jump).
+            self._sim = sim
+            self._next = now + self.timer_period_ns
+        return now
+
+    @property
+    def clock(self) -> Clock:
+        return self._clock
 
     def time_until_call_ns(self) -> int | None:
         if self.cancelled:
             return None
+        self._now()
         if self._clock.use_sim_time:
             return 0 if self._now() >= self._next else 5_000_000  # re-check as /clock moves
         return max(0, self._next - self._now())
@@ -238,8 +251,11 @@ class Node:
         return sub
 
     def create_timer(self, timer_period_sec: float, callback: Callable[[], None],
+                     callback_group: Any = None, clock: Clock | None = None,
                      **_: Any) -> Timer:
-        timer = Timer(timer_period_sec, callback, self._clock)
+        """A timer on the node's clock, or on `clock` (e.g. a STEADY_TIME clock, which
+        keeps running whatever use_sim_time says)."""
+        timer = Timer(timer_period_sec, callback, clock or self._clock)
         self.timers.append(timer)
         self.entities_version += 1
         self.context.wake()

@@ -10,6 +10,8 @@ import struct
 import time
 from typing import Any, Callable
 
+from cyclonedds.qos import Policy
+
 from hand_runtime import messages, names
 from hand_runtime.qos import qos_profile_services_default
 
@@ -89,14 +91,51 @@ class Service:
 
     def dispatch(self) -> int:
         samples = self._reader.take()
-        for data, _info in samples:
+        for data, info in samples:
             guid, seq, request = unpack(data, self._req_type)
             response = self.callback(request, self.srv_type.Response())
             if response is None:
                 self._logger.error(f"service '{self.srv_name}' callback returned None")
                 continue
+            self._wait_for_reply_reader(info.publication_handle)
             self._writer.write(pack(guid, seq, response))
         return len(samples)
+
+    def _wait_for_reply_reader(self, request_writer: int) -> bool:
+        """Wait (up to 100 ms, as rmw_cyclonedds' rmw_send_response does) until our reply
+        writer has matched the caller's reply reader: a client that called as soon as
+        it saw our request reader may not be matched the other way yet, and a reply
+        written before that match is lost. Callers without a clientid are answered at
+        once."""
+        client_id = _user_data_value(
+            self._reader.reader.get_matched_publication_data(request_writer), "clientid")
+        if client_id is None:
+            return True
+        deadline = time.monotonic() + REPLY_READER_WAIT_S
+        while True:
+            for handle in self._writer.writer.get_matched_subscriptions():
+                endpoint = self._writer.writer.get_matched_subscription_data(handle)
+                if _user_data_value(endpoint, "clientid") == client_id:
+                    return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.001)
+
+
+REPLY_READER_WAIT_S = 0.1
+
+
+def _user_data_value(endpoint: Any, key: str) -> str | None:
+    """`key=value;` from an endpoint's QoS user data (None when absent)."""
+    if endpoint is None:
+        return None
+    for policy in endpoint.qos:
+        if isinstance(policy, Policy.Userdata):
+            for item in bytes(policy.data).decode(errors="replace").split(";"):
+                name, _, value = item.partition("=")
+                if name.strip() == key:
+                    return value
+    return None
 
 
 class Client:

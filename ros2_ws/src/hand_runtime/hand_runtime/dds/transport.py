@@ -15,28 +15,35 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
-from cyclonedds.util import duration
 
 from hand_runtime.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+DDS_INFINITY = 0x7FFF_FFFF_FFFF_FFFF  # dds_duration_t DDS_INFINITY
 _ANY = SampleState.Any | ViewState.Any | InstanceState.Any
 
 
 def dds_qos(profile: QoSProfile, user_data: bytes | None = None) -> Qos:
-    """rclpy QoS -> Cyclone QoS, as rmw_cyclonedds maps it."""
+    """rclpy QoS -> Cyclone QoS, as rmw_cyclonedds' create_readwrite_qos() maps it."""
     policies = []
     if profile.reliability == ReliabilityPolicy.BEST_EFFORT:
         policies.append(Policy.Reliability.BestEffort)
     else:
-        policies.append(Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)))
+        # rmw_cyclonedds: reliable writers block without limit when their history is full.
+        policies.append(Policy.Reliability.Reliable(max_blocking_time=DDS_INFINITY))
+    if profile.history == HistoryPolicy.KEEP_ALL:
+        history = Policy.History.KeepAll
+    else:
+        history = Policy.History.KeepLast(max(1, profile.depth))
+    policies.append(history)
     if profile.durability == DurabilityPolicy.TRANSIENT_LOCAL:
         policies.append(Policy.Durability.TransientLocal)
+        # rmw_cyclonedds keeps the durability service history equal to the QoS history,
+        # so a late joiner gets up to `depth` samples (Cyclone's default keeps 1).
+        policies.append(Policy.DurabilityService(
+            cleanup_delay=0, history=history, max_samples=-1, max_instances=-1,
+            max_samples_per_instance=-1))
     else:
         policies.append(Policy.Durability.Volatile)
-    if profile.history == HistoryPolicy.KEEP_ALL:
-        policies.append(Policy.History.KeepAll)
-    else:
-        policies.append(Policy.History.KeepLast(max(1, profile.depth)))
     if user_data:
         policies.append(Policy.Userdata(user_data))
     return Qos(*policies)
