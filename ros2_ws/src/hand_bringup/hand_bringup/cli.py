@@ -45,7 +45,7 @@ _EXAMPLES = {
     "topic": [("hand topic --help", "list, echo and publish topics (like ros2 topic)")],
     "service": [("hand service --help", "list and call services (like ros2 service)")],
     "node": [("hand node list", "nodes on the domain, ROS 2 ones too (like ros2 node list)")],
-    "param": [("hand param get /hand_sim scene", "a node's parameters (like ros2 param)")],
+    "param": [("hand param get /hand/hand_sim scene", "a node's parameters (like ros2 param)")],
 }
 
 

@@ -16,10 +16,10 @@ from hand_runtime.parameters import (
 from hand_runtime.ros_args import RosArgsError, parse_param_value
 
 EPILOG = """examples:
-  hand param list /hand_sim
-  hand param get /hand_sim real_time_factor
-  hand param set /hand_sim real_time_factor 0.5
-  hand param describe /hand_sim scene
+  hand param list /hand/hand_sim
+  hand param get /hand/hand_sim real_time_factor
+  hand param set /hand/hand_sim real_time_factor 0.5
+  hand param describe /hand/hand_sim scene
 """
 
 _LABELS = {ParameterType.BOOL: "Boolean", ParameterType.INTEGER: "Integer",
@@ -41,7 +41,7 @@ def register(subparsers: Any) -> None:
                                    ("name", "value")),
                                   ("describe", "a parameter's type and description", ("name",))):
         p = sub.add_parser(verb, help=helptext)
-        p.add_argument("node", help="fully qualified node name, e.g. /hand_sim")
+        p.add_argument("node", help="fully qualified node name, e.g. /hand/hand_sim")
         for arg in extra:
             p.add_argument(arg)
         p.add_argument("--timeout", type=float, default=5.0,

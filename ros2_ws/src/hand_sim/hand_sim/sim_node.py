@@ -1,9 +1,11 @@
 """The MuJoCo simulation node: steps the hand, publishes its state, takes servo commands.
 
-Publishes /hand/joint_states, /hand/tendon_forces, /hand/actuator_states,
-/hand/<finger>/tip_wrench, /tf, /clock and /diagnostics; subscribes
-/hand/actuator_commands (servo drum angle targets) and /hand/estop; serves
-/hand/sim/reset (std_srvs/Trigger) and /hand/sim/pause (std_srvs/SetBool).
+Runs as node /hand/hand_sim: publishes joint_states, tendon_forces, actuator_states,
+<finger>/tip_wrench (in its namespace, /hand by default), /tf, /clock and /diagnostics;
+subscribes actuator_commands (servo drum angle targets) and estop; serves sim/reset
+(std_srvs/Trigger) and sim/pause (std_srvs/SetBool). `-r __ns:=/left_hand` moves all of
+it to /left_hand/... for a second hand. Stepping runs on the steady clock, so
+use_sim_time:=true (for the node's own ROS time) never waits on the /clock it publishes.
 """
 
 from __future__ import annotations
@@ -40,7 +42,9 @@ class SimNode(rt.Node):
     ]
 
     def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("namespace", "/hand")
         super().__init__("hand_sim", **kwargs)
+        self._steady = rt.steady_clock()
         self.p = rt.declare_parameters(self, self.PARAMETERS)
         self.hand = self._load_hand()
         self.sim = HandSimulation(self.hand, scene_objects(self.p["scene"], self.hand),
@@ -54,9 +58,9 @@ class SimNode(rt.Node):
         self.paused = False
         self._sync_clock()
         self._stats = {"wall": time.monotonic(), "sim": self.sim.time, "achieved": 0.0}
-        self._tick_timer = self.create_timer(self._tick_period(), self._tick)
+        self._tick_timer = self.create_timer(self._tick_period(), self._tick, clock=self._steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.create_timer(self.p["diagnostics_period"], self._diagnose)
+        self.create_timer(self.p["diagnostics_period"], self._diagnose, clock=self._steady)
         self.get_logger().info(
             f"simulating '{self.hand.name}' ({self.hand.n_joints} joints, "
             f"{self.hand.n_tendons} tendons, {len(self.hand.servo_names)} servos), "
@@ -87,20 +91,20 @@ class SimNode(rt.Node):
 
     def _wire_inputs(self) -> None:
         js = rt.msg_type("sensor_msgs/msg/JointState")
-        self.create_subscription(js, "/hand/actuator_commands", self._on_command, 10)
-        self.create_subscription(rt.msg_type("std_msgs/msg/Bool"), "/hand/estop",
+        self.create_subscription(js, "actuator_commands", self._on_command, 10)
+        self.create_subscription(rt.msg_type("std_msgs/msg/Bool"), "estop",
                                  self._on_estop, rt.qos_profile_latched)
-        self.create_service(rt.srv_type("std_srvs/srv/Trigger"), "/hand/sim/reset",
-                            self._on_reset)
-        self.create_service(rt.srv_type("std_srvs/srv/SetBool"), "/hand/sim/pause",
-                            self._on_pause)
+        self.create_service(rt.srv_type("std_srvs/srv/Trigger"), "sim/reset", self._on_reset)
+        self.create_service(rt.srv_type("std_srvs/srv/SetBool"), "sim/pause", self._on_pause)
 
     def _tick_period(self) -> float:
         return 1.0 / self.p["publish_rate"] if self.p["real_time_factor"] > 0 else 1e-6
 
     def _on_set_parameters(self, params: list[Any]) -> Any:
-        """real_time_factor changes at run time; the rest shape the model at start."""
+        """real_time_factor and use_sim_time change at run time; the rest shape the model
+        at start."""
         result = rt.msg_type("rcl_interfaces/msg/SetParametersResult")
+        params = [p for p in params if p.name != "use_sim_time"]  # the node's own business
         for param in params:
             if param.name != "real_time_factor":
                 return result(successful=False,
@@ -111,7 +115,8 @@ class SimNode(rt.Node):
             self.p[param.name] = param.value
             self._sync_clock()
             self.destroy_timer(self._tick_timer)
-            self._tick_timer = self.create_timer(self._tick_period(), self._tick)
+            self._tick_timer = self.create_timer(self._tick_period(), self._tick,
+                                                 clock=self._steady)
         return result(successful=True)
 
     # -- inputs --------------------------------------------------------------------------
@@ -120,14 +125,14 @@ class SimNode(rt.Node):
             self.stamp_order.check(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
             cmd = self.validator.check(list(msg.name), msg.position)
         except CommandRejected as exc:
-            self.get_logger().warning(f"ignoring /hand/actuator_commands: {exc}",
+            self.get_logger().warning(f"ignoring actuator_commands: {exc}",
                                       throttle_duration_sec=1.0)
             return
         if cmd.clamped:
             self.get_logger().warning(f"clamped servo targets to their range: "
                                       f"{', '.join(cmd.clamped)}", throttle_duration_sec=1.0)
         if self.sim.estopped:
-            self.get_logger().warning("estop active: ignoring /hand/actuator_commands",
+            self.get_logger().warning("estop active: ignoring actuator_commands",
                                       throttle_duration_sec=1.0)
             return
         self.sim.set_targets(cmd.indices, cmd.values)

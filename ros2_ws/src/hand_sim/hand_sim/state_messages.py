@@ -28,15 +28,15 @@ class StateMessages:
         js = rt.msg_type("sensor_msgs/msg/JointState")
         wrench = rt.msg_type("geometry_msgs/msg/WrenchStamped")
         self._js = {
-            "joints": (node.create_publisher(js, "/hand/joint_states", 10),
+            "joints": (node.create_publisher(js, "joint_states", 10),
                        JointStateEncoder(hand.joint_names)),
-            "tendons": (node.create_publisher(js, "/hand/tendon_forces", 10),
+            "tendons": (node.create_publisher(js, "tendon_forces", 10),
                         JointStateEncoder(hand.tendon_names)),
-            "servos": (node.create_publisher(js, "/hand/actuator_states", 10),
+            "servos": (node.create_publisher(js, "actuator_states", 10),
                        JointStateEncoder(hand.servo_names)),
         }
         self._wrenches = [
-            (node.create_publisher(wrench, f"/hand/{finger}/tip_wrench", 10),
+            (node.create_publisher(wrench, f"{finger}/tip_wrench", 10),
              WrenchStampedEncoder(tip))
             for finger, tip in zip(hand.finger_names, hand.tip_site_names)]
         self._clock_pub = node.create_publisher(rt.msg_type("rosgraph_msgs/msg/Clock"),

@@ -125,7 +125,7 @@ def test_pause_stops_sim_time(probe):
 
 def test_real_time_factor_changes_at_run_time(probe):
     set_params = probe.node.create_client(rt.srv_type("rcl_interfaces/srv/SetParameters"),
-                                          "/hand_sim/set_parameters")
+                                          "/hand/hand_sim/set_parameters")
     assert set_params.wait_for_service(10)
 
     def set_param(name, value):
