@@ -4,10 +4,18 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 PKGS   := $(sort $(dir $(wildcard ros2_ws/src/*/setup.py)))
 STAMP  := $(VENV)/.installed
+# A real ROS 2 Jazzy next to the checkout (a test peer, never a dependency): when it is
+# there, setup installs what its Python tools need and the interop tests run against it.
+ROS2_JAZZY ?= $(abspath ../shared/ros2-jazzy)
+ifneq ($(wildcard $(ROS2_JAZZY)/activate.sh),)
+export HAND_ROS2_JAZZY := $(ROS2_JAZZY)
+JAZZY_STAMP := $(VENV)/.jazzy-installed
+endif
+PYTEST_ARGS ?=
 
 .PHONY: setup test demo colcon-check bench clean
 
-setup: $(STAMP)
+setup: $(STAMP) $(JAZZY_STAMP)
 
 $(STAMP): requirements.txt $(wildcard ros2_ws/src/*/setup.py)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -16,8 +24,12 @@ $(STAMP): requirements.txt $(wildcard ros2_ws/src/*/setup.py)
 	$(BIN)/python -m pip install -q --no-deps $(foreach p,$(PKGS),-e $(p))
 	touch $(STAMP)
 
+$(VENV)/.jazzy-installed: $(STAMP) $(ROS2_JAZZY)/requirements.txt
+	$(BIN)/python -m pip install -q -r $(ROS2_JAZZY)/requirements.txt
+	touch $@
+
 test: setup
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 demo: setup
 	$(BIN)/python -m hand_bringup.demo
