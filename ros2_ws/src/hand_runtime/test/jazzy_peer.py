@@ -110,7 +110,12 @@ class Peer(Node):
         replies = []
         for _ in range(cmd["times"]):
             client = self.create_client(srv, cmd["service"])
-            if client.wait_for_service(timeout_sec=5.0):
+            deadline = time.monotonic() + 5.0
+            # Poll tightly (rclpy's wait_for_service sleeps between checks), so the call
+            # goes out the moment the service looks ready: the race rmw_cyclonedds covers.
+            while not client.service_is_ready() and time.monotonic() < deadline:
+                time.sleep(0.0002)
+            if client.service_is_ready():
                 future = client.call_async(srv.Request())
                 rclpy.spin_until_future_complete(self, future, timeout_sec=2.0)
                 if future.done() and future.result() is not None:
