@@ -1,0 +1,53 @@
+"""Namespaces: -r __ns:=/left_hand gives a second hand beside the default /hand one; the
+sim steps on the steady clock, so use_sim_time:=true still publishes."""
+
+import sys
+
+import numpy as np
+
+import hand_runtime as rt
+from hand_runtime.testing import NodeProcess, spin_until
+
+JS = rt.msg_type("sensor_msgs/msg/JointState")
+
+
+def _sim(*ros_args: str) -> NodeProcess:
+    return NodeProcess([sys.executable, "-m", "hand_sim.sim_node", "--ros-args",
+                        "-p", "tf_rate:=0.0", "-p", "publish_rate:=50.0", *ros_args])
+
+
+def test_two_sims_side_by_side_in_their_namespaces(rt_node):
+    states = {"/hand": [], "/left_hand": []}
+    for ns, got in states.items():
+        rt_node.create_subscription(JS, f"{ns}/joint_states", got.append, 10)
+    left_pause = rt_node.create_client(rt.srv_type("std_srvs/srv/SetBool"), "/left_hand/sim/pause")
+    with _sim() as right, _sim("-r", "__ns:=/left_hand") as left:
+        assert spin_until(rt_node, lambda: all(states.values()), 60), right.output + left.output
+        names = {(n, ns) for n, ns in rt_node.get_node_names_and_namespaces()}
+        assert {("hand_sim", "/hand"), ("hand_sim", "/left_hand")} <= names
+        topics = dict(rt_node.get_topic_names_and_types())
+        assert "/left_hand/tendon_forces" in topics and "/hand/tendon_forces" in topics
+        assert "/left_hand/index/tip_wrench" in topics
+        # pausing the left hand stops only its joint states
+        assert left_pause.wait_for_service(timeout_sec=10)
+        future = left_pause.call_async(rt.srv_type("std_srvs/srv/SetBool").Request(data=True))
+        rt.spin_until_future_complete(rt_node, future, timeout_sec=5)
+        assert future.done() and future.result().success
+        spin_until(rt_node, lambda: False, 0.3)
+        for got in states.values():
+            got.clear()
+        spin_until(rt_node, lambda: False, 1.0)
+        assert len(states["/hand"]) > 10 and not states["/left_hand"]
+    assert right.proc.returncode == 0 and left.proc.returncode == 0
+
+
+def test_sim_with_use_sim_time_publishes_its_clock_and_state(rt_node):
+    clocks, states = [], []
+    rt_node.create_subscription(rt.msg_type("rosgraph_msgs/msg/Clock"), "/clock",
+                                clocks.append, 10)
+    rt_node.create_subscription(JS, "/hand/joint_states", states.append, 10)
+    with _sim("-p", "use_sim_time:=true") as sim:
+        assert spin_until(rt_node, lambda: len(states) > 20 and len(clocks) > 20, 60), \
+            sim.output
+    stamps = [s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in states]
+    assert np.all(np.diff(stamps) > 0)  # sim time moves forward
