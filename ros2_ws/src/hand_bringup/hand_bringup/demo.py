@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import hand_runtime as rt
+from hand_runtime import convert, messages
 from hand_description import load_hand
 from hand_runtime.testing import spin_until
 from hand_sim.scripted_grasp import closing_targets
@@ -90,7 +91,7 @@ def run(hand, args) -> int:
             return 1
         reset = node.create_client(rt.srv_type("std_srvs/srv/Trigger"), "/hand/sim/reset")
         reset.wait_for_service(10)
-        reset.call(rt.srv_type("std_srvs/srv/Trigger").Request(), 10)
+        convert.call(node, reset, messages.srv_type("std_srvs/srv/Trigger").Request(), 10)
         start = watch.sphere()
         commands = node.create_publisher(rt.msg_type("sensor_msgs/msg/JointState"),
                                          "/hand/actuator_commands", 10)

@@ -8,7 +8,7 @@ from typing import Any
 
 import hand_runtime as rt
 from hand_bringup.cli_node import cli_node, list_names, usage_error
-from hand_runtime import message_yaml
+from hand_runtime import convert, message_yaml, messages
 from hand_runtime.messages import MessageError
 
 EPILOG = """examples:
@@ -43,7 +43,8 @@ def cmd_list(args: argparse.Namespace) -> int:
 def cmd_call(args: argparse.Namespace) -> int:
     try:
         srv = rt.srv_type(args.type)
-        request = message_yaml.from_yaml(srv.Request.__msgtype__, args.values)
+        ours = messages.srv_type(args.type)
+        request = message_yaml.from_yaml(ours.Request.__msgtype__, args.values)
     except MessageError as exc:
         raise usage_error(str(exc)) from None
     with cli_node("service") as node:
@@ -54,7 +55,7 @@ def cmd_call(args: argparse.Namespace) -> int:
                   f"{args.timeout:g} s", file=sys.stderr)
             return 1
         print(f"requester: making request: {request}", flush=True)
-        response = client.call(request, timeout_sec=args.timeout)
+        response = convert.call(node, client, request, args.timeout)
         if response is None:
             print(f"hand service call: no reply within {args.timeout:g} s", file=sys.stderr)
             return 1

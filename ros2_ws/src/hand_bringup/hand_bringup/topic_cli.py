@@ -11,7 +11,7 @@ from typing import Any
 
 import hand_runtime as rt
 from hand_bringup.cli_node import cli_node, list_names, usage_error, wait_for_type
-from hand_runtime import message_yaml
+from hand_runtime import convert, message_yaml, messages
 from hand_runtime.messages import MessageError
 from hand_runtime.names import InvalidNameError
 
@@ -113,9 +113,11 @@ def cmd_echo(args: argparse.Namespace) -> int:
                   "no publisher seen; give the type as a second argument", file=sys.stderr)
             return 1
         cls = cls or _msg_class(type_name)
+        full_type = messages.normalize_type_name(type_name)
         state = {"count": 0, "last": time.monotonic()}
 
-        def show(msg: Any) -> None:
+        def show(data: Any) -> None:
+            msg = convert.from_cdr(data, full_type)  # alike on rclpy and on DDS
             state["count"] += 1
             state["last"] = time.monotonic()
             if args.csv:
@@ -123,7 +125,7 @@ def cmd_echo(args: argparse.Namespace) -> int:
             else:
                 print(message_yaml.to_yaml(msg, args.no_arr) + "\n---", flush=True)
 
-        node.create_subscription(cls, topic, show, _echo_qos(node, topic))
+        node.create_subscription(cls, topic, show, _echo_qos(node, topic), raw=True)
         while rt.ok() and not (args.once and state["count"]):
             if args.timeout and time.monotonic() - state["last"] > args.timeout:
                 return 1
@@ -155,7 +157,7 @@ def cmd_pub(args: argparse.Namespace) -> int:
     topic = _check_name(args.topic)
     cls = _msg_class(args.type)
     try:
-        msg = message_yaml.from_yaml(cls.__msgtype__, args.values)
+        msg = message_yaml.from_yaml(messages.type_name_of(cls), args.values)
     except MessageError as exc:
         raise usage_error(str(exc)) from None
     if args.rate <= 0 or not math.isfinite(args.rate):
@@ -173,7 +175,7 @@ def cmd_pub(args: argparse.Namespace) -> int:
             print(f"Waiting for at least {wait} matching subscription(s)...", flush=True)
             while rt.ok() and pub.get_subscription_count() < wait:
                 time.sleep(0.05)
-        return _publish_loop(node, pub, msg, args.rate, times)
+        return _publish_loop(node, pub, convert.to_backend(msg, cls), args.rate, times)
 
 
 def _publish_loop(node: Any, pub: Any, msg: Any, rate: float, times: int) -> int:
@@ -245,7 +247,7 @@ def cmd_info(args: argparse.Namespace) -> int:
             for label, infos in (("Publisher", pubs), ("Subscription", subs)):
                 for info in infos:
                     q = info.qos_profile
-                    print(f"\n{label}: gid {info.endpoint_gid.hex()}\n  Reliability: "
+                    print(f"\n{label}: gid {bytes(info.endpoint_gid).hex()}\n  Reliability: "
                           f"{q.reliability.name}\n  Durability: {q.durability.name}\n"
                           f"  History depth: {q.depth}")
     return 0
