@@ -6,7 +6,7 @@ import random
 import pytest
 
 # Each test session gets its own DDS domain so parallel sessions on one machine and
-# leftover processes never cross-talk; discovery stays on loopback (DESIGN.md).
+# leftover processes never cross-talk; discovery stays on loopback.
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(100, 230)))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("CYCLONEDDS_URI", None)

@@ -1,15 +1,19 @@
-"""JointState round-trip latency and message rate: hand_runtime vs raw Cyclone DDS.
+"""JointState round-trip latency and message rate: hand_runtime vs raw Cyclone DDS and
+vs real rclpy (ROS 2 Jazzy, rmw_cyclonedds_cpp).
 
-Two processes each way, on loopback (the DESIGN.md Cyclone config): this process sends
-a 23-joint JointState, an echo process sends it back. Both sides are measured in the
-same run; the goal (issue: foundation) is that hand_runtime adds under 50% to raw
-Cyclone's p50 round trip.
+Two processes each way, on loopback (the default LOCALHOST Cyclone config): this process
+sends a 23-joint JointState, an echo process of the same kind sends it back. All kinds are
+measured in the same run on the same machine; the goal (issue: foundation) is that
+hand_runtime adds under 50% to raw Cyclone's p50 round trip. rclpy is measured when it
+imports here or when HAND_ROS2_JAZZY names a folder with an activate.sh (as `make bench`
+sets it); otherwise it is reported as skipped.
 
     python bench/runtime_latency.py [--trips 2000] [--rate-seconds 3]
 """
 
 
 import argparse
+import json
 import os
 import statistics
 import subprocess
@@ -113,10 +117,57 @@ class RuntimeEndpoint:
         return got
 
 
+class RclpyEndpoint(RuntimeEndpoint):
+    """Real rclpy: the same node code path a ROS 2 user has (rclpy's JointState)."""
+
+    def __init__(self, send_topic: str, recv_topic: str) -> None:
+        import rclpy
+        from rclpy.node import Node
+        from sensor_msgs.msg import JointState
+
+        self.rclpy = rclpy
+        rclpy.init()
+        self.node = Node(f"bench_rclpy_{os.getpid()}")
+        self.JointState = JointState
+        self.inbox = []
+        self.pub = self.node.create_publisher(JointState, send_topic, 10)
+        self.node.create_subscription(JointState, recv_topic, self.inbox.append, 10)
+
+    def sample(self):
+        return self.JointState(name=[f"joint_{i}" for i in range(N_JOINTS)],
+                               position=[0.1] * N_JOINTS, velocity=[0.0] * N_JOINTS,
+                               effort=[0.0] * N_JOINTS)
+
+    def receive(self, timeout_s: float) -> list:
+        self.rclpy.spin_once(self.node, timeout_sec=timeout_s)
+        got, self.inbox[:] = list(self.inbox), []
+        return got
+
+
 def make(kind: str, send: str, recv: str):
     prefix = "rt" if kind == "raw" else ""  # raw Cyclone spells the ROS mangling itself
-    cls = RawEndpoint if kind == "raw" else RuntimeEndpoint
+    cls = {"raw": RawEndpoint, "runtime": RuntimeEndpoint, "rclpy": RclpyEndpoint}[kind]
     return cls(prefix + send, prefix + recv)
+
+
+def measure_rclpy(trips: int, rate_seconds: float) -> dict | str:
+    """rclpy's numbers, measured here if it imports, else in a child with Jazzy sourced;
+    the reason as a string when neither is possible."""
+    import importlib.util
+
+    if importlib.util.find_spec("rclpy") is not None:
+        return measure("rclpy", trips, rate_seconds)
+    from hand_runtime.testing import ros2_environment
+
+    env, why = ros2_environment()
+    if env is None:
+        return why
+    done = subprocess.run([sys.executable, __file__, "--role", "measure-one", "--kind", "rclpy",
+                           "--trips", str(trips), "--rate-seconds", str(rate_seconds)],
+                          env=env, capture_output=True, text=True, timeout=600)
+    if done.returncode != 0:
+        return f"rclpy run failed: {done.stderr[-500:]}"
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 # ---- the two roles --------------------------------------------------------------------
@@ -133,7 +184,7 @@ def echo(kind: str, seconds: float) -> None:
 
 def measure(kind: str, trips: int, rate_seconds: float) -> dict:
     child = subprocess.Popen([sys.executable, __file__, "--role", "echo", "--kind", kind,
-                              "--seconds", str(30 + trips / 500 + rate_seconds)],
+                              "--seconds", str(30 + trips / 300 + rate_seconds)],
                              stdout=subprocess.DEVNULL)
     try:
         ep = make(kind, "/bench/ping", "/bench/pong")
@@ -180,8 +231,9 @@ def main() -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--trips", type=int, default=2000)
     parser.add_argument("--rate-seconds", type=float, default=3.0)
-    parser.add_argument("--role", choices=["measure", "echo"], default="measure")
-    parser.add_argument("--kind", choices=["raw", "runtime"], default="raw")
+    parser.add_argument("--role", choices=["measure", "measure-one", "echo"],
+                        default="measure")
+    parser.add_argument("--kind", choices=["raw", "runtime", "rclpy"], default="raw")
     parser.add_argument("--seconds", type=float, default=60.0)
     args = parser.parse_args()
     if args.role == "echo":
@@ -190,10 +242,19 @@ def main() -> int:
         except KeyboardInterrupt:  # SIGTERM from the measuring process: done
             pass
         return 0
+    if args.role == "measure-one":
+        print(json.dumps(measure(args.kind, args.trips, args.rate_seconds)))
+        return 0
     results = {}
     for kind in ("raw", "runtime"):
         print(f"measuring {kind}: {args.trips} round trips ...", flush=True)
         results[kind] = measure(kind, args.trips, args.rate_seconds)
+    print(f"measuring rclpy: {args.trips} round trips ...", flush=True)
+    rclpy_result = measure_rclpy(args.trips, args.rate_seconds)
+    if isinstance(rclpy_result, str):
+        print(f"   rclpy: skipped ({rclpy_result})")
+    else:
+        results["rclpy"] = rclpy_result
     raw, ours = results["raw"], results["runtime"]
     for kind, r in results.items():
         print(f"{kind:>8}: round trip p50 {r['p50_us']:7.0f} us  p99 {r['p99_us']:7.0f} us  "
@@ -202,6 +263,12 @@ def main() -> int:
     print(f"ratio runtime/raw p50: {ratio:.2f} (goal < 1.50: {'met' if ratio < 1.5 else 'NOT met'})")
     print(f"ratio runtime/raw p99: {ours['p99_us'] / raw['p99_us']:.2f}")
     print(f"ratio runtime/raw rate: {ours['rate_hz'] / raw['rate_hz']:.2f}")
+    if "rclpy" in results:
+        real = results["rclpy"]
+        print(f"ratio runtime/rclpy p50: {ours['p50_us'] / real['p50_us']:.2f} "
+              f"(below 1: faster than real rclpy)")
+        print(f"ratio runtime/rclpy p99: {ours['p99_us'] / real['p99_us']:.2f}")
+        print(f"ratio runtime/rclpy rate: {ours['rate_hz'] / real['rate_hz']:.2f}")
     return 0
 
 

@@ -16,7 +16,7 @@ from hand_runtime.testing import NodeProcess, spin_until
 
 PEER = str(Path(__file__).with_name("plain_cyclone_peer.py"))
 
-# Every message type the project puts on a topic or a service (DESIGN.md topic table).
+# Every message type the project puts on a topic or a service (the topic table of the top README).
 PROJECT_TYPES = [
     "sensor_msgs/msg/JointState", "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo",
     "trajectory_msgs/msg/JointTrajectory", "geometry_msgs/msg/WrenchStamped",

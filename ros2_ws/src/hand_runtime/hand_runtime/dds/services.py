@@ -1,7 +1,7 @@
 """Services over rmw_cyclonedds' request/reply topics (rq/<name>Request, rr/<name>Reply).
 
 Each sample is the CDR message with a 16-byte header in front: uint64 client guid,
-int64 sequence number (shared/reference/ros2_dds_wire.md).
+int64 sequence number, as rmw_cyclonedds_cpp puts it.
 """
 
 from __future__ import annotations
