@@ -37,6 +37,18 @@ def wait_for_type(node: Any, name: str, timeout: float, services: bool = False) 
         time.sleep(0.05)
 
 
+def wait_for_server(node: Any, client: Any, timeout: float) -> bool:
+    """Wait for the service, then spin a moment: the client sees the server first, and a
+    server on rmw_cyclonedds drops the reply if it has not yet seen our reply reader
+    after 100 ms (likely on a loaded machine). Both backends."""
+    if not client.wait_for_service(timeout_sec=timeout):
+        return False
+    end = time.monotonic() + 0.3
+    while time.monotonic() < end:
+        rt.spin_once(node, timeout_sec=0.05)
+    return True
+
+
 def usage_error(message: str) -> Exception:
     from hand_bringup.cli import UsageError
 

@@ -8,7 +8,7 @@ import sys
 from typing import Any
 
 import hand_runtime as rt
-from hand_bringup.cli_node import cli_node, usage_error
+from hand_bringup.cli_node import cli_node, usage_error, wait_for_server
 from hand_runtime.names import InvalidNameError, expand_topic_name
 from hand_runtime.parameters import (
     Parameter, ParameterType, from_value_msg, to_value_msg,
@@ -64,7 +64,7 @@ def _run(args: argparse.Namespace, verb: str) -> int:
     with cli_node("param") as node:
         srv = rt.srv_type(f"rcl_interfaces/srv/{verb.title()}Parameters")
         client = node.create_client(srv, f"{node_name}/{service}")
-        if not client.wait_for_service(timeout_sec=args.timeout):
+        if not wait_for_server(node, client, args.timeout):
             print(f"hand param: node '{node_name}' not found (no parameter services after "
                   f"{args.timeout:g} s)", file=sys.stderr)
             return 1

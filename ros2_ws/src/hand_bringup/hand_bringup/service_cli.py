@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 import hand_runtime as rt
-from hand_bringup.cli_node import cli_node, list_names, usage_error
+from hand_bringup.cli_node import cli_node, list_names, usage_error, wait_for_server
 from hand_runtime import convert, message_yaml, messages
 from hand_runtime.messages import MessageError
 
@@ -50,7 +50,7 @@ def cmd_call(args: argparse.Namespace) -> int:
     with cli_node("service") as node:
         client = node.create_client(srv, args.service)
         print("waiting for service to become available...", flush=True)
-        if not client.wait_for_service(timeout_sec=args.timeout):
+        if not wait_for_server(node, client, args.timeout):
             print(f"hand service call: service '{args.service}' not available after "
                   f"{args.timeout:g} s", file=sys.stderr)
             return 1

@@ -42,14 +42,17 @@ def _hand(env, *args):
 def test_hand_param_service_and_echo_against_the_sim_on_rclpy(rclpy_env, rclpy_sim):
     rc, out = _hand(rclpy_env, "topic", "echo", "/hand/joint_states", "--once", "--no-arr")
     assert rc == 0 and "header:" in out and "position:" in out, out
-    rc, out = _hand(rclpy_env, "param", "get", "/hand/hand_sim", "real_time_factor")
+    rc, out = _hand(rclpy_env, "param", "get", "/hand/hand_sim", "real_time_factor",
+                    "--timeout", "20")
     assert rc == 0 and "Double value is: 1.0" in out, out
-    rc, out = _hand(rclpy_env, "param", "set", "/hand/hand_sim", "real_time_factor", "0.5")
+    rc, out = _hand(rclpy_env, "param", "set", "/hand/hand_sim", "real_time_factor", "0.5",
+                    "--timeout", "20")
     assert rc == 0 and "Set parameter successful" in out, out
     rc, out = _run(rclpy_env, "ros2", "param", "get", "--no-daemon", "/hand/hand_sim",
                    "real_time_factor")
     assert rc == 0 and "Double value is: 0.5" in out, out
-    rc, out = _hand(rclpy_env, "service", "call", "/hand/sim/reset", "std_srvs/srv/Trigger")
+    rc, out = _hand(rclpy_env, "service", "call", "/hand/sim/reset", "std_srvs/srv/Trigger",
+                    "--timeout", "20")
     assert rc == 0 and "success: true" in out, out
 
 

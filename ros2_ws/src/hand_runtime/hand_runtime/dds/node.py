@@ -294,7 +294,10 @@ class Node:
     def destroy_node(self) -> None:
         if self in self.context.nodes:
             self.context.nodes.remove(self)
-            self.context.publish_graph()
+            try:
+                self.context.publish_graph()
+            except Exception:  # noqa: BLE001 - stopping half-started (a signal in init)
+                pass
         for endpoint in self._raw_endpoints:
             try:
                 endpoint.close()
