@@ -1,6 +1,6 @@
 # Parameters of the simulation node (ROS 2 params-file format).
 #   hand run hand_sim sim_node --ros-args --params-file ros2_ws/src/hand_bringup/config/sim.yaml
-hand_sim:
+/**/hand_sim:  # node hand_sim in any namespace (/hand by default; -r __ns:= moves it)
   ros__parameters:
     preset: pupin
     scene: empty

@@ -8,11 +8,19 @@ from typing import Any, Callable
 
 LEVELS = {"debug": 10, "info": 20, "warn": 30, "error": 40, "fatal": 50}
 _default_level = "info"
+_named_levels: dict[str, str] = {}  # from --log-level name:=level
 
 
 def set_default_level(level: str) -> None:
     global _default_level
     _default_level = level
+
+
+def set_named_levels(levels: dict[str, str]) -> None:
+    """Levels for loggers by their full name (`hand.hand_sim`), as --log-level
+    name:=level gives them."""
+    _named_levels.clear()
+    _named_levels.update(levels)
 
 
 class Logger:
@@ -31,7 +39,7 @@ class Logger:
         self._level = level
 
     def get_effective_level(self) -> str:
-        return self._level or _default_level
+        return self._level or _named_levels.get(self.name) or _default_level
 
     def is_enabled_for(self, level: str) -> bool:
         return LEVELS[level] >= LEVELS[self.get_effective_level()]

@@ -32,14 +32,20 @@ def expand_topic_name(name: str, node_name: str, namespace: str) -> str:
     if not name:
         raise InvalidNameError("topic or service name must not be empty")
     ns = normalize_namespace(namespace)
+    if "~" in name[1:]:
+        raise InvalidNameError(f"invalid topic or service name '{name}': '~' may only "
+                               "begin a name")
     if name.startswith("~"):
         base = ns.rstrip("/") + "/" + node_name
         name = base + name[1:]
     elif not name.startswith("/"):
         name = ns.rstrip("/") + "/" + name
     tokens = name.strip("/").split("/")
-    if name.endswith("/") or not all(_TOKEN.match(t) or t.isdigit() for t in tokens):
-        raise InvalidNameError(f"invalid topic or service name '{name}'")
+    # ROS 2 name rules (rcl_validate_topic_name): tokens of letters, digits and _, none
+    # starting with a digit, no empty token, no trailing slash.
+    if name.endswith("/") or not all(_TOKEN.match(t) for t in tokens):
+        raise InvalidNameError(f"invalid topic or service name '{name}': tokens are letters, "
+                               "digits and _, not starting with a digit, separated by one /")
     return name
 
 

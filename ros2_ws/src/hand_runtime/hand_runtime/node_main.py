@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import traceback
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
@@ -56,8 +57,10 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
              parameters: Sequence[ParameterSpec] | None = None,
              argv: list[str] | None = None) -> int:
     """Init, build the node, spin until Ctrl-C or SIGTERM, shut down. Exit code 2 on bad
-    arguments or configuration, with a one-line message. `parameters` defaults to the
-    node class's PARAMETERS, so --help lists them without starting DDS."""
+    arguments or configuration (while the node is being built), with a one-line message;
+    an exception from the running node is printed with its traceback, exit code 1.
+    `parameters` defaults to the node class's PARAMETERS, so --help lists them without
+    starting DDS."""
     import hand_runtime
 
     if parameters is None:
@@ -70,14 +73,22 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
     node = None
     previous = _stop_on_first_signal()
     try:
-        hand_runtime.init(args=argv)
-        node = make_node()
-        hand_runtime.spin(node)
+        try:
+            hand_runtime.init(args=argv)
+            node = make_node()
+        except (ValueError, TypeError, OSError) as exc:
+            print(f"{executable}: error: {exc}", file=sys.stderr)
+            return 2
+        try:
+            hand_runtime.spin(node)
+        except KeyboardInterrupt:
+            raise
+        except Exception:  # noqa: BLE001 - the node's own failure: show where, exit 1
+            traceback.print_exc()
+            print(f"{executable}: the node failed (traceback above)", file=sys.stderr)
+            return 1
     except KeyboardInterrupt:
         pass
-    except (ValueError, TypeError, OSError) as exc:
-        print(f"{executable}: error: {exc}", file=sys.stderr)
-        return 2
     finally:
         try:
             if node is not None:

@@ -89,15 +89,12 @@ class SetParametersResult:
 
 
 def coerce(name: str, declared: ParameterType, value: Any) -> Any:
-    """A value set on a declared parameter must keep its type (rclpy's default rule);
-    an integer is accepted for a double, as YAML writes `1` for 1.0."""
+    """A value set on a declared parameter must keep its type, as rclpy insists: an
+    integer for a double is refused (`-p rate:=500` for a double: write 500.0), as
+    rclpy raises InvalidParameterTypeException."""
     actual = ParameterType.from_value(value)
     if actual == declared or declared == ParameterType.NOT_SET:
         return value
-    if declared == ParameterType.DOUBLE and actual == ParameterType.INTEGER:
-        return float(value)
-    if declared == ParameterType.DOUBLE_ARRAY and actual == ParameterType.INTEGER_ARRAY:
-        return [float(v) for v in value]
     if not value and isinstance(value, list) and declared.name.endswith("_ARRAY"):
         return value
     raise ParameterError(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import fnmatch
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +27,7 @@ class RosArgs:
     params_files: list[Path] = field(default_factory=list)
     remaps: list[Remap] = field(default_factory=list)
     log_level: str | None = None
+    log_levels: dict[str, str] = field(default_factory=dict)  # logger name -> level
     enclave: str | None = None
 
     def parameter_overrides(self, node_name: str, fq_name: str) -> dict[str, Any]:
@@ -82,7 +82,11 @@ def _parse_ros_flag(argv: list[str], i: int, out: RosArgs) -> int:
         out.params_files.append(Path(value))
         load_params_file(Path(value), "/check")  # fail early on a malformed file
     elif flag == "--log-level":
-        out.log_level = parse_log_level(value)
+        name, sep, level = value.rpartition(":=")
+        if sep:  # --log-level logger.name:=level, as rcl takes it
+            out.log_levels[name.strip()] = parse_log_level(level)
+        else:
+            out.log_level = parse_log_level(value)
     else:
         out.enclave = value
     return i + 1
@@ -173,14 +177,16 @@ def _flatten(tree: dict, prefix: str, path: Path) -> dict[str, Any]:
 
 
 def _node_matches(pattern: str, fq_name: str) -> bool:
-    if pattern in ("/**", "**"):
-        return True
-    pattern = pattern if pattern.startswith("/") else "/" + pattern
-    if "*" not in pattern:
-        # A bare node name matches that node in any namespace only if written without ns.
-        return pattern == fq_name or ("/" not in pattern[1:] and fq_name.endswith(pattern))
-    regex = fnmatch.translate(pattern).replace(".*.*", ".*")
-    return bool(re.match(regex, fq_name))
+    """rcl's rule: the key is a fully qualified node name (a bare `name` is `/name`, the
+    root namespace), where `*` stands for one token and `**` for any number of them."""
+    tokens = pattern.strip("/").split("/")
+    regex = ""
+    for token in tokens:
+        if token == "**":
+            regex += "(?:/[^/]+)*"
+        else:
+            regex += "/" + re.escape(token).replace(r"\*", "[^/]*")
+    return re.fullmatch(regex or "/", fq_name) is not None
 
 
 def _first_line(exc: Exception) -> str:

@@ -319,3 +319,34 @@ def test_rosout_reaches_ros2_topic_echo(node, peer, ros2_env):
 def test_no_type_hash_warning_from_the_real_peer(peer):
     spin_until(peer.node, lambda: False, 0.2)
     assert PARSE_WARNING not in peer.proc.output
+
+
+# -- rclpy semantics: the same probe on both backends must print the same -------------------
+PROBE = str(Path(__file__).with_name("semantics_probe.py"))
+PROBE_PARAMS = """
+probe: {ros__parameters: {bare: x}}
+/hand/probe: {ros__parameters: {full: x}}
+/**: {ros__parameters: {all: x}}
+/hand/*: {ros__parameters: {star: x}}
+/**/probe: {ros__parameters: {deep: x}}
+/other/probe: {ros__parameters: {other_ns: x}}
+"""
+
+
+def test_parameters_params_files_log_levels_names_as_rclpy(ros2_env, tmp_path):
+    """Type-mismatched override refused, params-file keys matched by full name, * and **,
+    --log-level name:=level, name validation and ~, logging after destroy_node: our DDS
+    backend and real rclpy give the same answers."""
+    params = tmp_path / "probe.yaml"
+    params.write_text(PROBE_PARAMS)
+    argv = [sys.executable, PROBE, "--ros-args", "--params-file", str(params),
+            "-p", "rate:=500", "--log-level", "hand.probe:=warn"]
+    results = {}
+    for backend in ("dds", "rclpy"):
+        done = subprocess.run(argv, env={**ros2_env, "HAND_RMW": backend},
+                              capture_output=True, text=True, timeout=60)
+        lines = [ln for ln in done.stdout.splitlines() if ln.startswith("RESULT ")]
+        assert lines, done.stdout + done.stderr
+        results[backend] = json.loads(lines[0][len("RESULT "):])
+    assert results["dds"] == results["rclpy"]
+    assert results["rclpy"]["rate"] == "refused" and results["rclpy"]["bare"] == "unset"

@@ -2,6 +2,7 @@
 use_sim_time is switched, discovery ranges, static peers and the user's CYCLONEDDS_URI."""
 
 import os
+import subprocess
 import sys
 import threading
 import time
@@ -143,9 +144,56 @@ def test_user_cyclonedds_uri_is_applied_after_ours(tmp_path):
     user = tmp_path / "user.xml"
     user.write_text('<CycloneDDS><Domain Id="any"><Discovery><Tag>hand_other</Tag>'
                     "</Discovery></Domain></CycloneDDS>")
-    assert _reaches_other_process({})
+    # A user config that selects lo itself (as ROS 2 setups often do) must not clash
+    # with ours: Cyclone refuses an interface selected twice.
+    own_lo = tmp_path / "lo.xml"
+    own_lo.write_text('<CycloneDDS><Domain Id="any"><General><Interfaces>'
+                      '<NetworkInterface name="lo" multicast="false"/></Interfaces>'
+                      "</General></Domain></CycloneDDS>")
+    assert _reaches_other_process({"CYCLONEDDS_URI": f"file://{own_lo}"})
     assert not _reaches_other_process({"CYCLONEDDS_URI": f"file://{user}"}, seconds=2.5)
 
 
 def test_discovery_off_finds_no_other_process():
     assert not _reaches_other_process({"ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}, seconds=2.5)
+
+
+# -- run_node: exit 2 for bad arguments, traceback and 1 for the node's own failure ----------
+_FAILING_NODE = """
+import hand_runtime as rt
+
+class Failing(rt.Node):
+    PARAMETERS = [rt.ParameterSpec("rate", 10.0, "Hz")]
+
+    def __init__(self):
+        super().__init__("failing")
+        rt.declare_parameters(self, self.PARAMETERS)
+        self.create_timer(0.05, self.boom)
+
+    def boom(self):
+        raise ValueError("the node's own bug")
+
+raise SystemExit(rt.run_node(Failing, executable="failing", description="fails"))
+"""
+
+
+def test_run_node_reports_a_node_failure_with_traceback_and_exit_1():
+    done = subprocess.run([sys.executable, "-c", _FAILING_NODE], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" in done.stderr and "the node's own bug" in done.stderr
+
+
+def test_run_node_refuses_an_integer_for_a_double_with_exit_2():
+    done = subprocess.run([sys.executable, "-c", _FAILING_NODE, "--ros-args", "-p", "rate:=5"],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr and "double" in done.stderr
+
+
+def test_logging_after_destroy_node_does_not_raise():
+    rt.init(args=[])
+    node = rt.Node("short_lived")
+    node.destroy_node()
+    assert node.get_logger().info("still fine")
+    rt.shutdown()

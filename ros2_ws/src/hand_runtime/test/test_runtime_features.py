@@ -90,10 +90,12 @@ def test_parameters_keep_their_type_and_read_only_holds(rt_node):
              rt.ParameterSpec("model", "pupin", "preset", read_only=True)]
     values = rt.declare_parameters(rt_node, specs)
     assert values == {"rate": 250.0, "model": "pupin"}
-    ok, wrong_type, locked = rt_node.set_parameters([
-        rt.Parameter("rate", value=100), rt.Parameter("rate", value="fast"),
-        rt.Parameter("model", value="human22")])
-    assert ok.successful and rt_node.get_parameter("rate").value == 100.0  # int -> double
+    ok, integer, wrong_type, locked = rt_node.set_parameters([
+        rt.Parameter("rate", value=100.0), rt.Parameter("rate", value=100),
+        rt.Parameter("rate", value="fast"), rt.Parameter("model", value="human22")])
+    assert ok.successful and rt_node.get_parameter("rate").value == 100.0
+    # rclpy refuses an integer for a double parameter (InvalidParameterTypeException)
+    assert not integer.successful and "double" in integer.reason
     assert not wrong_type.successful and "double" in wrong_type.reason
     assert not locked.successful and rt_node.get_parameter("model").value == "pupin"
 

@@ -45,12 +45,14 @@ def static_peers() -> list[str]:
     return [p.strip() for p in os.environ.get("ROS_STATIC_PEERS", "").split(";") if p.strip()]
 
 
-def discovery_fragment(scope: str, peers: list[str]) -> str:
+def discovery_fragment(scope: str, peers: list[str], user_config: bool = False) -> str:
     """The XML that rmw_cyclonedds puts before the user's CYCLONEDDS_URI.
 
-    LOCALHOST here also pins the interface to `lo` unless static peers are given:
-    nothing of ours leaves the machine unless the user opts in (rmw_cyclonedds only
-    turns multicast off and peers localhost; the traffic is the same on one host)."""
+    LOCALHOST here also pins the interface to `lo` unless static peers or a user config
+    are given: nothing of ours leaves the machine unless the user opts in
+    (rmw_cyclonedds only turns multicast off and peers localhost; on one host the
+    traffic is the same). A user config picks its own interfaces (Cyclone refuses one
+    selected twice)."""
     if scope == "SYSTEM_DEFAULT":
         return ""
     local = scope == "LOCALHOST"
@@ -58,7 +60,7 @@ def discovery_fragment(scope: str, peers: list[str]) -> str:
     xml = "<CycloneDDS><Domain>"
     if scope in ("LOCALHOST", "OFF"):
         xml += "<General>"
-        if local and not use_peers:
+        if local and not use_peers and not user_config:
             xml += '<Interfaces><NetworkInterface name="lo" multicast="false"/></Interfaces>'
         xml += "<AllowMulticast>false</AllowMulticast></General>"
     if scope == "OFF":
@@ -85,6 +87,6 @@ def _xml_attr(text: str) -> str:
 
 def cyclone_config() -> str:
     """The config string handed to Cyclone: our fragment, then CYCLONEDDS_URI."""
-    parts = [discovery_fragment(discovery_range(), static_peers()),
-             os.environ.get("CYCLONEDDS_URI", "").strip()]
+    user = os.environ.get("CYCLONEDDS_URI", "").strip()
+    parts = [discovery_fragment(discovery_range(), static_peers(), bool(user)), user]
     return ",".join(p for p in parts if p)

@@ -42,6 +42,7 @@ class Context:
         self.args = parse_ros_args(list(sys.argv[1:] if args is None else args))
         if self.args.log_level:
             logger.set_default_level(self.args.log_level)
+        logger.set_named_levels(self.args.log_levels)
         domain = config.domain_id() if domain_id is None else domain_id
         self._domain = Domain(domain, config.cyclone_config() or None)
         self.participant = DomainParticipant(domain, qos=Qos(Policy.Userdata(b"enclave=/;")))

@@ -304,6 +304,7 @@ class Node:
             except Exception:  # noqa: BLE001 - already deleted with the participant
                 pass
         self._raw_endpoints.clear()
+        self._logger.sink = None  # logging after destroy_node still prints, never raises
         self.entities_version += 1
         self.publishers.clear()
         self.subscriptions.clear()
