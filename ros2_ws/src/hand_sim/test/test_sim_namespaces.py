@@ -1,27 +1,37 @@
 """Namespaces: -r __ns:=/left_hand gives a second hand beside the default /hand one; the
-sim steps on the steady clock, so use_sim_time:=true still publishes."""
+sim steps on the steady clock, so use_sim_time:=true still publishes. Each test runs the
+sims on our DDS backend and, where a ROS 2 Jazzy is available, on real rclpy."""
 
 import sys
 
 import numpy as np
+import pytest
 
 import hand_runtime as rt
-from hand_runtime.testing import NodeProcess, spin_until
+from hand_runtime.testing import NodeProcess, require_ros2, spin_until
 
 JS = rt.msg_type("sensor_msgs/msg/JointState")
 
 
-def _sim(*ros_args: str) -> NodeProcess:
+@pytest.fixture(params=["dds", "rclpy"])
+def sim_env(request):
+    """The sims' environment: our DDS backend, or real rclpy (ROS 2 Jazzy sourced)."""
+    if request.param == "dds":
+        return {}
+    return {**require_ros2(), "HAND_RMW": "rclpy"}
+
+
+def _sim(env: dict, *ros_args: str) -> NodeProcess:
     return NodeProcess([sys.executable, "-m", "hand_sim.sim_node", "--ros-args",
-                        "-p", "tf_rate:=0.0", "-p", "publish_rate:=50.0", *ros_args])
+                        "-p", "tf_rate:=0.0", "-p", "publish_rate:=50.0", *ros_args], env=env)
 
 
-def test_two_sims_side_by_side_in_their_namespaces(rt_node):
+def test_two_sims_side_by_side_in_their_namespaces(rt_node, sim_env):
     states = {"/hand": [], "/left_hand": []}
     for ns, got in states.items():
         rt_node.create_subscription(JS, f"{ns}/joint_states", got.append, 10)
     left_pause = rt_node.create_client(rt.srv_type("std_srvs/srv/SetBool"), "/left_hand/sim/pause")
-    with _sim() as right, _sim("-r", "__ns:=/left_hand") as left:
+    with _sim(sim_env) as right, _sim(sim_env, "-r", "__ns:=/left_hand") as left:
         assert spin_until(rt_node, lambda: all(states.values()), 60), right.output + left.output
         names = {(n, ns) for n, ns in rt_node.get_node_names_and_namespaces()}
         assert {("hand_sim", "/hand"), ("hand_sim", "/left_hand")} <= names
@@ -41,12 +51,12 @@ def test_two_sims_side_by_side_in_their_namespaces(rt_node):
     assert right.proc.returncode == 0 and left.proc.returncode == 0
 
 
-def test_sim_with_use_sim_time_publishes_its_clock_and_state(rt_node):
+def test_sim_with_use_sim_time_publishes_its_clock_and_state(rt_node, sim_env):
     clocks, states = [], []
     rt_node.create_subscription(rt.msg_type("rosgraph_msgs/msg/Clock"), "/clock",
                                 clocks.append, 10)
     rt_node.create_subscription(JS, "/hand/joint_states", states.append, 10)
-    with _sim("-p", "use_sim_time:=true") as sim:
+    with _sim(sim_env, "-p", "use_sim_time:=true") as sim:
         assert spin_until(rt_node, lambda: len(states) > 20 and len(clocks) > 20, 60), \
             sim.output
     stamps = [s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in states]
