@@ -98,6 +98,8 @@ class Peer(Node):
         reliability = ReliabilityPolicy[cmd["reliability"].upper()]
         pub = self.create_publisher(self.String, cmd["topic"],
                                     QoSProfile(depth=10, reliability=reliability))
+        # Publish once some reader has matched (discovery takes a moment on a busy host).
+        self.spin_for(10.0, lambda: pub.get_subscription_count() > 0)
         for i in range(cmd["count"]):
             pub.publish(self.String(data=f"m{i}"))
             self.spin_for(0.02)
