@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from typing import Any
 
 import hand_runtime as rt
+from hand_runtime import convert, messages
 from hand_bringup.cli_node import cli_node, usage_error, wait_for_server
 from hand_runtime.names import InvalidNameError, expand_topic_name
 from hand_runtime.parameters import (
@@ -68,7 +70,16 @@ def _run(args: argparse.Namespace, verb: str) -> int:
             print(f"hand param: node '{node_name}' not found (no parameter services after "
                   f"{args.timeout:g} s)", file=sys.stderr)
             return 1
-        response = client.call(_request(srv, verb, args, value), timeout_sec=args.timeout)
+        # Our messages, converted at the call (rclpy's own classes on that backend).
+        ours = messages.srv_type(f"rcl_interfaces/srv/{verb.title()}Parameters")
+        request = _request(ours, verb, args, value)
+        # Parameter requests are idempotent: ask again if a reply was lost (a server on
+        # rmw_cyclonedds drops it when it has not matched our reply reader in 100 ms).
+        deadline = time.monotonic() + args.timeout
+        response = None
+        while response is None and time.monotonic() < deadline:
+            response = convert.call(node, client, request,
+                                    min(2.0, max(0.1, deadline - time.monotonic())))
         if response is None:
             print(f"hand param: no reply from '{node_name}'", file=sys.stderr)
             return 1
@@ -80,7 +91,7 @@ def _request(srv: Any, verb: str, args: argparse.Namespace, value: Any) -> Any:
     if verb in ("get", "describe"):
         request.names = [args.name]
     elif verb == "set":
-        param = rt.msg_type("rcl_interfaces/msg/Parameter")(name=args.name)
+        param = messages.msg_type("rcl_interfaces/msg/Parameter")(name=args.name)
         param.value = to_value_msg(Parameter(args.name, None, value))
         request.parameters = [param]
     return request
