@@ -112,6 +112,12 @@ def ros2_environment() -> tuple[dict[str, str] | None, str]:
     else:
         return None, (f"no ROS 2 Jazzy: set {JAZZY_ENV_VAR} to a folder with activate.sh "
                       "(make test does when one is next to the checkout) or source Jazzy")
+    tag = os.environ.get("HAND_TEST_DDS_TAG")
+    if tag:  # the test session's discovery tag (see the root conftest.py), after Jazzy's
+        env["CYCLONEDDS_URI"] = ",".join(filter(None, [
+            env.get("CYCLONEDDS_URI", ""),
+            f'<CycloneDDS><Domain Id="any"><Discovery><Tag>{tag}</Tag></Discovery>'
+            "</Domain></CycloneDDS>"]))
     env.update(ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", "0"),
                RMW_IMPLEMENTATION="rmw_cyclonedds_cpp", PYTHONUNBUFFERED="1",
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")

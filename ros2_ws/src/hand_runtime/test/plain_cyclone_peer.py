@@ -66,7 +66,11 @@ class TriggerResponse(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Response
 
 def main(mode: str) -> None:
     domain_id = int(os.environ["ROS_DOMAIN_ID"])
-    domain = Domain(domain_id, LOOPBACK)  # noqa: F841 - keeps the configured domain alive
+    # The test session's discovery tag (root conftest.py), or this peer is never found.
+    tag = os.environ.get("HAND_TEST_DDS_TAG")
+    config = LOOPBACK.replace("</Discovery>", f"<Tag>{tag}</Tag></Discovery>") if tag \
+        else LOOPBACK
+    domain = Domain(domain_id, config)  # noqa: F841 - keeps the configured domain alive
     dp = DomainParticipant(domain_id)
     qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
               Policy.History.KeepLast(10))

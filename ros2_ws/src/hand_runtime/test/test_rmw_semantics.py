@@ -141,21 +141,31 @@ def _reaches_other_process(env: dict, seconds: float = 4.0) -> bool:
 def test_user_cyclonedds_uri_is_applied_after_ours(tmp_path):
     """A Discovery Tag in the user's CYCLONEDDS_URI takes effect: a listener with another
     tag never hears us, one with no tag does (the URI is not ignored)."""
-    user = tmp_path / "user.xml"
-    user.write_text('<CycloneDDS><Domain Id="any"><Discovery><Tag>hand_other</Tag>'
-                    "</Discovery></Domain></CycloneDDS>")
+    lo = ('<General><Interfaces><NetworkInterface name="lo" multicast="false"/>'
+          "</Interfaces></General>")
     # A user config that selects lo itself (as ROS 2 setups often do) must not clash
-    # with ours: Cyclone refuses an interface selected twice.
-    own_lo = tmp_path / "lo.xml"
-    own_lo.write_text('<CycloneDDS><Domain Id="any"><General><Interfaces>'
-                      '<NetworkInterface name="lo" multicast="false"/></Interfaces>'
-                      "</General></Domain></CycloneDDS>")
-    assert _reaches_other_process({"CYCLONEDDS_URI": f"file://{own_lo}"})
-    assert not _reaches_other_process({"CYCLONEDDS_URI": f"file://{user}"}, seconds=2.5)
+    # with ours (Cyclone refuses an interface selected twice); this one carries the test
+    # session's tag, as this process's does (root conftest.py).
+    same = tmp_path / "same.xml"
+    same.write_text(f'<CycloneDDS><Domain Id="any">{lo}<Discovery><Tag>'
+                    f'{os.environ.get("HAND_TEST_DDS_TAG", "")}</Tag></Discovery>'
+                    "</Domain></CycloneDDS>")
+    other = tmp_path / "other.xml"
+    other.write_text(f'<CycloneDDS><Domain Id="any">{lo}<Discovery><Tag>hand_other</Tag>'
+                     "</Discovery></Domain></CycloneDDS>")
+    assert _reaches_other_process({"CYCLONEDDS_URI": f"file://{same}"})
+    assert not _reaches_other_process({"CYCLONEDDS_URI": f"file://{other}"}, seconds=2.5)
 
 
-def test_discovery_off_finds_no_other_process():
-    assert not _reaches_other_process({"ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}, seconds=2.5)
+def test_discovery_off_finds_no_other_process(monkeypatch):
+    """Without the session's tag on either side (it would stand in for OFF's own tag, as a
+    user's CYCLONEDDS_URI does in rmw_cyclonedds): LOCALHOST reaches, OFF does not."""
+    lo_only = ('<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface '
+               'name="lo" multicast="false"/></Interfaces></General></Domain></CycloneDDS>')
+    monkeypatch.setenv("CYCLONEDDS_URI", lo_only)  # read by rt.init() in this process
+    assert _reaches_other_process({"CYCLONEDDS_URI": lo_only})
+    assert not _reaches_other_process({"CYCLONEDDS_URI": lo_only,
+                                       "ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}, seconds=2.5)
 
 
 # -- run_node: exit 2 for bad arguments, traceback and 1 for the node's own failure ----------
