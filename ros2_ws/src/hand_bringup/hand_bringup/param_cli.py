@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from typing import Any
 
 import hand_runtime as rt
-from hand_bringup.cli_node import cli_node, usage_error
+from hand_runtime import convert, messages
+from hand_bringup.cli_node import cli_node, usage_error, wait_for_server
 from hand_runtime.names import InvalidNameError, expand_topic_name
 from hand_runtime.parameters import (
     Parameter, ParameterType, from_value_msg, to_value_msg,
@@ -16,10 +18,10 @@ from hand_runtime.parameters import (
 from hand_runtime.ros_args import RosArgsError, parse_param_value
 
 EPILOG = """examples:
-  hand param list /hand_sim
-  hand param get /hand_sim real_time_factor
-  hand param set /hand_sim real_time_factor 0.5
-  hand param describe /hand_sim scene
+  hand param list /hand/hand_sim
+  hand param get /hand/hand_sim real_time_factor
+  hand param set /hand/hand_sim real_time_factor 0.5
+  hand param describe /hand/hand_sim scene
 """
 
 _LABELS = {ParameterType.BOOL: "Boolean", ParameterType.INTEGER: "Integer",
@@ -41,7 +43,7 @@ def register(subparsers: Any) -> None:
                                    ("name", "value")),
                                   ("describe", "a parameter's type and description", ("name",))):
         p = sub.add_parser(verb, help=helptext)
-        p.add_argument("node", help="fully qualified node name, e.g. /hand_sim")
+        p.add_argument("node", help="fully qualified node name, e.g. /hand/hand_sim")
         for arg in extra:
             p.add_argument(arg)
         p.add_argument("--timeout", type=float, default=5.0,
@@ -64,11 +66,20 @@ def _run(args: argparse.Namespace, verb: str) -> int:
     with cli_node("param") as node:
         srv = rt.srv_type(f"rcl_interfaces/srv/{verb.title()}Parameters")
         client = node.create_client(srv, f"{node_name}/{service}")
-        if not client.wait_for_service(timeout_sec=args.timeout):
+        if not wait_for_server(node, client, args.timeout):
             print(f"hand param: node '{node_name}' not found (no parameter services after "
                   f"{args.timeout:g} s)", file=sys.stderr)
             return 1
-        response = client.call(_request(srv, verb, args, value), timeout_sec=args.timeout)
+        # Our messages, converted at the call (rclpy's own classes on that backend).
+        ours = messages.srv_type(f"rcl_interfaces/srv/{verb.title()}Parameters")
+        request = _request(ours, verb, args, value)
+        # Parameter requests are idempotent: ask again if a reply was lost (a server on
+        # rmw_cyclonedds drops it when it has not matched our reply reader in 100 ms).
+        deadline = time.monotonic() + args.timeout
+        response = None
+        while response is None and time.monotonic() < deadline:
+            response = convert.call(node, client, request,
+                                    min(2.0, max(0.1, deadline - time.monotonic())))
         if response is None:
             print(f"hand param: no reply from '{node_name}'", file=sys.stderr)
             return 1
@@ -80,7 +91,7 @@ def _request(srv: Any, verb: str, args: argparse.Namespace, value: Any) -> Any:
     if verb in ("get", "describe"):
         request.names = [args.name]
     elif verb == "set":
-        param = rt.msg_type("rcl_interfaces/msg/Parameter")(name=args.name)
+        param = messages.msg_type("rcl_interfaces/msg/Parameter")(name=args.name)
         param.value = to_value_msg(Parameter(args.name, None, value))
         request.parameters = [param]
     return request
