@@ -1,7 +1,7 @@
 # Parameters of the demonstrator node (ROS 2 params-file format): the human22 hand doing
 # a grasp in front of a simulated Kinect v1.
 #   hand run hand_sim demonstrator_node --ros-args --params-file ros2_ws/src/hand_bringup/config/demonstrator.yaml
-demonstrator:
+/**/demonstrator:  # in any namespace (/hand by default)
   ros__parameters:
     grasp: cylindrical   # cylindrical, top, lateral, prehensile, precision, pinch, open_close
     loop: true           # false: grasp once and hold

@@ -1,7 +1,7 @@
 # Parameters of the servo bus bridge (ROS 2 params-file format); the wiring is in
 # servo_map.yaml next to this file.
 #   ros2 run hand_servo_bridge bridge_node --ros-args --params-file <this file>
-hand_servo_bridge:
+/**/hand_servo_bridge:  # in any namespace (/hand by default)
   ros__parameters:
     transport: can              # can (forearm gateway) or serial (RS-485 adapters)
     can_interface: socketcan    # any python-can interface: socketcan, slcan, pcan, ...
