@@ -1,0 +1,470 @@
+"""The subject's hand skeleton: calibrated once, then fitted to the 22 tracked points.
+
+Seed 003 (the Pupin hand paper, section 5) tracks 22 points: 5 fingertips, 3 wrist points
+and 14 joints (3 per finger, 2 for the thumb), and reports that the distal points are the
+noisy ones (Table 1: 0.84 % average length deviation at the metacarpal, 16.11 % at the
+distal phalanx). A kinematic chain with the subject's fixed segment lengths lets the
+well-measured proximal points carry the distal ones: each frame is fitted as one rigid palm
+(6 DoF) plus 19 finger angles, so a bad tip can only move as far as the chain allows.
+
+The skeleton (per finger, in the palm frame): a base point and base rotation on the palm, a
+side-swing (abduction) about the base z axis, then flexion about each link's -y axis (the
+finger curls toward the palm normal +z, as in the human model of seed 000); each marker sits
+on the palm-side skin of its joint, offset along the link z by the skin radius, so the
+distance between two markers changes a little on flexion and the model knows it.
+
+Calibration (`calibrate`) holds the hand flat for a few frames (that pose defines every
+joint angle as zero and the wrist as neutral), then moves the fingers; a bundle adjustment
+over all calibration frames estimates each finger's base, link lengths and skin offsets.
+Angle conventions and names are those of the human hand model (`hand_description`'s
+`human22` preset): `<f>_abd` positive spreads away from the middle finger (middle: toward
+the index; thumb: opposition, out of the palm plane), flexion positive curls. Right hand:
+thumb on the radial (-y) side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from scipy.optimize import least_squares
+from scipy.sparse import lil_matrix
+from scipy.spatial.transform import Rotation
+
+FINGERS = ("thumb", "index", "middle", "ring", "little")
+WRIST_MARKERS = ("marker_wrist_radial", "marker_wrist_center", "marker_wrist_ulnar")
+WRIST_JOINTS = ("forearm_roll", "wrist_yaw", "wrist_pitch")
+# joints after the side swing, per finger (the thumb has two phalanges, seed 000)
+FLEX_JOINTS = {"thumb": ("mcp", "ip"), "index": ("mcp", "pip", "dip"),
+               "middle": ("mcp", "pip", "dip"), "ring": ("mcp", "pip", "dip"),
+               "little": ("mcp", "pip", "dip")}
+# the 14 rotational joints of seed 003 (3 per finger, 2 for the thumb)
+SEED_JOINTS = tuple(f"{f}_{j}" for f in FINGERS for j in FLEX_JOINTS[f])
+FINGER_JOINTS = tuple(n for f in FINGERS for n in (f"{f}_abd",) + tuple(
+    f"{f}_{j}" for j in FLEX_JOINTS[f]))  # 19, the human model's order
+# the 22 tracked points, in the human model's order (tips, wrist, joints)
+MARKERS = (tuple(f"marker_{f}_tip" for f in FINGERS) + WRIST_MARKERS
+           + tuple(f"marker_{f}_{j}" for f in FINGERS for j in FLEX_JOINTS[f]))
+N_MARKERS = len(MARKERS)
+N_ANGLES = len(FINGER_JOINTS)
+N_STATE = 6 + N_ANGLES  # palm rotation vector, palm position, finger angles
+# which side a positive side swing moves the finger to (thumb: toward the palm normal)
+_RADIAL_POSITIVE = {"index": True, "middle": True, "ring": False, "little": False}
+# anatomical prior for the thumb's roll about its own axis at rest, refined by calibration
+_THUMB_ROLL0 = np.deg2rad(45.0)
+_SKIN0 = 0.008  # initial skin offset (finger radius), m; calibration estimates it
+
+# human ranges (seed 000 model: MCP 2 DoF, PIP/DIP 1 DoF), a little wider: the fit must
+# not pin a noisy flat finger against a hard stop far from the truth
+_LIMITS = {"abd": (-0.35, 0.35), "mcp": (-0.15, 1.75), "pip": (-0.15, 2.05),
+           "dip": (-0.15, 1.75), "ip": (-0.15, 1.55)}
+_THUMB_LIMITS = {"abd": (-0.25, 1.3), "mcp": (-0.15, 1.25), "ip": (-0.15, 1.55)}
+
+
+def marker_chain(finger: str) -> tuple[str, ...]:
+    """The markers of one finger, base to tip."""
+    return tuple(f"marker_{finger}_{j}" for j in FLEX_JOINTS[finger]) + (f"marker_{finger}_tip",)
+
+
+_IDX = {m: i for i, m in enumerate(MARKERS)}
+_CHAIN_IDX = {f: np.array([_IDX[m] for m in marker_chain(f)]) for f in FINGERS}
+_WRIST_IDX = np.array([_IDX[m] for m in WRIST_MARKERS])
+_ANGLE_SLICE: dict[str, slice] = {}
+_k = 0
+for _f in FINGERS:
+    _ANGLE_SLICE[_f] = slice(_k, _k + 1 + len(FLEX_JOINTS[_f]))
+    _k += 1 + len(FLEX_JOINTS[_f])
+
+
+def angle_bounds() -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of the 19 finger angles, rad."""
+    lo, hi = [], []
+    for f in FINGERS:
+        table = _THUMB_LIMITS if f == "thumb" else _LIMITS
+        for j in ("abd",) + FLEX_JOINTS[f]:
+            lo.append(table[j][0])
+            hi.append(table[j][1])
+    return np.array(lo), np.array(hi)
+
+
+def rotvec_to_matrix(v: np.ndarray) -> np.ndarray:
+    """Rodrigues, batched: (..., 3) -> (..., 3, 3)."""
+    v = np.asarray(v, dtype=float)
+    theta = np.linalg.norm(v, axis=-1)[..., None, None]
+    small = theta < 1e-12
+    k = v / np.where(small[..., 0], 1.0, theta[..., 0])
+    kx = np.zeros(v.shape[:-1] + (3, 3))
+    kx[..., 0, 1], kx[..., 0, 2] = -k[..., 2], k[..., 1]
+    kx[..., 1, 0], kx[..., 1, 2] = k[..., 2], -k[..., 0]
+    kx[..., 2, 0], kx[..., 2, 1] = -k[..., 1], k[..., 0]
+    eye = np.broadcast_to(np.eye(3), kx.shape)
+    return np.where(small, eye, eye + np.sin(theta) * kx + (1 - np.cos(theta)) * (kx @ kx))
+
+
+def _rot_z(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(a.shape + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, -s, s, c
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def _rot_flex(a: np.ndarray) -> np.ndarray:
+    """Rotation about -y: the link's x turns toward +z (the finger curls to the palm side)."""
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(a.shape + (3, 3))
+    out[..., 0, 0], out[..., 0, 2], out[..., 2, 0], out[..., 2, 2] = c, -s, s, c
+    out[..., 1, 1] = 1.0
+    return out
+
+
+# Every finger padded to 3 links (the thumb gets a zero-length third link at angle 0 with
+# the distal skin), so all five chains are evaluated in one broadcast.
+_PAD_ANGLE = np.array([k for i, f in enumerate(FINGERS) for k in
+                       range(4 * i, 4 * i + 1 + len(FLEX_JOINTS[f]))])
+# padded (finger, slot) of each of the 22 markers; slots 0..2 joint markers, 3 the tip
+_PAD_MARKER = np.zeros(N_MARKERS, dtype=int)
+for _i, _f in enumerate(FINGERS):
+    _slots = list(range(len(FLEX_JOINTS[_f]))) + [3]
+    for _m, _s in zip(marker_chain(_f), _slots):
+        _PAD_MARKER[MARKERS.index(_m)] = 4 * _i + _s
+
+
+def chain_markers(base: np.ndarray, rot: np.ndarray, sign: np.ndarray, lengths: np.ndarray,
+                  skin: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Padded finger markers in the palm frame.
+
+    base (5, 3), rot (5, 3, 3), sign (5,), lengths and skin (5, 3), angles (..., 19) ->
+    (..., 5, 4, 3): per finger the three joint markers and the tip. Flexion axes of one
+    finger are parallel, so link k points along the summed flexion angle.
+    """
+    pad = np.zeros(angles.shape[:-1] + (20,))
+    pad[..., _PAD_ANGLE] = angles
+    pad = pad.reshape(angles.shape[:-1] + (5, 4))
+    a = sign * pad[..., 0]
+    ca, sa = np.cos(a)[..., None], np.sin(a)[..., None]
+    r0, r1, r2 = rot[:, :, 0], rot[:, :, 1], rot[:, :, 2]
+    a1 = ca * r0 + sa * r1  # along the finger after the side swing
+    a3 = np.broadcast_to(r2, a1.shape)
+    theta = np.cumsum(pad[..., 1:], axis=-1)[..., None]  # (..., 5, 3, 1)
+    x = np.cos(theta) * a1[..., None, :] + np.sin(theta) * a3[..., None, :]
+    z = -np.sin(theta) * a1[..., None, :] + np.cos(theta) * a3[..., None, :]
+    steps = lengths[..., None] * x
+    origins = base[:, None, :] + np.cumsum(steps, axis=-2) - steps
+    joints = origins + skin[..., None] * z
+    tip = joints[..., 2, :] + steps[..., 2, :]
+    return np.concatenate([joints, tip[..., None, :]], axis=-2)
+
+
+def _padded(lengths: np.ndarray, skin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    if len(lengths) == 3:
+        return lengths, skin
+    return np.r_[lengths, 0.0], np.r_[skin, skin[-1]]
+
+
+@dataclass
+class FingerSkeleton:
+    """One finger of the subject, in the palm frame (m, rotation matrix)."""
+
+    base: np.ndarray  # (3,) the first joint's centre
+    rot: np.ndarray  # (3, 3) columns: along the finger, side, palm normal of the finger
+    lengths: np.ndarray  # (n_links,) joint centre to joint centre; last: to the tip point
+    skin: np.ndarray  # (n_links,) marker offset along each link's z (palm-side skin)
+    abd_sign: float  # +1/-1: abduction is about abd_sign * z
+
+    def to_dict(self) -> dict:
+        return {"base": self.base.tolist(), "rot": self.rot.tolist(),
+                "lengths": self.lengths.tolist(), "skin": self.skin.tolist(),
+                "abd_sign": float(self.abd_sign)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> FingerSkeleton:
+        return cls(np.array(d["base"], float), np.array(d["rot"], float),
+                   np.array(d["lengths"], float), np.array(d["skin"], float),
+                   float(d["abd_sign"]))
+
+
+@dataclass
+class HandSkeleton:
+    """The subject: wrist markers and five fingers in the palm frame."""
+
+    wrist: np.ndarray  # (3, 3) the wrist markers, palm frame
+    fingers: dict[str, FingerSkeleton]
+    reference_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    # camera-frame palm rotation in the flat reference pose: the wrist's neutral
+
+    def packed(self) -> tuple[np.ndarray, ...]:
+        """(base, rot, sign, lengths, skin) padded for `chain_markers`."""
+        if getattr(self, "_packed", None) is None:
+            pads = [_padded(self.fingers[f].lengths, self.fingers[f].skin) for f in FINGERS]
+            self._packed = (np.array([self.fingers[f].base for f in FINGERS]),
+                            np.array([self.fingers[f].rot for f in FINGERS]),
+                            np.array([self.fingers[f].abd_sign for f in FINGERS]),
+                            np.array([p[0] for p in pads]), np.array([p[1] for p in pads]))
+        return self._packed
+
+    def palm_points(self, angles: np.ndarray) -> np.ndarray:
+        """The 22 points in the palm frame: angles (..., 19) -> (..., 22, 3)."""
+        angles = np.asarray(angles, dtype=float)
+        return assemble(self.wrist, chain_markers(*self.packed(), angles))
+
+    def points(self, state: np.ndarray) -> np.ndarray:
+        """The 22 points in the camera frame: state (..., 25) -> (..., 22, 3)."""
+        state = np.asarray(state, dtype=float)
+        rot = rotvec_to_matrix(state[..., :3])
+        local = self.palm_points(state[..., 6:])
+        return local @ np.swapaxes(rot, -1, -2) + state[..., None, 3:6]
+
+    def segment_lengths(self, finger: str) -> np.ndarray:
+        return self.fingers[finger].lengths.copy()
+
+    def wrist_angles(self, palm_rotvec: np.ndarray) -> np.ndarray:
+        """forearm_roll, wrist_yaw, wrist_pitch, rad, of the palm relative to the reference.
+
+        The wrist gimbal of the human model: R = Rx(roll) Rz(yaw) R_-y(pitch), intrinsic.
+        """
+        rel = self.reference_rotation.T @ rotvec_to_matrix(palm_rotvec)
+        roll, yaw, y = Rotation.from_matrix(rel).as_euler("XZY")
+        return np.array([roll, yaw, -y])
+
+    def to_yaml(self, path: str | Path) -> None:
+        doc = {"wrist": self.wrist.tolist(), "reference_rotation": self.reference_rotation.tolist(),
+               "fingers": {f: s.to_dict() for f, s in self.fingers.items()}}
+        Path(path).write_text(yaml.safe_dump(doc, sort_keys=False))
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> HandSkeleton:
+        doc = yaml.safe_load(Path(path).read_text())
+        return cls(np.array(doc["wrist"], float),
+                   {f: FingerSkeleton.from_dict(doc["fingers"][f]) for f in FINGERS},
+                   np.array(doc.get("reference_rotation", np.eye(3)), float))
+
+
+def assemble(wrist: np.ndarray, padded: np.ndarray) -> np.ndarray:
+    """The 22 points from the wrist markers (3, 3) and padded finger markers (..., 5, 4, 3)."""
+    flat = padded.reshape(padded.shape[:-3] + (20, 3))
+    out = flat[..., _PAD_MARKER, :].copy()
+    out[..., _WRIST_IDX, :] = wrist
+    return out
+
+
+def _frame_from_flat(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Palm frame (rotation, origin) from a flat hand: origin the wrist centre marker,
+    y toward the ulnar wrist marker, x toward the knuckles of the four fingers."""
+    radial, centre, ulnar = points[_WRIST_IDX]
+    y = ulnar - radial
+    y /= np.linalg.norm(y)
+    knuckles = np.mean([points[_CHAIN_IDX[f][0]] for f in FINGERS[1:]], axis=0)
+    x = knuckles - centre
+    x -= y * (x @ y)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, y, np.cross(x, y)]), centre
+
+
+def _initial_finger(f: str, local: np.ndarray) -> FingerSkeleton:
+    """First guess of a finger from the flat pose (palm-frame chain markers)."""
+    x = local[-1] - local[0]
+    x /= np.linalg.norm(x)
+    z0 = np.array([0.0, 0, 1])
+    z0 = z0 - x * (z0 @ x)
+    z0 /= np.linalg.norm(z0)
+    if f == "thumb":  # rolled about its axis so that its swing leaves the palm plane
+        z0 = np.cos(_THUMB_ROLL0) * z0 - np.sin(_THUMB_ROLL0) * np.cross(x, z0)
+    y = np.cross(z0, x)
+    rot = np.column_stack([x, y, z0])
+    n = len(local) - 1
+    lengths = np.linalg.norm(np.diff(local, axis=0), axis=1)
+    skin = np.full(n, _SKIN0)
+    if f == "thumb":
+        sign = 1.0 if y[2] > 0 else -1.0  # positive swing toward the palm normal
+    else:
+        radial = y[1] < 0
+        sign = 1.0 if radial == _RADIAL_POSITIVE[f] else -1.0
+    return FingerSkeleton(local[0] - skin[0] * z0, rot, lengths, skin, sign)
+
+
+def calibrate(flat: np.ndarray, motion: np.ndarray, flat_confidence: np.ndarray | None = None,
+              motion_confidence: np.ndarray | None = None) -> HandSkeleton:
+    """Estimate the subject's skeleton.
+
+    flat: (n_flat, 22, 3) camera-frame points with the hand held flat and still (joint
+    angles zero, wrist neutral); motion: (n, 22, 3) frames where the fingers flex and spread
+    (the more range, the better the skin offsets). Confidences (same leading shape, 22) of
+    0 mark a missing marker. Returns the skeleton in the palm frame of the flat pose.
+    """
+    flat = np.asarray(flat, dtype=float).reshape(-1, N_MARKERS, 3)
+    motion = np.asarray(motion, dtype=float).reshape(-1, N_MARKERS, 3)
+    fw = np.ones(flat.shape[:2]) if flat_confidence is None else np.asarray(flat_confidence, float)
+    mw = (np.ones(motion.shape[:2]) if motion_confidence is None
+          else np.asarray(motion_confidence, float))
+    ok = fw > 0
+    if not ok.any(axis=0).all():
+        missing = [MARKERS[i] for i in np.flatnonzero(~ok.any(axis=0))]
+        raise ValueError(f"calibration: markers never seen in the flat pose: {missing}")
+    ref = np.array([np.median(flat[ok[:, i], i], axis=0) for i in range(N_MARKERS)])
+    rot0, origin0 = _frame_from_flat(ref)
+    local = (ref - origin0) @ rot0
+    init = {f: _initial_finger(f, local[_CHAIN_IDX[f]]) for f in FINGERS}
+    wrist = local[_WRIST_IDX]
+
+    # subject parameters: per finger base (3), rotation correction (3), lengths, skins
+    sizes = {f: 6 + 2 * len(init[f].lengths) for f in FINGERS}
+    n_sub = sum(sizes.values())
+    n = len(motion)
+    motion_local = motion  # camera frame; per-frame palm poses are unknowns
+
+    signs = np.array([init[f].abd_sign for f in FINGERS])
+
+    def unpack(p: np.ndarray) -> dict[str, tuple]:
+        out, k = {}, 0
+        for f in FINGERS:
+            s0 = init[f]
+            m = len(s0.lengths)
+            base = s0.base + p[k:k + 3]
+            rot = rotvec_to_matrix(p[k + 3:k + 6]) @ s0.rot
+            lengths = s0.lengths + p[k + 6:k + 6 + m]
+            skin = s0.skin + p[k + 6 + m:k + 6 + 2 * m]
+            out[f] = (base, rot, lengths, skin)
+            k += sizes[f]
+        return out
+
+    def chain_points(params: dict, angles: np.ndarray) -> np.ndarray:
+        pads = [_padded(params[f][2], params[f][3]) for f in FINGERS]
+        packed = (np.array([params[f][0] for f in FINGERS]),
+                  np.array([params[f][1] for f in FINGERS]), signs,
+                  np.array([p[0] for p in pads]), np.array([p[1] for p in pads]))
+        return assemble(wrist, chain_markers(*packed, angles))
+
+    # initial per-frame states: palm by Kabsch on the wrist and knuckle markers, angles 0
+    states0 = np.zeros((n, N_STATE))
+    rest = chain_points(unpack(np.zeros(n_sub)), np.zeros(N_ANGLES))
+    for i in range(n):
+        states0[i, :6] = _kabsch_state(rest, motion[i], mw[i])
+    lo_a, hi_a = angle_bounds()
+    x0 = np.concatenate([np.zeros(n_sub), states0.ravel()])
+    lo = np.concatenate([np.full(n_sub, -np.inf), np.tile(np.r_[np.full(6, -np.inf), lo_a], n)])
+    hi = np.concatenate([np.full(n_sub, np.inf), np.tile(np.r_[np.full(6, np.inf), hi_a], n)])
+    x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+    ref_w = np.sqrt(fw.mean(axis=0))
+    mot_w = np.sqrt(mw)
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        params = unpack(x[:n_sub])
+        st = x[n_sub:].reshape(n, N_STATE)
+        r_ref = (chain_points(params, np.zeros(N_ANGLES)) - local) * ref_w[:, None]
+        rot = rotvec_to_matrix(st[:, :3])
+        pts = chain_points(params, st[:, 6:]) @ np.swapaxes(rot, -1, -2) + st[:, None, 3:6]
+        r_mot = (pts - motion_local) * mot_w[..., None]
+        return np.concatenate([r_ref.ravel() * np.sqrt(max(n, 1)), r_mot.ravel()])
+
+    rows_ref = N_MARKERS * 3
+    sparsity = lil_matrix((rows_ref + n * rows_ref, n_sub + n * N_STATE), dtype=int)
+    sparsity[:, :n_sub] = 1
+    for i in range(n):
+        sparsity[rows_ref * (i + 1):rows_ref * (i + 2), n_sub + i * N_STATE:n_sub + (i + 1) * N_STATE] = 1
+    sol = least_squares(residuals, x0, bounds=(lo, hi), jac_sparsity=sparsity, x_scale="jac",
+                        loss="soft_l1", f_scale=0.005, max_nfev=200)
+    params = unpack(sol.x[:n_sub])
+    fingers = {f: FingerSkeleton(params[f][0], params[f][1], params[f][2], params[f][3],
+                                 init[f].abd_sign) for f in FINGERS}
+    return HandSkeleton(wrist, fingers, rot0)
+
+
+def _kabsch_state(model: np.ndarray, observed: np.ndarray, weight: np.ndarray,
+                  indices: np.ndarray | None = None) -> np.ndarray:
+    """Palm rotation vector and position that best move the wrist and knuckle markers of
+    `model` (palm frame) onto `observed` (camera frame)."""
+    if indices is None:
+        indices = np.r_[_WRIST_IDX, [_CHAIN_IDX[f][0] for f in FINGERS[1:]]]
+    w = np.asarray(weight, float)[indices]
+    if np.count_nonzero(w > 0) < 3:
+        raise ValueError("fewer than 3 palm markers seen")
+    a, b = model[indices], observed[indices]
+    ca, cb = (w @ a) / w.sum(), (w @ b) / w.sum()
+    h = ((a - ca) * w[:, None]).T @ (b - cb)
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    rot = vt.T @ np.diag([1, 1, d]) @ u.T
+    return np.r_[Rotation.from_matrix(rot).as_rotvec(), cb - rot @ ca]
+
+
+@dataclass
+class SkeletonFit:
+    """One fitted frame."""
+
+    state: np.ndarray  # (25,) palm rotation vector, palm position (camera frame), angles
+    points: np.ndarray  # (22, 3) the skeleton's markers, camera frame, m
+    residual: np.ndarray  # (22,) distance of each observed marker to the skeleton, m
+    wrist: np.ndarray  # (3,) forearm_roll, wrist_yaw, wrist_pitch relative to the reference
+
+    @property
+    def angles(self) -> np.ndarray:
+        """The 19 finger angles in FINGER_JOINTS order, rad."""
+        return self.state[6:]
+
+    def joint_dict(self) -> dict[str, float]:
+        out = dict(zip(FINGER_JOINTS, self.angles.tolist()))
+        out.update(zip(WRIST_JOINTS, self.wrist.tolist()))
+        return out
+
+
+class SkeletonFitter:
+    """Fits a calibrated skeleton to one frame of labelled points.
+
+    Robust (soft-L1) least squares over the palm pose and the 19 angles within the human
+    ranges; a missing marker (confidence 0) drops out, and a weak prior toward `prior`
+    (the filter's prediction) keeps the unobserved joints where they were predicted.
+    """
+
+    def __init__(self, skeleton: HandSkeleton, prior_weight: float = 0.002,
+                 outlier_scale: float = 0.006) -> None:
+        self.skeleton = skeleton
+        self.prior_weight = prior_weight  # m of residual per rad of departure from the prior
+        self.outlier_scale = outlier_scale  # m: beyond this a marker residual counts as L1
+        self._lo = np.r_[np.full(6, -np.inf), angle_bounds()[0]]
+        self._hi = np.r_[np.full(6, np.inf), angle_bounds()[1]]
+        self._step = np.r_[np.full(3, 1e-6), np.full(3, 1e-7), np.full(N_ANGLES, 1e-6)]
+
+    def initial_state(self, points: np.ndarray, confidence: np.ndarray) -> np.ndarray:
+        """A starting state from the palm markers alone, fingers straight."""
+        rest = self.skeleton.palm_points(np.zeros(N_ANGLES))
+        return np.r_[_kabsch_state(rest, points, confidence), np.zeros(N_ANGLES)]
+
+    def fit(self, points: np.ndarray, confidence: np.ndarray, x0: np.ndarray | None = None,
+            prior: np.ndarray | None = None) -> SkeletonFit:
+        points = np.asarray(points, dtype=float)
+        conf = np.clip(np.nan_to_num(np.asarray(confidence, dtype=float)), 0.0, 1.0)
+        conf[~np.isfinite(points).all(axis=1)] = 0.0
+        points = np.nan_to_num(points)
+        if x0 is None:
+            x0 = self.initial_state(points, conf)
+        prior = x0 if prior is None else prior
+        sw = np.sqrt(conf)[:, None]
+        skel = self.skeleton
+        pw = self.prior_weight
+        steps = np.diag(self._step)
+
+        def fun(x: np.ndarray) -> np.ndarray:
+            r = (skel.points(x) - points) * sw
+            return np.r_[r.ravel(), pw * (x[6:] - prior[6:])]
+
+        def jac(x: np.ndarray) -> np.ndarray:
+            xs = x + steps
+            over = xs > self._hi
+            xs[over] = (x - steps)[over]
+            sign = np.where(over.any(axis=1), -1.0, 1.0)[:, None]
+            f0 = ((skel.points(x) - points) * sw).ravel()
+            fs = ((skel.points(xs) - points) * sw).reshape(N_STATE, -1)
+            jp = ((fs - f0) * sign / self._step[:, None]).T
+            jprior = np.zeros((N_ANGLES, N_STATE))
+            jprior[:, 6:] = pw * np.eye(N_ANGLES)
+            return np.vstack([jp, jprior])
+
+        x0 = np.clip(np.asarray(x0, float), self._lo + 1e-9, self._hi - 1e-9)
+        sol = least_squares(fun, x0, jac=jac, bounds=(self._lo, self._hi), loss="soft_l1",
+                            f_scale=self.outlier_scale, max_nfev=30, x_scale="jac")
+        fitted = skel.points(sol.x)
+        residual = np.linalg.norm(fitted - points, axis=1)
+        return SkeletonFit(sol.x, fitted, residual, skel.wrist_angles(sol.x[:3]))
