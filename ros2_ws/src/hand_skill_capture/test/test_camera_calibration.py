@@ -1,0 +1,117 @@
+"""Calibration against synthetic views: a known board seen through known intrinsics."""
+
+import cv2
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from hand_skill_capture.camera_calibration import (
+    CalibrationError, CameraCalibration, DepthModel, calibrate_intrinsics, fit_depth_model)
+
+W, H = 640, 480
+# the oracle: a Kinect-like colour camera with mild barrel distortion
+K = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])
+D = np.array([-0.12, 0.05, 0.0005, -0.0008, 0.0])
+PATTERN, SQUARE = (8, 6), 0.03  # inner corners, m
+
+
+def render_board(rvec: np.ndarray, tvec: np.ndarray, supersample: int = 2) -> np.ndarray:
+    """The chessboard (with a white margin) as this camera sees it, grey uint8."""
+    s = supersample
+    u, v = np.meshgrid((np.arange(W * s) + 0.5) / s - 0.5, (np.arange(H * s) + 0.5) / s - 0.5)
+    pix = np.stack([u.ravel(), v.ravel()], axis=1)[:, None, :].astype(np.float64)
+    norm = cv2.undistortPointsIter(pix, K, D, None, None, (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-9)).reshape(-1, 2)
+    r = Rotation.from_rotvec(rvec).as_matrix()
+    hom = np.column_stack([r[:, 0], r[:, 1], tvec])
+    board = np.linalg.solve(hom, np.c_[norm, np.ones(len(norm))].T)
+    x, y = board[0] / board[2], board[1] / board[2]
+    # board coordinates: corner (0,0) is the first inner corner
+    i, j = np.floor(x / SQUARE + 1), np.floor(y / SQUARE + 1)
+    inside = (i >= 0) & (i <= PATTERN[0]) & (j >= 0) & (j <= PATTERN[1])
+    margin = (x > -2 * SQUARE) & (x < (PATTERN[0] + 1) * SQUARE) & (y > -2 * SQUARE) & (
+        y < (PATTERN[1] + 1) * SQUARE)
+    img = np.full(x.shape, 60.0)  # the room
+    img[margin] = 230.0
+    black = inside & ((i + j) % 2 == 0)
+    img[black] = 20.0
+    img = img.reshape(H * s, W * s)
+    return cv2.resize(img, (W, H), interpolation=cv2.INTER_AREA).astype(np.uint8)
+
+
+def views(n: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    out = []
+    centre = np.array([(PATTERN[0] - 1) * SQUARE / 2, (PATTERN[1] - 1) * SQUARE / 2, 0])
+    for _ in range(n):
+        r = Rotation.from_euler("xyz", rng.uniform(-30, 30, 3), degrees=True)
+        t = np.r_[rng.uniform(-0.08, 0.08, 2), rng.uniform(0.45, 0.8)] - r.apply(centre)
+        out.append(render_board(r.as_rotvec(), t))
+    return out
+
+
+@pytest.fixture(scope="module")
+def calibration():
+    return calibrate_intrinsics(views(16), PATTERN, SQUARE)
+
+
+def test_intrinsics_recovered(calibration):
+    cal, used = calibration
+    assert len(used) >= 14
+    assert cal.rms < 0.3
+    np.testing.assert_allclose(cal.camera_matrix[[0, 1], [0, 1]], K[[0, 1], [0, 1]], rtol=0.01)
+    np.testing.assert_allclose(cal.camera_matrix[:2, 2], K[:2, 2], atol=3.0)
+    assert cal.distortion[0] == pytest.approx(D[0], abs=0.03)
+    # what matters: where a point lands; compare projections over the image
+    pts = np.c_[np.random.default_rng(1).uniform(-0.25, 0.25, (200, 2)), np.full(200, 0.7)]
+    want, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), K, D)
+    got, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), cal.camera_matrix, cal.distortion)
+    assert np.max(np.linalg.norm(want - got, axis=-1)) < 2.0  # ignoring k1 alone: ~13 px
+
+
+def test_yaml_round_trip(calibration, tmp_path):
+    cal, _ = calibration
+    cal.depth = DepthModel(1.02, -0.03)
+    cal.to_yaml(tmp_path / "cam.yaml")
+    back = CameraCalibration.from_yaml(tmp_path / "cam.yaml")
+    np.testing.assert_allclose(back.camera_matrix, cal.camera_matrix, atol=1e-5)
+    assert back.depth.a == pytest.approx(1.02) and back.width == W
+
+
+def test_too_few_boards_is_a_clear_error():
+    blank = [np.full((H, W), 128, np.uint8)] * 6
+    with pytest.raises(CalibrationError, match="found in 0 of 6"):
+        calibrate_intrinsics(blank, PATTERN, SQUARE)
+
+
+def test_bad_file_is_a_clear_error(tmp_path):
+    (tmp_path / "x.yaml").write_text("just: text\n")
+    with pytest.raises(CalibrationError, match="not a camera calibration"):
+        CameraCalibration.from_yaml(tmp_path / "x.yaml")
+
+
+def test_depth_model_from_known_planes():
+    """A sensor with a disparity bias (1/z_meas = (1/z - b)/a) and noise, seen on planes at
+    0.6 .. 1.2 m: the fitted model removes the bias."""
+    rng = np.random.default_rng(2)
+    a, b = 0.97, 0.025
+    distances = [0.6, 0.75, 0.9, 1.05, 1.2]
+    measured = []
+    for z in distances:
+        inv = (1 / z - b) / a + rng.normal(0, 0.002, (120, 160))
+        zm = 1 / inv
+        zm[rng.uniform(size=zm.shape) < 0.05] = 0.0  # holes
+        measured.append(zm)
+    model = fit_depth_model(measured, distances)
+    assert model.a == pytest.approx(a, abs=0.01) and model.b == pytest.approx(b, abs=0.01)
+    raw, fixed = [], []
+    for zm, z in zip(measured, distances):
+        ok = zm > 0
+        raw.append(abs(np.median(zm[ok]) - z))
+        fixed.append(abs(np.median(model.correct(zm)[ok]) - z))
+    assert max(fixed) < 0.002 and max(raw) > 0.005 and np.mean(fixed) < 0.1 * np.mean(raw)
+    assert model.correct(np.zeros(3)).tolist() == [0, 0, 0]
+
+
+def test_depth_model_needs_two_distances():
+    with pytest.raises(CalibrationError, match="two or more"):
+        fit_depth_model([np.full((20, 20), 0.7)], [0.7])
