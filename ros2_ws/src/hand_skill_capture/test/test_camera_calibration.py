@@ -115,3 +115,28 @@ def test_depth_model_from_known_planes():
 def test_depth_model_needs_two_distances():
     with pytest.raises(CalibrationError, match="two or more"):
         fit_depth_model([np.full((20, 20), 0.7)], [0.7])
+
+
+def test_cli_calibrate_end_to_end(tmp_path):
+    """`hand-capture calibrate` on image files, with two depth planes, in a real process."""
+    import subprocess
+    import sys
+    for i, img in enumerate(views(8, seed=3)):
+        cv2.imwrite(str(tmp_path / f"board_{i}.png"), img)
+    planes = []
+    for z in (0.6, 1.0):
+        zm = 1 / ((1 / z - 0.02) / 0.98)
+        cv2.imwrite(str(tmp_path / f"wall_{z}.png"), np.full((60, 80), round(zm * 1000), np.uint16))
+        planes += ["--plane", f"{tmp_path}/wall_{z}.png={z}"]
+    out = tmp_path / "camera.yaml"
+    r = subprocess.run([sys.executable, "-m", "hand_skill_capture.cli", "calibrate", "--images",
+                        str(tmp_path / "board_*.png"), "--pattern", "8x6", "--square", "0.03",
+                        *planes, "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    cal = CameraCalibration.from_yaml(out)
+    assert cal.camera_matrix[0, 0] == pytest.approx(525.0, rel=0.02)
+    assert cal.depth.correct(np.array([1 / ((1 / 0.8 - 0.02) / 0.98)]))[0] == pytest.approx(0.8, abs=0.002)
+    bad = subprocess.run([sys.executable, "-m", "hand_skill_capture.cli", "calibrate", "--images",
+                          str(tmp_path / "none_*.png"), "--pattern", "8x6", "--square", "0.03",
+                          "--out", str(out)], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "no images match" in bad.stderr
