@@ -53,9 +53,15 @@ class HandCapture:
         self._flat: list[tuple[np.ndarray, np.ndarray]] = []
         self._motion: list[tuple[np.ndarray, np.ndarray]] = []
         self._seen = 0
-        self.filter = JointFilter(len(JOINT_NAMES), min_cutoff=min_cutoff, beta=beta)
-        self.fitter = sk.SkeletonFitter(skeleton) if skeleton is not None else None
+        self._cutoff = (min_cutoff, beta)
         self._state: np.ndarray | None = None
+        self._tracking: sk.HandSkeleton | None = None
+        self.fitter = None
+        if skeleton is not None:
+            self._track_with(skeleton)
+            self.fitter = self._tracker_fitter
+        else:
+            self.filter = JointFilter(len(JOINT_NAMES), min_cutoff=min_cutoff, beta=beta)
 
     @property
     def calibrated(self) -> bool:
@@ -67,32 +73,67 @@ class HandCapture:
             return 1.0
         return (len(self._flat) + len(self._motion)) / (self.n_flat + self.n_motion)
 
-    def _collect(self, points: np.ndarray, conf: np.ndarray) -> None:
+    def _collect(self, stamp: float, points: np.ndarray, conf: np.ndarray) -> None:
+        """Calibration: flat frames, then motion frames tracked with a flat-pose skeleton
+        (its predictions label the moving markers), then one bundle adjustment."""
         if len(self._flat) < self.n_flat:
-            self._flat.append((points, conf))
+            self._flat.append((np.nan_to_num(points), conf))
+            if len(self._flat) == self.n_flat:
+                fp, fc = map(np.array, zip(*self._flat))
+                self._preliminary = sk.calibrate(fp, np.zeros((0, sk.N_MARKERS, 3)), fc)
+                self._track_with(self._preliminary)
             return
         self._seen += 1
-        if self._seen % self.motion_stride == 0:
-            self._motion.append((points, conf))
+        fit = self._track(stamp, points, conf)
+        if fit is not None and self._seen % self.motion_stride == 0:
+            self._motion.append((np.nan_to_num(points), conf, fit[1]))
         if len(self._motion) >= self.n_motion:
             fp, fc = map(np.array, zip(*self._flat))
-            mp, mc = map(np.array, zip(*self._motion))
-            self.skeleton = sk.calibrate(fp, mp, fc, mc)
+            mp, mc, ms = map(np.array, zip(*self._motion))
+            self.skeleton = sk.calibrate(fp, mp, fc, mc, motion_states=ms)
+            self._track_with(self.skeleton)
             self.fitter = sk.SkeletonFitter(self.skeleton)
+
+    def _track_with(self, skeleton: sk.HandSkeleton) -> None:
+        self._tracking = skeleton
+        self._tracker_fitter = sk.SkeletonFitter(skeleton)
+        self.filter = JointFilter(len(JOINT_NAMES), min_cutoff=self._cutoff[0],
+                                  beta=self._cutoff[1])
+        self._state = None
+
+    def predicted_points(self, stamp: float) -> np.ndarray | None:
+        """Where the 22 markers are expected at `stamp` (camera frame), for labelling."""
+        if self._tracking is None or self._state is None:
+            return None
+        predicted = self.filter.predict(stamp)
+        state = self._state.copy()
+        if predicted is not None:
+            lo, hi = sk.angle_bounds()
+            state[6:] = np.clip(predicted[:sk.N_ANGLES], lo, hi)
+        return self._tracking.points(state)
 
     def process(self, stamp: float, points: np.ndarray, confidence: np.ndarray
                 ) -> CaptureFrame | None:
+        """One frame of labelled points (22, 3) (NaN or confidence 0 where unseen)."""
         points = np.asarray(points, dtype=float).reshape(sk.N_MARKERS, 3)
         conf = np.clip(np.nan_to_num(np.asarray(confidence, dtype=float)), 0.0, 1.0)
         conf = np.where(np.isfinite(points).all(axis=1), conf, 0.0)
         if self.fitter is None:
-            self._collect(np.nan_to_num(points), conf)
+            self._collect(stamp, points, conf)
             return None
+        out = self._track(stamp, points, conf)
+        return out[0] if out is not None else None
+
+    def _track(self, stamp: float, points: np.ndarray, conf: np.ndarray
+               ) -> tuple[CaptureFrame, np.ndarray] | None:
+        fitter, skeleton = self._tracker_fitter, self._tracking
+        assert fitter is not None and skeleton is not None
         if np.count_nonzero(conf[_PALM] > 0) < 3 and self._state is None:
             return None  # nothing to anchor the first fit on
         predicted = self.filter.predict(stamp)
+        clean = np.nan_to_num(points)
         if self._state is None:
-            x0 = self.fitter.initial_state(np.nan_to_num(points), conf)
+            x0 = fitter.initial_state(clean, conf)
             prior = x0
         else:
             x0 = self._state.copy()
@@ -101,15 +142,15 @@ class HandCapture:
                 lo, hi = sk.angle_bounds()
                 prior[6:] = np.clip(predicted[:sk.N_ANGLES], lo, hi)
                 x0[6:] = prior[6:]
-        fit = self.fitter.fit(points, conf, x0=x0, prior=prior)
+        fit = fitter.fit(clean, conf, x0=x0, prior=prior)
         measured = np.r_[fit.angles, fit.wrist]
         jconf = joint_confidence(conf)
         angles, jconf = self.filter.update(stamp, measured, jconf)
         self._state = fit.state
         state = np.r_[fit.state[:6], angles[:sk.N_ANGLES]]
-        pts = self.skeleton.points(state)
+        pts = skeleton.points(state)
         pconf = np.where(conf > 0, conf, self._hidden_point_confidence(jconf))
-        return CaptureFrame(stamp, pts, pconf, angles, jconf, fit.state[:6].copy())
+        return CaptureFrame(stamp, pts, pconf, angles, jconf, fit.state[:6].copy()), fit.state
 
     @staticmethod
     def _hidden_point_confidence(jconf: np.ndarray) -> np.ndarray:

@@ -24,14 +24,18 @@ thumb on the radial (-y) side.
 
 from __future__ import annotations
 
+import logging
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
 from scipy.optimize import least_squares
-from scipy.sparse import lil_matrix
+from scipy.sparse import csr_matrix
 from scipy.spatial.transform import Rotation
+
+log = logging.getLogger(__name__)
 
 FINGERS = ("thumb", "index", "middle", "ring", "little")
 WRIST_MARKERS = ("marker_wrist_radial", "marker_wrist_center", "marker_wrist_ulnar")
@@ -145,14 +149,14 @@ def chain_markers(base: np.ndarray, rot: np.ndarray, sign: np.ndarray, lengths: 
     pad = pad.reshape(angles.shape[:-1] + (5, 4))
     a = sign * pad[..., 0]
     ca, sa = np.cos(a)[..., None], np.sin(a)[..., None]
-    r0, r1, r2 = rot[:, :, 0], rot[:, :, 1], rot[:, :, 2]
+    r0, r1, r2 = rot[..., 0], rot[..., 1], rot[..., 2]
     a1 = ca * r0 + sa * r1  # along the finger after the side swing
     a3 = np.broadcast_to(r2, a1.shape)
     theta = np.cumsum(pad[..., 1:], axis=-1)[..., None]  # (..., 5, 3, 1)
     x = np.cos(theta) * a1[..., None, :] + np.sin(theta) * a3[..., None, :]
     z = -np.sin(theta) * a1[..., None, :] + np.cos(theta) * a3[..., None, :]
     steps = lengths[..., None] * x
-    origins = base[:, None, :] + np.cumsum(steps, axis=-2) - steps
+    origins = base[..., :, None, :] + np.cumsum(steps, axis=-2) - steps
     joints = origins + skin[..., None] * z
     tip = joints[..., 2, :] + steps[..., 2, :]
     return np.concatenate([joints, tip[..., None, :]], axis=-2)
@@ -286,19 +290,26 @@ def _initial_finger(f: str, local: np.ndarray) -> FingerSkeleton:
 
 
 def calibrate(flat: np.ndarray, motion: np.ndarray, flat_confidence: np.ndarray | None = None,
-              motion_confidence: np.ndarray | None = None) -> HandSkeleton:
+              motion_confidence: np.ndarray | None = None,
+              motion_states: np.ndarray | None = None, max_nfev: int = 60) -> HandSkeleton:
     """Estimate the subject's skeleton.
 
     flat: (n_flat, 22, 3) camera-frame points with the hand held flat and still (joint
     angles zero, wrist neutral); motion: (n, 22, 3) frames where the fingers flex and spread
     (the more range, the better the skin offsets). Confidences (same leading shape, 22) of
-    0 mark a missing marker. Returns the skeleton in the palm frame of the flat pose.
+    0 mark a missing marker. `motion_states` (n, 25): first guesses of the motion frames'
+    states (e.g. fits with a flat-pose-only skeleton), which speed the adjustment up.
+    With no motion frames the skin offsets stay at their first guess.
+    Returns the skeleton in the palm frame of the flat pose.
     """
     flat = np.asarray(flat, dtype=float).reshape(-1, N_MARKERS, 3)
     motion = np.asarray(motion, dtype=float).reshape(-1, N_MARKERS, 3)
     fw = np.ones(flat.shape[:2]) if flat_confidence is None else np.asarray(flat_confidence, float)
     mw = (np.ones(motion.shape[:2]) if motion_confidence is None
           else np.asarray(motion_confidence, float))
+    fw = np.where(np.isfinite(flat).all(axis=2), np.nan_to_num(fw), 0.0)
+    mw = np.where(np.isfinite(motion).all(axis=2), np.nan_to_num(mw), 0.0)
+    flat, motion = np.nan_to_num(flat), np.nan_to_num(motion)
     ok = fw > 0
     if not ok.any(axis=0).all():
         missing = [MARKERS[i] for i in np.flatnonzero(~ok.any(axis=0))]
@@ -318,30 +329,40 @@ def calibrate(flat: np.ndarray, motion: np.ndarray, flat_confidence: np.ndarray 
     signs = np.array([init[f].abd_sign for f in FINGERS])
 
     def unpack(p: np.ndarray) -> dict[str, tuple]:
+        """Subject parameters (..., n_sub) -> per finger (base, rot, lengths, skin)."""
         out, k = {}, 0
         for f in FINGERS:
             s0 = init[f]
             m = len(s0.lengths)
-            base = s0.base + p[k:k + 3]
-            rot = rotvec_to_matrix(p[k + 3:k + 6]) @ s0.rot
-            lengths = s0.lengths + p[k + 6:k + 6 + m]
-            skin = s0.skin + p[k + 6 + m:k + 6 + 2 * m]
+            base = s0.base + p[..., k:k + 3]
+            rot = rotvec_to_matrix(p[..., k + 3:k + 6]) @ s0.rot
+            lengths = s0.lengths + p[..., k + 6:k + 6 + m]
+            skin = s0.skin + p[..., k + 6 + m:k + 6 + 2 * m]
             out[f] = (base, rot, lengths, skin)
             k += sizes[f]
         return out
 
-    def chain_points(params: dict, angles: np.ndarray) -> np.ndarray:
-        pads = [_padded(params[f][2], params[f][3]) for f in FINGERS]
-        packed = (np.array([params[f][0] for f in FINGERS]),
-                  np.array([params[f][1] for f in FINGERS]), signs,
-                  np.array([p[0] for p in pads]), np.array([p[1] for p in pads]))
+    def chain_points(params: dict, angles: np.ndarray, frames_axis: bool = False) -> np.ndarray:
+        def pad(a: np.ndarray, last: np.ndarray) -> np.ndarray:
+            return a if a.shape[-1] == 3 else np.concatenate([a, last], axis=-1)
+        lengths = [pad(params[f][2], np.zeros_like(params[f][2][..., -1:])) for f in FINGERS]
+        skins = [pad(params[f][3], params[f][3][..., -1:]) for f in FINGERS]
+        packed = [np.stack([params[f][0] for f in FINGERS], axis=-2),
+                  np.stack([params[f][1] for f in FINGERS], axis=-3), signs,
+                  np.stack(lengths, axis=-2), np.stack(skins, axis=-2)]
+        if frames_axis:  # subject batch (B, ...) against frames (B, n, 19)
+            packed = [packed[0][..., None, :, :], packed[1][..., None, :, :, :], signs,
+                      packed[3][..., None, :, :], packed[4][..., None, :, :]]
         return assemble(wrist, chain_markers(*packed, angles))
 
     # initial per-frame states: palm by Kabsch on the wrist and knuckle markers, angles 0
     states0 = np.zeros((n, N_STATE))
     rest = chain_points(unpack(np.zeros(n_sub)), np.zeros(N_ANGLES))
     for i in range(n):
-        states0[i, :6] = _kabsch_state(rest, motion[i], mw[i])
+        if motion_states is not None:
+            states0[i] = motion_states[i]
+        else:
+            states0[i, :6] = _kabsch_state(rest, motion[i], mw[i])
     lo_a, hi_a = angle_bounds()
     x0 = np.concatenate([np.zeros(n_sub), states0.ravel()])
     lo = np.concatenate([np.full(n_sub, -np.inf), np.tile(np.r_[np.full(6, -np.inf), lo_a], n)])
@@ -349,23 +370,65 @@ def calibrate(flat: np.ndarray, motion: np.ndarray, flat_confidence: np.ndarray 
     x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
     ref_w = np.sqrt(fw.mean(axis=0))
     mot_w = np.sqrt(mw)
+    root_n = np.sqrt(max(n, 1))
 
     def residuals(x: np.ndarray) -> np.ndarray:
-        params = unpack(x[:n_sub])
-        st = x[n_sub:].reshape(n, N_STATE)
+        """Batched: x (..., n_sub + n * 25) -> (..., n_residuals)."""
+        lead = x.shape[:-1]
+        params = unpack(x[..., :n_sub])
+        st = x[..., n_sub:].reshape(lead + (n, N_STATE))
         r_ref = (chain_points(params, np.zeros(N_ANGLES)) - local) * ref_w[:, None]
-        rot = rotvec_to_matrix(st[:, :3])
-        pts = chain_points(params, st[:, 6:]) @ np.swapaxes(rot, -1, -2) + st[:, None, 3:6]
-        r_mot = (pts - motion_local) * mot_w[..., None]
-        return np.concatenate([r_ref.ravel() * np.sqrt(max(n, 1)), r_mot.ravel()])
+        rot = rotvec_to_matrix(st[..., :3])
+        pts = (chain_points(params, st[..., 6:], frames_axis=True) @ np.swapaxes(rot, -1, -2)
+               + st[..., None, 3:6])
+        r_mot = (pts - motion) * mot_w[..., None]
+        # a faint pull of every angle to 0 keeps joints whose markers were never seen in a
+        # frame determined (0.1 mm of residual per rad: no measurable bias); skin offsets
+        # are seen only through small marker shifts on flexion: a prior at a typical finger
+        # radius (1 mm off costs 0.3 mm per frame) keeps them sane
+        skins = np.concatenate([params[f][3] for f in FINGERS], axis=-1) - _SKIN0
+        return np.concatenate([r_ref.reshape(lead + (-1,)) * root_n, r_mot.reshape(lead + (-1,)),
+                               1e-4 * st[..., 6:].reshape(lead + (-1,)), 0.3 * root_n * skins],
+                              axis=-1)
 
     rows_ref = N_MARKERS * 3
-    sparsity = lil_matrix((rows_ref + n * rows_ref, n_sub + n * N_STATE), dtype=int)
-    sparsity[:, :n_sub] = 1
+    rows_all = rows_ref * (n + 1)
+    n_rows = rows_all + n * N_ANGLES + sum(len(init[f].skin) for f in FINGERS)
+    n_cols = n_sub + n * N_STATE
+    # sparse structure of the frame columns: frame i's state touches its own marker rows
+    # and its own angle-prior rows; all frames' column j are perturbed together
+    frame_rows, frame_cols, frame_group = [], [], []
     for i in range(n):
-        sparsity[rows_ref * (i + 1):rows_ref * (i + 2), n_sub + i * N_STATE:n_sub + (i + 1) * N_STATE] = 1
-    sol = least_squares(residuals, x0, bounds=(lo, hi), jac_sparsity=sparsity, x_scale="jac",
-                        loss="soft_l1", f_scale=0.005, max_nfev=200)
+        for j in range(N_STATE):
+            rows = list(range(rows_ref * (i + 1), rows_ref * (i + 2)))
+            if j >= 6:
+                rows.append(rows_all + i * N_ANGLES + j - 6)
+            frame_rows += rows
+            frame_cols += [n_sub + i * N_STATE + j] * len(rows)
+            frame_group += [j] * len(rows)
+    frame_rows_a, frame_cols_a = np.array(frame_rows, int), np.array(frame_cols, int)
+    frame_group_a = np.array(frame_group, int)
+    step = 1e-6
+    perturb = np.zeros((n_sub + N_STATE, n_cols))
+    perturb[np.arange(n_sub), np.arange(n_sub)] = step
+    for j in range(N_STATE):
+        perturb[n_sub + j, n_sub + j::N_STATE] = step
+
+    def jacobian(x: np.ndarray) -> csr_matrix:
+        r0 = residuals(x)
+        diff = (residuals(x + perturb) - r0) / step  # (n_sub + 25, n_rows), one batch
+        sub = diff[:n_sub].T
+        sub_rows, sub_cols = np.nonzero(sub)
+        data = np.r_[sub[sub_rows, sub_cols], diff[n_sub + frame_group_a, frame_rows_a]]
+        rows = np.r_[sub_rows, frame_rows_a]
+        cols = np.r_[sub_cols, frame_cols_a]
+        return csr_matrix((data, (rows, cols)), shape=(n_rows, n_cols))
+
+    t_start = time.perf_counter()
+    sol = least_squares(residuals, x0, jac=jacobian, bounds=(lo, hi), x_scale="jac",
+                        loss="soft_l1", f_scale=0.005, max_nfev=max_nfev, tr_solver="lsmr")
+    log.debug("calibration: %d frames, %d evaluations, %.1f s", n, sol.nfev,
+              time.perf_counter() - t_start)
     params = unpack(sol.x[:n_sub])
     fingers = {f: FingerSkeleton(params[f][0], params[f][1], params[f][2], params[f][3],
                                  init[f].abd_sign) for f in FINGERS}

@@ -1,0 +1,135 @@
+"""Capture runs on the simulated demonstrator's images (hand_sim), with its ground truth.
+
+Calibration protocol (as a subject would do it): hold the hand flat for a few frames, then
+move the fingers through several postures, smoothly; the tracker labels the flat frames by
+geometry and the motion by following the previous frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hand_description import load_hand
+from hand_sim.demonstrator import Demonstrator
+from hand_skill_capture import skeleton as sk
+from hand_skill_capture.capture_pipeline import JOINT_NAMES, HandCapture
+from hand_skill_capture.marker_tracker import MarkerDetector, MarkerLabeller
+
+# Table 1 of seed 003, index finger segments: metacarpal (wrist to MCP), proximal, middle,
+# distal: average deviation, %
+TABLE1_AVG_DEV_PCT = (0.84, 3.04, 12.70, 16.11)
+INDEX_SEGMENTS = (("marker_wrist_center", "marker_index_mcp"), ("marker_index_mcp", "marker_index_pip"),
+                  ("marker_index_pip", "marker_index_dip"), ("marker_index_dip", "marker_index_tip"))
+
+
+def render_pose(demo: Demonstrator, q: np.ndarray):
+    demo.data.qpos[demo.hand.qpos_index] = q
+    mujoco.mj_kinematics(demo.model, demo.data)
+    mujoco.mj_camlight(demo.model, demo.data)
+    rgb, depth_mm, _ = demo.kinect.capture(demo.data)
+    return rgb, depth_mm, demo.markers_in_camera()
+
+
+def calibration_sequence(n_flat: int = 6, n_postures: int = 5, frames_per_move: int = 6,
+                         seed: int = 0) -> list[np.ndarray]:
+    """Joint postures: flat, then smooth moves through random moderate postures."""
+    rng = np.random.default_rng(seed)
+    lo, hi = load_hand("human22").joint_limits.T
+    out = [np.zeros(22)] * n_flat
+    prev = np.zeros(22)
+    for _ in range(n_postures):
+        target = np.clip(lo + (hi - lo) * rng.uniform(0.0, 0.55, 22), lo, hi)
+        target[19:] = 0.0
+        target[[JOINT_NAMES.index(f"{f}_abd") for f in ("index", "middle", "ring", "little")]] *= 0.3
+        for s in np.linspace(0, 1, frames_per_move + 1)[1:]:
+            w = 10 * s**3 - 15 * s**4 + 6 * s**5
+            out.append(prev + (target - prev) * w)
+        prev = target
+    return out
+
+
+def calibrate_on_images(demo: Demonstrator, detector: MarkerDetector | None = None,
+                        n_flat: int = 6) -> HandCapture:
+    detector = detector or MarkerDetector()
+    labeller = MarkerLabeller()
+    seq = calibration_sequence(n_flat=n_flat)
+    cap = HandCapture(n_flat=n_flat, n_motion=len(seq) - n_flat, motion_stride=1)
+    k = demo.intrinsics.K
+    for i, q in enumerate(seq):
+        rgb, depth, _ = render_pose(demo, q)
+        pts, conf = labeller.label(detector.detect(rgb, depth / 1000.0, k),
+                                   cap.predicted_points(i / 30.0))
+        cap.process(i / 30.0, pts, conf)
+    assert cap.calibrated
+    return cap
+
+
+@dataclass
+class GraspRun:
+    truth_points: np.ndarray  # (n, 22, 3)
+    points: np.ndarray
+    point_confidence: np.ndarray
+    truth_angles: np.ndarray  # (n, 22)
+    angles: np.ndarray
+    joint_confidence: np.ndarray
+    seconds_per_frame: np.ndarray  # tracking + capture, per frame
+
+    def joint_rms_deg(self, min_confidence: float = 0.3) -> float:
+        seen = self.joint_confidence >= min_confidence
+        err = (self.angles - self.truth_angles)[seen]
+        return float(np.rad2deg(np.sqrt(np.mean(err**2))))
+
+    def observed_fraction(self, min_confidence: float = 0.3) -> float:
+        return float(np.mean(self.joint_confidence >= min_confidence))
+
+    def mean_point_error(self, visible_only: bool = False) -> float:
+        e = np.linalg.norm(self.points - self.truth_points, axis=2)
+        if visible_only:
+            e = e[self.point_confidence >= 0.3]
+        return float(np.mean(e))
+
+    def index_table1(self) -> list[dict]:
+        """Seed 003 Table 1 for the index finger: segment lengths between our points against
+        the true lengths between the true points, frames where both ends were seen."""
+        rows = []
+        for a, b in INDEX_SEGMENTS:
+            i, j = sk.MARKERS.index(a), sk.MARKERS.index(b)
+            ok = (self.point_confidence[:, i] >= 0.3) & (self.point_confidence[:, j] >= 0.3)
+            est = np.linalg.norm(self.points[ok, i] - self.points[ok, j], axis=1)
+            true = np.linalg.norm(self.truth_points[ok, i] - self.truth_points[ok, j], axis=1)
+            dev = np.abs(est - true)
+            rows.append({"segment": f"{a[7:]}-{b[7:]}", "frames": int(ok.sum()),
+                         "average_cm": float(est.mean() * 100) if ok.any() else float("nan"),
+                         "max_dev_mm": float(dev.max() * 1000) if ok.any() else float("nan"),
+                         "avg_dev_mm": float(dev.mean() * 1000) if ok.any() else float("nan"),
+                         "avg_dev_pct": float(100 * dev.mean() / true.mean()) if ok.any()
+                         else float("nan")})
+        return rows
+
+
+def run_grasp(demo: Demonstrator, capture: HandCapture, rate: float = 30.0, stride: int = 1,
+              detector: MarkerDetector | None = None, duration: float | None = None) -> GraspRun:
+    import time
+    detector = detector or MarkerDetector()
+    labeller = MarkerLabeller()
+    k = demo.intrinsics.K
+    duration = demo.trajectory.period if duration is None else duration
+    rows = []
+    for n in range(0, int(duration * rate), stride):
+        t = n / rate
+        frame = demo.frame(t)
+        t0 = time.perf_counter()
+        predicted = capture.predicted_points(t + 10.0)
+        pts, conf = labeller.label(detector.detect(frame.rgb, frame.depth_mm / 1000.0, k),
+                                   predicted)
+        out = capture.process(t + 10.0, pts, conf)
+        dt = time.perf_counter() - t0
+        if out is None:
+            continue
+        rows.append((frame.markers, out.points, out.point_confidence, frame.joint_positions,
+                     out.angles, out.joint_confidence, dt))
+    cols = list(zip(*rows))
+    return GraspRun(*(np.array(c) for c in cols))
