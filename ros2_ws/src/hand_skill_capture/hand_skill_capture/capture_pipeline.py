@@ -21,14 +21,15 @@ _PALM = np.r_[[sk.MARKERS.index(m) for m in sk.WRIST_MARKERS],
 
 
 def joint_confidence(marker_confidence: np.ndarray) -> np.ndarray:
-    """Per joint (22, JOINT_NAMES order): a joint is seen when a marker beyond it is."""
+    """Per joint (22, JOINT_NAMES order): a joint is measured when the segment after it is
+    seen at both ends (MCP and side swing: the MCP and PIP markers; PIP: PIP and DIP; DIP:
+    DIP and tip); the wrist by the palm markers."""
     c = np.asarray(marker_confidence, float)
     out = []
     for f in sk.FINGERS:
         chain = c[[sk.MARKERS.index(m) for m in sk.marker_chain(f)]]
-        n_flex = len(sk.FLEX_JOINTS[f])
-        out.append(chain[1:].max())  # abd
-        out += [chain[max(k, 1):].max() for k in range(1, n_flex + 1)]
+        seg = np.minimum(chain[:-1], chain[1:])
+        out += [seg[0]] + list(seg)
     return np.r_[out, np.full(3, c[_PALM].mean())]
 
 

@@ -33,20 +33,27 @@ def render_pose(demo: Demonstrator, q: np.ndarray):
     return rgb, depth_mm, demo.markers_in_camera()
 
 
-def calibration_sequence(n_flat: int = 6, n_postures: int = 5, frames_per_move: int = 6,
-                         seed: int = 0) -> list[np.ndarray]:
-    """Joint postures: flat, then smooth moves through random moderate postures."""
-    rng = np.random.default_rng(seed)
-    lo, hi = load_hand("human22").joint_limits.T
+def calibration_sequence(n_flat: int = 6, frames_per_move: int = 5) -> list[np.ndarray]:
+    """Joint postures of the calibration protocol: flat, then each finger curls and opens
+    in turn, the thumb swings and curls, the fingers spread; smooth moves (min-jerk)."""
+    j = JOINT_NAMES.index
+    moves = []
+    for f in ("index", "middle", "ring", "little"):
+        q = np.zeros(22)
+        q[[j(f"{f}_mcp"), j(f"{f}_pip"), j(f"{f}_dip")]] = (0.9, 1.0, 0.6)
+        moves += [q, np.zeros(22)]
+    for thumb in ((0.9, 0.0, 0.0), (0.9, 0.7, 0.9), (0.3, 0.6, 0.9)):
+        q = np.zeros(22)
+        q[[j("thumb_abd"), j("thumb_mcp"), j("thumb_ip")]] = thumb
+        moves.append(q)
+    spread = np.zeros(22)
+    spread[[j(f"{f}_abd") for f in ("index", "middle", "ring", "little")]] = (0.2, 0.1, 0.15, 0.2)
+    moves += [spread, np.zeros(22)]
     out = [np.zeros(22)] * n_flat
     prev = np.zeros(22)
-    for _ in range(n_postures):
-        target = np.clip(lo + (hi - lo) * rng.uniform(0.0, 0.55, 22), lo, hi)
-        target[19:] = 0.0
-        target[[JOINT_NAMES.index(f"{f}_abd") for f in ("index", "middle", "ring", "little")]] *= 0.3
+    for target in moves:
         for s in np.linspace(0, 1, frames_per_move + 1)[1:]:
-            w = 10 * s**3 - 15 * s**4 + 6 * s**5
-            out.append(prev + (target - prev) * w)
+            out.append(prev + (target - prev) * (10 * s**3 - 15 * s**4 + 6 * s**5))
         prev = target
     return out
 
@@ -56,7 +63,7 @@ def calibrate_on_images(demo: Demonstrator, detector: MarkerDetector | None = No
     detector = detector or MarkerDetector()
     labeller = MarkerLabeller()
     seq = calibration_sequence(n_flat=n_flat)
-    cap = HandCapture(n_flat=n_flat, n_motion=len(seq) - n_flat, motion_stride=1)
+    cap = HandCapture(n_flat=n_flat, n_motion=(len(seq) - n_flat) // 2, motion_stride=2)
     k = demo.intrinsics.K
     for i, q in enumerate(seq):
         rgb, depth, _ = render_pose(demo, q)
@@ -131,5 +138,7 @@ def run_grasp(demo: Demonstrator, capture: HandCapture, rate: float = 30.0, stri
             continue
         rows.append((frame.markers, out.points, out.point_confidence, frame.joint_positions,
                      out.angles, out.joint_confidence, dt))
+    if not rows:
+        raise RuntimeError("the capture never started: no frame showed 3 palm markers")
     cols = list(zip(*rows))
     return GraspRun(*(np.array(c) for c in cols))
