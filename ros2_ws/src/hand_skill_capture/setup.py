@@ -19,6 +19,7 @@ setup(
     entry_points={
         "console_scripts": [
             "hand-capture=hand_skill_capture.cli:main",
+            "capture_node=hand_skill_capture.capture_node:main",
         ],
     },
 )

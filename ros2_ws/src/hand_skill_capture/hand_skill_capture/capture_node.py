@@ -1,0 +1,233 @@
+"""The capture node: coloured markers on a human hand in RGB-D images -> human joint angles
+and, with retarget:=true, joint targets for the robot hand.
+
+Subscribes /camera/rgb/image_raw (rgb8/bgr8), /camera/depth_registered/image_raw (16UC1 mm
+or 32FC1 m, registered to the colour image), /camera/rgb/camera_info (approximate time
+sync of colour and depth). Publishes, relative to its namespace (/hand by default):
+capture/markers (visualization_msgs/MarkerArray, the 22 tracked points of seed 003 in the
+camera frame, alpha = confidence), capture/human_joint_states (sensor_msgs/JointState, the
+human hand model's 22 joints: the 14 of seed 003, the 5 side swings and the wrist, rad),
+capture/debug_image (rgb8, detections drawn) and, when retarget is true, joint_targets
+(trajectory_msgs/JointTrajectory, one point, the robot's joints within its limits).
+
+Calibration of the subject: with subject_file empty the node first asks for a flat, still
+hand (calibration_flat_frames), then for slow finger motion (calibration_motion_frames),
+fits the skeleton and holds it; `subject_save` writes it for the next session.
+Bad input (wrong encoding or size, missing camera info, all-zero depth) is logged, at most
+every few seconds, and nothing is published from it.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import cv2
+import numpy as np
+
+import hand_runtime as rt
+from hand_skill_capture import skeleton as sk
+from hand_skill_capture.camera_calibration import CameraCalibration, DepthModel
+from hand_skill_capture.capture_pipeline import JOINT_NAMES, CaptureFrame, HandCapture
+from hand_skill_capture.image_input import (
+    ApproximateSync, InputError, camera_matrix, check_sizes, decode_depth, decode_rgb)
+from hand_skill_capture.marker_tracker import MARKER_COLOURS, MarkerDetector, MarkerLabeller
+from hand_skill_capture.retarget import Retargeter
+
+_WARN_PERIOD = 5.0  # s between repeats of one warning
+
+
+class CaptureNode(rt.Node):
+    PARAMETERS = [
+        rt.ParameterSpec("retarget", False, "also publish joint_targets for the robot hand"),
+        rt.ParameterSpec("retarget_file", "", "retargeting YAML (empty: hand_bringup's "
+                         "config/retarget_pupin.yaml)"),
+        rt.ParameterSpec("calibration_file", "", "camera YAML from `hand-capture calibrate` "
+                         "(empty: intrinsics from camera_info, no depth correction)"),
+        rt.ParameterSpec("subject_file", "", "the subject's skeleton YAML (empty: calibrate "
+                         "at start: hold the hand flat, then move the fingers)"),
+        rt.ParameterSpec("subject_save", "", "write the skeleton calibrated at start here"),
+        rt.ParameterSpec("calibration_flat_frames", 15, "frames of the flat, still hand"),
+        rt.ParameterSpec("calibration_motion_frames", 40, "frames of finger motion used"),
+        rt.ParameterSpec("sync_slop", 0.02, "most seconds between colour and depth stamps"),
+        rt.ParameterSpec("min_cutoff", 1.5, "One Euro filter cutoff at rest, Hz"),
+        rt.ParameterSpec("beta", 0.3, "One Euro filter speed coefficient, s/rad"),
+        rt.ParameterSpec("marker_radius", 0.006, "radius of the marker spheres, m"),
+        rt.ParameterSpec("debug_image", True, "publish capture/debug_image"),
+        rt.ParameterSpec("min_confidence", 0.3, "mean joint confidence below which no "
+                         "joint targets are published (the hand is not seen well enough)"),
+    ]
+
+    def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("namespace", "/hand")
+        super().__init__("hand_capture", **kwargs)
+        self.p = rt.declare_parameters(self, self.PARAMETERS)
+        self.calibration = (CameraCalibration.from_yaml(self.p["calibration_file"])
+                            if self.p["calibration_file"] else None)
+        self.depth_model = self.calibration.depth if self.calibration else DepthModel()
+        subject = (sk.HandSkeleton.from_yaml(self.p["subject_file"])
+                   if self.p["subject_file"] else None)
+        self.capture = HandCapture(subject, n_flat=int(self.p["calibration_flat_frames"]),
+                                   n_motion=int(self.p["calibration_motion_frames"]),
+                                   min_cutoff=float(self.p["min_cutoff"]),
+                                   beta=float(self.p["beta"]))
+        self.retargeter = (Retargeter.from_yaml(self.p["retarget_file"] or None)
+                           if self.p["retarget"] else None)
+        self.detector = MarkerDetector(marker_radius=float(self.p["marker_radius"]))
+        self.labeller = MarkerLabeller()
+        self.sync = ApproximateSync(float(self.p["sync_slop"]))
+        self.info: Any = None
+        self._warned: dict[str, float] = {}
+        self._announced_calibration = subject is not None
+        image = rt.msg_type("sensor_msgs/msg/Image")
+        sensor = rt.qos_profile_sensor_data  # best effort: matches any camera driver
+        self.create_subscription(image, "/camera/rgb/image_raw", self._on_rgb, sensor)
+        self.create_subscription(image, "/camera/depth_registered/image_raw", self._on_depth,
+                                 sensor)
+        self.create_subscription(rt.msg_type("sensor_msgs/msg/CameraInfo"),
+                                 "/camera/rgb/camera_info", self._on_info, sensor)
+        self.markers_pub = self.create_publisher(
+            rt.msg_type("visualization_msgs/msg/MarkerArray"), "capture/markers", 10)
+        self.joints_pub = self.create_publisher(rt.msg_type("sensor_msgs/msg/JointState"),
+                                                "capture/human_joint_states", 10)
+        self.debug_pub = self.create_publisher(image, "capture/debug_image", 2)
+        self.targets_pub = (self.create_publisher(
+            rt.msg_type("trajectory_msgs/msg/JointTrajectory"), "joint_targets", 10)
+            if self.retargeter else None)
+        self.frame_seconds: list[float] = []
+        self.get_logger().info(
+            "capture ready" + ("" if subject else f": calibrating, hold the hand flat and "
+                               f"still for {self.p['calibration_flat_frames']} frames, then "
+                               "move the fingers slowly")
+            + (f"; retargeting onto {self.retargeter.robot.name}" if self.retargeter else ""))
+
+    # -- input ---------------------------------------------------------------------------
+    def _warn(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._warned.get(key, -1e9) >= _WARN_PERIOD:
+            self._warned[key] = now
+            self.get_logger().warning(text)
+
+    def _on_info(self, msg: Any) -> None:
+        self.info = msg
+
+    def _on_rgb(self, msg: Any) -> None:
+        pair = self.sync.add_rgb(msg)
+        if pair:
+            self._frame(*pair)
+
+    def _on_depth(self, msg: Any) -> None:
+        pair = self.sync.add_depth(msg)
+        if pair:
+            self._frame(*pair)
+
+    def _intrinsics(self) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+        if self.calibration is not None:
+            c = self.calibration
+            return c.camera_matrix, c.distortion, (c.width, c.height)
+        if self.info is None:
+            raise InputError("no camera_info received on /camera/rgb/camera_info yet (and no "
+                             "calibration_file): waiting, nothing published")
+        return camera_matrix(self.info)
+
+    # -- one frame -----------------------------------------------------------------------
+    def _frame(self, rgb_msg: Any, depth_msg: Any) -> None:
+        start = time.perf_counter()
+        try:
+            k, dist, size = self._intrinsics()
+            rgb, depth = decode_rgb(rgb_msg), decode_depth(depth_msg)
+            check_sizes(rgb, depth, size)
+        except InputError as exc:
+            self._warn(type(exc).__name__ + str(exc)[:20], f"camera input refused: {exc}")
+            return
+        depth = self.depth_model.correct(depth)
+        stamp = rgb_msg.header.stamp.sec + 1e-9 * rgb_msg.header.stamp.nanosec
+        blobs = self.detector.detect(rgb, depth, k, dist)
+        points, conf = self.labeller.label(blobs, self.capture.predicted_points(stamp))
+        out = self.capture.process(stamp, points, conf)
+        if not self.capture.calibrated:
+            self._warn("calibrating", f"calibrating the subject: "
+                       f"{100 * self.capture.calibration_progress:.0f} %")
+        elif not self._announced_calibration:
+            self._announced_calibration = True
+            lengths = self.capture.skeleton.fingers["index"].lengths
+            self.get_logger().info(f"subject calibrated: index segments "
+                                   f"{np.round(lengths * 100, 2).tolist()} cm")
+            if self.p["subject_save"]:
+                self.capture.skeleton.to_yaml(self.p["subject_save"])
+                self.get_logger().info(f"subject written to {self.p['subject_save']}")
+        if out is not None:
+            self._publish(rgb_msg.header, out)
+        elif self.capture.calibrated:
+            self._warn("lost", "hand not found: fewer than 3 palm markers seen")
+        if self.p["debug_image"]:
+            self._publish_debug(rgb_msg.header, rgb, blobs, out, k)
+        self.frame_seconds.append(time.perf_counter() - start)
+        del self.frame_seconds[:-300]
+
+    def _publish(self, header: Any, out: CaptureFrame) -> None:
+        js = rt.msg_type("sensor_msgs/msg/JointState")()
+        js.header.stamp = header.stamp
+        js.header.frame_id = header.frame_id
+        js.name = list(JOINT_NAMES)
+        js.position = out.angles.tolist()
+        self.joints_pub.publish(js)
+        self.markers_pub.publish(self._marker_array(header, out))
+        if self.retargeter is None or self.targets_pub is None:
+            return
+        if float(np.mean(out.joint_confidence)) < float(self.p["min_confidence"]):
+            self._warn("unsure", "hand seen too poorly for joint targets (mean confidence "
+                       f"{np.mean(out.joint_confidence):.2f}): holding, nothing published")
+            return
+        result = self.retargeter(out.angles)
+        traj = rt.msg_type("trajectory_msgs/msg/JointTrajectory")()
+        traj.header.stamp = header.stamp
+        traj.joint_names = list(self.retargeter.joint_names)
+        point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")()
+        point.positions = result.positions.tolist()
+        traj.points = [point]
+        self.targets_pub.publish(traj)
+
+    def _marker_array(self, header: Any, out: CaptureFrame) -> Any:
+        marker_cls = rt.msg_type("visualization_msgs/msg/Marker")
+        array = rt.msg_type("visualization_msgs/msg/MarkerArray")()
+        for i, (name, p, c) in enumerate(zip(sk.MARKERS, out.points, out.point_confidence)):
+            m = marker_cls()
+            m.header.stamp, m.header.frame_id = header.stamp, header.frame_id
+            m.ns, m.id, m.text = "capture", i, name
+            m.type, m.action = marker_cls.SPHERE, marker_cls.ADD
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in p)
+            m.pose.orientation.w = 1.0
+            m.scale.x = m.scale.y = m.scale.z = 2 * float(self.p["marker_radius"])
+            r, g, b = MARKER_COLOURS[name.removeprefix("marker_").split("_", 1)[0]]
+            m.color.r, m.color.g, m.color.b, m.color.a = r, g, b, float(max(c, 0.05))
+            array.markers.append(m)
+        return array
+
+    def _publish_debug(self, header: Any, rgb: np.ndarray, blobs: list, out: CaptureFrame | None,
+                       k: np.ndarray) -> None:
+        img = rgb.copy()
+        for b in blobs:
+            cv2.circle(img, (int(round(b.u)), int(round(b.v))), 7,
+                       (255, 255, 255) if b.point is not None else (128, 128, 128), 1)
+        if out is not None:
+            uvw = out.points @ k.T
+            uv = uvw[:, :2] / np.maximum(uvw[:, 2:3], 1e-6)
+            for f in sk.FINGERS:
+                chain = [sk.MARKERS.index(m) for m in sk.marker_chain(f)]
+                pts = np.round(uv[chain]).astype(int)
+                cv2.polylines(img, [pts.reshape(-1, 1, 2)], False, (255, 255, 255), 1)
+        msg = rt.msg_type("sensor_msgs/msg/Image")()
+        msg.header.stamp, msg.header.frame_id = header.stamp, header.frame_id
+        msg.height, msg.width = img.shape[:2]
+        msg.encoding, msg.step = "rgb8", img.shape[1] * 3
+        msg.data = np.ascontiguousarray(img).reshape(-1)
+        self.debug_pub.publish(msg)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return rt.run_node(CaptureNode, executable="capture_node", description=__doc__, argv=argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
