@@ -107,19 +107,19 @@ class ApproximateSync:
         return self._match()
 
     def _match(self) -> tuple[Any, Any] | None:
-        best = None
-        for r in self.rgb:
-            for d in self.depth:
-                dt = abs(stamp_seconds(r) - stamp_seconds(d))
-                if dt <= self.slop and (best is None or dt < best[0]
-                                        or (dt == best[0] and stamp_seconds(r) > stamp_seconds(best[1]))):
-                    best = (dt, r, d)
-        if best is None:
-            return None
-        _, r, d = best
-        ts = stamp_seconds(r)
-        # drop the pair and everything older: a frame is used once, never out of order
-        self.rgb = deque((m for m in self.rgb if stamp_seconds(m) > ts), maxlen=self.rgb.maxlen)
-        self.depth = deque((m for m in self.depth if stamp_seconds(m) > stamp_seconds(d)),
-                           maxlen=self.depth.maxlen)
-        return r, d
+        """The newest colour frame that has a depth frame within the slop (the closest
+        one); it and everything older are dropped, so a slow consumer skips stale frames
+        instead of falling behind."""
+        for r in sorted(self.rgb, key=stamp_seconds, reverse=True):
+            tr = stamp_seconds(r)
+            near = [(abs(tr - stamp_seconds(d)), i) for i, d in enumerate(self.depth)
+                    if abs(tr - stamp_seconds(d)) <= self.slop]
+            if not near:
+                continue
+            d = self.depth[min(near)[1]]
+            td = stamp_seconds(d)
+            self.rgb = deque((m for m in self.rgb if stamp_seconds(m) > tr), maxlen=self.rgb.maxlen)
+            self.depth = deque((m for m in self.depth if stamp_seconds(m) > td),
+                               maxlen=self.depth.maxlen)
+            return r, d
+        return None

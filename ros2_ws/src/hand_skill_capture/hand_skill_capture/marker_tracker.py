@@ -73,7 +73,7 @@ class MarkerDetector:
     def __init__(self, colours: dict[str, tuple[float, float, float]] | None = None,
                  hue_tolerance: float = 14.0, min_saturation: int = 150, min_value: int = 110,
                  min_area: int = 4, max_area: int = 4000, marker_radius: float = 0.006,
-                 depth_window: float = 0.012) -> None:
+                 depth_window: float = 0.012, max_area_ratio: float = 2.5) -> None:
         self.colours = dict(colours or MARKER_COLOURS)
         self.hues = {c: _hue_full(rgb) for c, rgb in self.colours.items()}
         self.hue_tolerance = hue_tolerance
@@ -81,6 +81,7 @@ class MarkerDetector:
         self.min_area, self.max_area = min_area, max_area
         self.marker_radius = marker_radius
         self.depth_window = depth_window
+        self.max_area_ratio = max_area_ratio
 
         # hue -> class index (-1: none), one table lookup per saturated pixel
         self._lut = np.full(256, -1, dtype=np.int16)
@@ -123,6 +124,12 @@ class MarkerDetector:
                 z = depth_m[y0 + y:y0 + y + h, x0 + x:x0 + x + w][sub]
                 u, v = centroids[j][0] + x0, centroids[j][1] + y0
                 point, conf = self._point(z, u, v, area, k, distortion)
+                if point is not None:
+                    # a marker is a small sphere: a blob much larger than one at its depth is
+                    # something else of that colour (a held object, clothing)
+                    expected = np.pi * (k[0, 0] * self.marker_radius / point[2]) ** 2
+                    if area > self.max_area_ratio * expected:
+                        continue
                 blobs.append(Blob(c, float(u), float(v), area, point, conf))
         return blobs
 

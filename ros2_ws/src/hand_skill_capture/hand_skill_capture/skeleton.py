@@ -477,13 +477,14 @@ class SkeletonFitter:
     """Fits a calibrated skeleton to one frame of labelled points.
 
     Robust (soft-L1) least squares over the palm pose and the 19 angles within the human
-    ranges; a missing marker (confidence 0) drops out, and a weak prior toward `prior`
+    ranges (Levenberg-Marquardt, projected onto the ranges); a missing marker (confidence 0) drops out, and a weak prior toward `prior`
     (the filter's prediction) keeps the unobserved joints where they were predicted.
     """
 
     def __init__(self, skeleton: HandSkeleton, prior_weight: float = 0.002,
-                 outlier_scale: float = 0.006) -> None:
+                 outlier_scale: float = 0.006, max_iterations: int = 12) -> None:
         self.skeleton = skeleton
+        self.max_iterations = max_iterations
         self.prior_weight = prior_weight  # m of residual per rad of departure from the prior
         self.outlier_scale = outlier_scale  # m: beyond this a marker residual counts as L1
         self._lo = np.r_[np.full(6, -np.inf), angle_bounds()[0]]
@@ -504,30 +505,51 @@ class SkeletonFitter:
         if x0 is None:
             x0 = self.initial_state(points, conf)
         prior = x0 if prior is None else prior
-        sw = np.sqrt(conf)[:, None]
-        skel = self.skeleton
-        pw = self.prior_weight
+        skel, pw, sc = self.skeleton, self.prior_weight, self.outlier_scale
+        lo, hi = self._lo, self._hi
         steps = np.diag(self._step)
+        x = np.clip(np.asarray(x0, float), lo, hi)
 
-        def fun(x: np.ndarray) -> np.ndarray:
-            r = (skel.points(x) - points) * sw
-            return np.r_[r.ravel(), pw * (x[6:] - prior[6:])]
+        def cost(x: np.ndarray, res: np.ndarray | None = None) -> tuple[float, np.ndarray]:
+            res = skel.points(x) - points if res is None else res
+            d2 = np.sum(res**2, axis=1)
+            # soft-L1 on each marker's distance (robust to a mislabelled point)
+            c = np.sum(conf * 2 * sc**2 * (np.sqrt(1 + d2 / sc**2) - 1))
+            return c + np.sum((pw * (x[6:] - prior[6:])) ** 2), res
 
-        def jac(x: np.ndarray) -> np.ndarray:
-            xs = x + steps
-            over = xs > self._hi
-            xs[over] = (x - steps)[over]
-            sign = np.where(over.any(axis=1), -1.0, 1.0)[:, None]
-            f0 = ((skel.points(x) - points) * sw).ravel()
-            fs = ((skel.points(xs) - points) * sw).reshape(N_STATE, -1)
-            jp = ((fs - f0) * sign / self._step[:, None]).T
-            jprior = np.zeros((N_ANGLES, N_STATE))
-            jprior[:, 6:] = pw * np.eye(N_ANGLES)
-            return np.vstack([jp, jprior])
+        # Levenberg-Marquardt with iteratively reweighted residuals inside the joint
+        # ranges (a projected step): the batched forward kinematics gives the whole
+        # finite-difference Jacobian in one evaluation, so an iteration costs ~two FKs
+        c0, res = cost(x)
+        lam = 1e-3
+        for _ in range(self.max_iterations):
+            w = conf / np.sqrt(1 + np.sum(res**2, axis=1) / sc**2)  # IRLS weights
+            jac = (skel.points(x + steps) - (res + points)) / self._step[:, None, None]
+            jm = jac.reshape(N_STATE, -1).T * np.repeat(np.sqrt(w), 3)[:, None]
+            rm = (res * np.sqrt(w)[:, None]).ravel()
+            a = jm.T @ jm
+            a[6:, 6:] += pw**2 * np.eye(N_ANGLES)
+            g = jm.T @ rm
+            g[6:] += pw**2 * (x[6:] - prior[6:])
+            improved = False
+            for _ in range(6):
+                try:
+                    dx = -np.linalg.solve(a + lam * np.diag(np.diag(a) + 1e-12), g)
+                except np.linalg.LinAlgError:
+                    lam *= 10
+                    continue
+                xn = np.clip(x + dx, lo, hi)
+                cn, rn = cost(xn)
+                if cn < c0:
+                    improved = True
+                    step = np.max(np.abs(xn - x))
+                    x, c0, res = xn, cn, rn
+                    lam = max(lam * 0.3, 1e-7)
+                    break
+                lam *= 10
+            if not improved or step < 1e-5:
+                break
 
-        x0 = np.clip(np.asarray(x0, float), self._lo + 1e-9, self._hi - 1e-9)
-        sol = least_squares(fun, x0, jac=jac, bounds=(self._lo, self._hi), loss="soft_l1",
-                            f_scale=self.outlier_scale, max_nfev=30, x_scale="jac")
-        fitted = skel.points(sol.x)
+        fitted = skel.points(x)
         residual = np.linalg.norm(fitted - points, axis=1)
-        return SkeletonFit(sol.x, fitted, residual, skel.wrist_angles(sol.x[:3]))
+        return SkeletonFit(x, fitted, residual, skel.wrist_angles(x[:3]))

@@ -1,0 +1,144 @@
+"""Skill capture: processing time per RGB-D frame against the 33.3 ms period of 30 Hz, and
+the end-to-end latency from image stamp to published joint target.
+
+1. Per frame (frames of the simulated demonstrator rendered beforehand, so rendering is
+   not counted): decode the two sensor_msgs/Image buffers, detect and label the markers,
+   fit the skeleton, filter, retarget. Goal (issue 11): median time / 33.3 ms < 0.5.
+   For comparison in the same run: the skeleton fit alone, and the colour segmentation
+   alone.
+2. Over DDS (loopback): demonstrator_node -> capture_node (retarget:=true) -> this probe;
+   latency = arrival of /hand/joint_targets - its header stamp (= the image stamp).
+
+    python bench/capture_rate.py [--frames 60] [--grasp cylindrical] [--no-dds]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("HAND_RMW", "dds")
+os.environ.setdefault("ROS_DOMAIN_ID", "147")
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros2_ws/src/hand_skill_capture/test"))
+import demonstrator_capture as dc  # noqa: E402
+
+from hand_skill_capture import skeleton as sk  # noqa: E402
+from hand_skill_capture.capture_pipeline import HandCapture  # noqa: E402
+from hand_skill_capture.image_input import decode_depth, decode_rgb  # noqa: E402
+from hand_skill_capture.marker_tracker import MarkerDetector, MarkerLabeller  # noqa: E402
+from hand_skill_capture.retarget import Retargeter  # noqa: E402
+
+PERIOD = 1.0 / 30.0
+
+
+class _Img:
+    """The fields of a sensor_msgs/Image that the decoder reads."""
+
+    def __init__(self, array: np.ndarray, encoding: str) -> None:
+        self.height, self.width = array.shape[:2]
+        self.encoding, self.is_bigendian = encoding, 0
+        self.step = array.strides[0]
+        self.data = np.ascontiguousarray(array).view(np.uint8).reshape(-1)
+
+
+def subject(demo: dc.Demonstrator) -> sk.HandSkeleton:
+    truth = np.array([dc.render_pose(demo, q)[2] for q in dc.calibration_sequence()])
+    return sk.calibrate(truth[:6], truth[6:])
+
+
+def per_frame(grasp: str, frames: int) -> tuple[float, float, float, sk.HandSkeleton]:
+    with dc.Demonstrator("open_close") as demo:
+        skel = subject(demo)
+    with dc.Demonstrator(grasp) as demo:
+        k = demo.intrinsics.K
+        shots = [demo.frame(i / 30.0) for i in range(frames)]
+    msgs = [(_Img(f.rgb, "rgb8"), _Img(f.depth_mm, "16UC1")) for f in shots]
+    cap, det, lab, ret = HandCapture(skel), MarkerDetector(), MarkerLabeller(), Retargeter.from_yaml()
+    total, fit_only, seg_only = [], [], []
+    for i, (rgb_msg, depth_msg) in enumerate(msgs):
+        t = i / 30.0
+        start = time.perf_counter()
+        rgb, depth = decode_rgb(rgb_msg), decode_depth(depth_msg)
+        s0 = time.perf_counter()
+        det.class_map(rgb)
+        seg_only.append(time.perf_counter() - s0)
+        points, conf = lab.label(det.detect(rgb, depth, k), cap.predicted_points(t))
+        s1 = time.perf_counter()
+        out = cap.process(t, points, conf)
+        fit_only.append(time.perf_counter() - s1)
+        if out is not None:
+            ret(out.angles)
+        total.append(time.perf_counter() - start - seg_only[-1])  # segmentation counted once
+    return statistics.median(total), statistics.median(fit_only), statistics.median(seg_only), skel
+
+
+def latency(skel: sk.HandSkeleton, seconds: float) -> list[float]:
+    import hand_runtime as rt
+    from hand_runtime.testing import NodeProcess, spin_until
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "subject.yaml"
+        skel.to_yaml(path)
+        rt.init(args=[])
+        node = rt.Node("capture_bench")
+        arrivals: list[float] = []
+
+        def on_target(msg: object) -> None:
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            arrivals.append(time.time() - stamp)
+
+        node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
+                                 "/hand/joint_targets", on_target, 50)
+        demo = NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node", "--ros-args",
+                            "-p", "grasp:=open_close"])
+        cap = NodeProcess([sys.executable, "-m", "hand_skill_capture.capture_node", "--ros-args",
+                           "-p", f"subject_file:={path}", "-p", "retarget:=true",
+                           "-p", "debug_image:=false"])
+        with demo, cap:
+            spin_until(node, lambda: len(arrivals) >= 5, 60)
+            arrivals.clear()
+            spin_until(node, lambda: False, seconds)
+        node.destroy_node()
+        rt.shutdown()
+        return arrivals
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--frames", type=int, default=60)
+    parser.add_argument("--grasp", default="cylindrical")
+    parser.add_argument("--seconds", type=float, default=8.0, help="DDS latency run, s")
+    parser.add_argument("--no-dds", action="store_true", help="skip the end-to-end run")
+    args = parser.parse_args()
+    total, fit, seg, skel = per_frame(args.grasp, args.frames)
+    print(f"capture per frame ({args.grasp}, {args.frames} frames, median): {total * 1e3:.1f} ms "
+          f"= {total / PERIOD:.2f} x the 33.3 ms period (goal < 0.5)")
+    print(f"  of which skeleton fit + filter {fit * 1e3:.1f} ms; colour segmentation alone "
+          f"{seg * 1e3:.1f} ms")
+    if not args.no_dds:
+        lat = latency(skel, args.seconds)
+        if lat:
+            print(f"end to end, image stamp -> /hand/joint_targets over DDS: median "
+                  f"{statistics.median(lat) * 1e3:.1f} ms, 95th percentile "
+                  f"{np.percentile(lat, 95) * 1e3:.1f} ms ({len(lat)} targets in "
+                  f"{args.seconds:g} s = {len(lat) / args.seconds:.1f} Hz; "
+                  f"{statistics.median(lat) / PERIOD:.2f} x the frame period)")
+        else:
+            print("end to end: no joint targets arrived")
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
