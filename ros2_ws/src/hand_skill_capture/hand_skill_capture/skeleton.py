@@ -241,9 +241,12 @@ class HandSkeleton:
     @classmethod
     def from_yaml(cls, path: str | Path) -> HandSkeleton:
         doc = yaml.safe_load(Path(path).read_text())
-        return cls(np.array(doc["wrist"], float),
-                   {f: FingerSkeleton.from_dict(doc["fingers"][f]) for f in FINGERS},
-                   np.array(doc.get("reference_rotation", np.eye(3)), float))
+        try:
+            return cls(np.array(doc["wrist"], float).reshape(3, 3),
+                       {f: FingerSkeleton.from_dict(doc["fingers"][f]) for f in FINGERS},
+                       np.array(doc.get("reference_rotation", np.eye(3)), float).reshape(3, 3))
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise ValueError(f"{path}: not a hand skeleton file (missing or bad {exc})") from exc
 
 
 def assemble(wrist: np.ndarray, padded: np.ndarray) -> np.ndarray:

@@ -131,3 +131,20 @@ def test_bad_input_warns_and_publishes_nothing(subject_file, rt_node):
     assert "Traceback" not in cap.output, cap.output[-3000:]
     assert cap.proc.returncode == 0
     assert published == []
+
+
+def test_params_file_and_help():
+    import subprocess
+    from hand_skill_capture.retarget import default_config_path
+    config = default_config_path().parent / "capture.yaml"
+    r = subprocess.run([sys.executable, "-m", "hand_skill_capture.capture_node", "--help"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "retarget" in r.stdout and "subject_file" in r.stdout
+    import yaml
+    doc = yaml.safe_load(config.read_text())["hand_capture"]["ros__parameters"]
+    from hand_skill_capture.capture_node import CaptureNode
+    assert set(doc) == {p.name for p in CaptureNode.PARAMETERS}
+    bad = subprocess.run([sys.executable, "-m", "hand_skill_capture.capture_node", "--ros-args",
+                          "-p", "subject_file:=/nonexistent/subject.yaml"],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr, bad.stderr

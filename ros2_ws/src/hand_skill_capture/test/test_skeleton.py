@@ -106,3 +106,9 @@ def test_calibration_without_a_marker_is_refused():
     conf[:, 0] = 0
     with pytest.raises(ValueError, match="marker_thumb_tip"):
         sk.calibrate(flat, motion, flat_confidence=conf)
+
+
+def test_bad_skeleton_file_is_a_clear_error(tmp_path):
+    (tmp_path / "s.yaml").write_text("wrist: [1, 2]\n")
+    with pytest.raises(ValueError, match="not a hand skeleton file"):
+        sk.HandSkeleton.from_yaml(tmp_path / "s.yaml")
