@@ -20,6 +20,7 @@ setup(
         "console_scripts": [
             "hand-capture=hand_skill_capture.cli:main",
             "capture_node=hand_skill_capture.capture_node:main",
+            "grasp_player_node=hand_skill_capture.grasp_player_node:main",
         ],
     },
 )

@@ -13,6 +13,8 @@ _EPILOG = """examples:
   hand-capture calibrate --images 'calib/*.png' --pattern 8x6 --square 0.03 \\
       --plane depth_060.png=0.60 --plane depth_090.png=0.90 --out camera.yaml
   ros2 run hand_skill_capture capture_node --ros-args -p calibration_file:=camera.yaml
+  hand-capture save --name cylindrical --duration 5      # while capture_node retargets
+  ros2 run hand_skill_capture grasp_player_node --ros-args -p grasp:=cylindrical
 """
 
 
@@ -61,6 +63,20 @@ def _parser() -> argparse.ArgumentParser:
                    help="a depth image (16UC1 PNG, mm) of a wall facing the camera at this "
                         "distance; give two or more to fit the depth model")
     c.add_argument("--out", required=True, help="output YAML")
+    s = sub.add_parser(
+        "save", formatter_class=argparse.RawDescriptionHelpFormatter,
+        help="record a captured grasp (human joints and robot targets) into the library",
+        description="Listens to <namespace>/capture/human_joint_states and "
+                    "<namespace>/joint_targets (run capture_node with retarget:=true) for "
+                    "--duration seconds, pairs them by stamp and writes <library>/<name>.yaml; "
+                    "grasp_player_node plays it back.", epilog=_EPILOG)
+    s.add_argument("--name", required=True, help="grasp name (letters, digits, _ and -)")
+    s.add_argument("--duration", type=float, default=5.0, help="seconds to record")
+    s.add_argument("--namespace", default="/hand", help="the capture node's namespace")
+    s.add_argument("--library", default="", help="directory (default $HAND_GRASP_LIBRARY or "
+                   "~/.local/share/hand_skill_capture/grasps)")
+    s.add_argument("--wait", type=float, default=10.0,
+                   help="seconds to wait for the first message before giving up")
     return p
 
 
@@ -110,13 +126,65 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _save(args: argparse.Namespace) -> int:
+    import time
+
+    import hand_runtime as rt
+    from hand_runtime.testing import spin_until
+
+    from .grasp_library import GraspRecording, grasp_path
+
+    if args.duration <= 0:
+        raise ValueError("--duration must be > 0 s")
+    path = grasp_path(args.name, args.library or None)
+    ns = "/" + args.namespace.strip("/")
+    human: dict[tuple[int, int], tuple[list[str], list[float]]] = {}
+    robot: dict[tuple[int, int], tuple[list[str], list[float]]] = {}
+
+    def key(msg: object) -> tuple[int, int]:
+        return (msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+    rt.init(args=[])
+    node = rt.Node("grasp_recorder")
+    try:
+        node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
+                                 f"{ns}/capture/human_joint_states",
+                                 lambda m: human.__setitem__(key(m), (list(m.name), list(m.position))), 50)
+        node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
+                                 f"{ns}/joint_targets",
+                                 lambda m: robot.__setitem__(key(m), (list(m.joint_names),
+                                                                      list(m.points[0].positions)))
+                                 if m.points else None, 50)
+        if not spin_until(node, lambda: bool(robot), args.wait):
+            raise ValueError(f"nothing on {ns}/joint_targets within {args.wait:g} s: is "
+                             "capture_node running with retarget:=true?")
+        print(f"recording '{args.name}' for {args.duration:g} s ...")
+        end = time.monotonic() + args.duration
+        spin_until(node, lambda: time.monotonic() > end, args.duration + 1)
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+    stamps = sorted(set(human) & set(robot))
+    if len(stamps) < 2:
+        raise ValueError(f"only {len(stamps)} frames had both human joints and robot targets")
+    t0 = stamps[0][0] + 1e-9 * stamps[0][1]
+    rec = GraspRecording(args.name, [s[0] + 1e-9 * s[1] - t0 for s in stamps],
+                         human[stamps[0]][0], [human[s][1] for s in stamps],
+                         robot[stamps[0]][0], [robot[s][1] for s in stamps])
+    rec.save(path)
+    print(f"wrote {path}: {len(stamps)} samples over {rec.duration:.2f} s")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from .camera_calibration import CalibrationError
     try:
         if args.command == "calibrate":
             return _calibrate(args)
-    except (CalibrationError, OSError) as exc:
+        if args.command == "save":
+            return _save(args)
+    except (CalibrationError, OSError, ValueError) as exc:
         print(f"hand-capture {args.command}: {exc}", file=sys.stderr)
         return 2
     return 2
