@@ -29,7 +29,6 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from . import skeleton as sk
-from .camera_calibration import DepthModel
 
 # The marker set: one colour per finger, the wrist red (linear RGB, as painted on the
 # demonstrator and as a real glove would be chosen: six well-separated hues).

@@ -480,7 +480,8 @@ class SkeletonFitter:
     """Fits a calibrated skeleton to one frame of labelled points.
 
     Robust (soft-L1) least squares over the palm pose and the 19 angles within the human
-    ranges (Levenberg-Marquardt, projected onto the ranges); a missing marker (confidence 0) drops out, and a weak prior toward `prior`
+    ranges (Levenberg-Marquardt, projected onto the ranges); a missing marker (confidence
+    0) drops out, and a weak prior toward `prior`
     (the filter's prediction) keeps the unobserved joints where they were predicted.
     """
 

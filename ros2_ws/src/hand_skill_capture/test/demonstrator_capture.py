@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hand_description import load_hand
 from hand_sim.demonstrator import Demonstrator
 from hand_skill_capture import skeleton as sk
 from hand_skill_capture.capture_pipeline import JOINT_NAMES, HandCapture

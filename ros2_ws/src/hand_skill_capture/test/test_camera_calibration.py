@@ -20,7 +20,8 @@ def render_board(rvec: np.ndarray, tvec: np.ndarray, supersample: int = 2) -> np
     s = supersample
     u, v = np.meshgrid((np.arange(W * s) + 0.5) / s - 0.5, (np.arange(H * s) + 0.5) / s - 0.5)
     pix = np.stack([u.ravel(), v.ravel()], axis=1)[:, None, :].astype(np.float64)
-    norm = cv2.undistortPointsIter(pix, K, D, None, None, (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-9)).reshape(-1, 2)
+    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-9)
+    norm = cv2.undistortPointsIter(pix, K, D, None, None, criteria).reshape(-1, 2)
     r = Rotation.from_rotvec(rvec).as_matrix()
     hom = np.column_stack([r[:, 0], r[:, 1], tvec])
     board = np.linalg.solve(hom, np.c_[norm, np.ones(len(norm))].T)
