@@ -95,6 +95,7 @@ class CaptureNode(rt.Node):
             rt.msg_type("trajectory_msgs/msg/JointTrajectory"), "joint_targets", 10)
             if self.retargeter else None)
         self.frame_seconds: list[float] = []
+        self._frames, self._report_at = 0, time.monotonic()
         self.get_logger().info(
             "capture ready" + ("" if subject else f": calibrating, hold the hand flat and "
                                f"still for {self.p['calibration_flat_frames']} frames, then "
@@ -164,6 +165,13 @@ class CaptureNode(rt.Node):
             self._publish_debug(rgb_msg.header, rgb, blobs, out, k)
         self.frame_seconds.append(time.perf_counter() - start)
         del self.frame_seconds[:-300]
+        self._frames += 1
+        now = time.monotonic()
+        if now - self._report_at >= 10.0:
+            self.get_logger().info(
+                f"{self._frames / (now - self._report_at):.1f} frames/s processed, median "
+                f"{1000 * float(np.median(self.frame_seconds)):.1f} ms per frame")
+            self._frames, self._report_at = 0, now
 
     def _publish(self, header: Any, out: CaptureFrame) -> None:
         js = rt.msg_type("sensor_msgs/msg/JointState")()
