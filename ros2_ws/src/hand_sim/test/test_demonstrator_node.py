@@ -1,9 +1,9 @@
 """demonstrator_node in its own process (started the way a user does, with `hand run`),
 watched over real DDS on loopback: rates by `hand topic hz`, content by a probe node."""
 
+import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -112,3 +112,34 @@ def test_help_lists_parameters():
     assert result.returncode == 0
     for name in ("grasp", "loop", "speed", "distance", "drift", "rate", "depth_noise"):
         assert name in result.stdout
+
+
+def _cpu_seconds(pid):
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def test_no_rendering_without_camera_subscribers(rt_node):
+    """Ground truth keeps coming; the renderer (most of the CPU) rests until someone
+    subscribes to the images. Both phases measured in the same run: CPU per frame."""
+    got, images = [], []
+
+    def cpu_per_frame(proc, seconds=3.0):
+        cpu0, n0 = _cpu_seconds(proc.proc.pid), len(got)
+        spin_until(rt_node, lambda: False, seconds)
+        return (_cpu_seconds(proc.proc.pid) - cpu0) / max(1, len(got) - n0), len(got) - n0
+
+    with NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node"]) as proc:
+        rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
+                                    "/hand/demonstrator/joint_states", got.append, 10)
+        # past start-up (imports, discovery), which costs more than a few frames
+        assert spin_until(rt_node, lambda: len(got) >= 40, 60), proc.output
+        idle, idle_frames = cpu_per_frame(proc)
+        rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/Image"),
+                                    "/camera/rgb/image_raw", images.append,
+                                    rt.qos_profile_sensor_data, raw=True)
+        assert spin_until(rt_node, lambda: len(images) >= 3, 20), proc.output
+        watched, _ = cpu_per_frame(proc)
+    assert idle_frames >= 20  # ground truth still published without camera subscribers
+    assert idle < 0.5 * watched, (idle, watched)

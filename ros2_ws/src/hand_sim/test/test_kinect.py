@@ -94,14 +94,16 @@ def test_rendered_depth_and_intrinsics_match_ray_casting():
         uv = np.array([(u, v) for u in range(200, 440, 7) for v in range(120, 420, 7)])
         expected = ray_depth(demo.model, demo.data, demo.intrinsics, uv)
     got = depth[uv[:, 1], uv[:, 0]]
-    # away from silhouettes (where a 1/2 px offset changes the surface), 1 mm
+    # away from silhouettes (where a 1/2 px offset changes the surface): the rendered
+    # surfaces are polygons (MuJoCo's default 28 x 16 facets), mj_ray's are exact
     grid = expected.reshape(len(range(200, 440, 7)), -1)
     smooth = np.ones_like(grid, dtype=bool)
     smooth[1:-1, 1:-1] = (np.abs(np.diff(grid, axis=0))[:-1, 1:-1] < 0.01) & \
         (np.abs(np.diff(grid, axis=1))[1:-1, :-1] < 0.01)
     smooth = smooth.reshape(-1)
     assert smooth.sum() > 500
-    np.testing.assert_allclose(got[smooth], expected[smooth], atol=1e-3)
+    err = np.abs(got[smooth] - expected[smooth])
+    assert np.median(err) < 2e-4 and np.percentile(err, 99) < 1e-3 and err.max() < 3e-3
 
 
 @pytest.mark.parametrize("distance", [0.75, 2.0])
@@ -221,3 +223,22 @@ def test_apply_depth_noise_on_empty_image_is_all_invalid():
     z = np.full((480, 640), np.inf, dtype=np.float32)
     out = apply_depth_noise(z, KinectDepthNoise(), 609.0, np.random.default_rng(0))
     assert out.dtype == np.uint16 and not out.any()
+
+
+def test_static_background_compositing_is_exact():
+    """Scenery rendered once and composited by depth gives the very pixels of a full
+    render, frame after frame, while the hand moves in front of it."""
+    from hand_sim.demonstrator import Demonstrator
+
+    with Demonstrator("precision", drift=0.1) as demo:
+        renderer = demo.kinect.renderer
+        assert renderer.static_group is not None
+        for t in (0.0, 1.3, 2.7):
+            demo.pose(t)
+            rgb, depth = renderer.render(demo.data)
+            renderer.static_group, group = None, renderer.static_group
+            full_rgb, full_depth = renderer.render(demo.data)
+            renderer.static_group = group
+            np.testing.assert_array_equal(rgb, full_rgb)
+            np.testing.assert_array_equal(depth, full_depth)
+            assert np.isfinite(depth).mean() > 0.99  # the wall is in it
