@@ -152,7 +152,7 @@ class MarkerDetector:
 class MarkerLabeller:
     """Names the blobs: geometry when nothing is known, else the prediction, gated."""
 
-    def __init__(self, gate: float = 0.03) -> None:
+    def __init__(self, gate: float = 0.025) -> None:
         self.gate = gate  # m: a blob farther than this from its predicted marker is not it
         self.previous: np.ndarray | None = None
 

@@ -19,10 +19,10 @@ from hand_skill_capture.capture_pipeline import HandCapture
 # seed 003 Table 1, index finger, average deviation %: metacarpal, proximal, middle, distal
 PAPER_PCT = dict(zip(("wrist_center-index_mcp", "index_mcp-index_pip", "index_pip-index_dip",
                       "index_dip-index_tip"), dc.TABLE1_AVG_DEV_PCT))
-# the goal is 5 deg RMS; lateral and precision do not reach it yet (measured 7.7 and
-# 9.5 deg: the thumb and index hide each other's markers), held at their level here
+# the goal is 5 deg RMS; lateral does not reach it yet (measured 7.3 deg: the thumb
+# and the curled index hide each other's markers), held at its level here
 JOINT_RMS_LIMIT = {"cylindrical": 5.0, "top": 5.0, "prehensile": 5.0, "pinch": 5.0,
-                   "lateral": 10.0, "precision": 12.0}
+                   "precision": 5.0, "lateral": 10.0}
 
 
 @pytest.fixture(scope="module")
