@@ -74,7 +74,7 @@ def test_missing_markers_drop_out(subject):
     assert np.delete(err, weak).max() < 3.0
 
 
-def test_one_wild_marker_is_rejected(subject):
+def test_a_wild_marker_moves_only_its_own_finger(subject):
     """A single mislabelled point 3 cm off (full confidence) must not drag the hand."""
     rng = np.random.default_rng(6)
     q = sh.random_pose(rng)
@@ -112,3 +112,17 @@ def test_bad_skeleton_file_is_a_clear_error(tmp_path):
     (tmp_path / "s.yaml").write_text("wrist: [1, 2]\n")
     with pytest.raises(ValueError, match="not a hand skeleton file"):
         sk.HandSkeleton.from_yaml(tmp_path / "s.yaml")
+
+
+def test_an_unreachable_marker_is_down_weighted(subject):
+    """A point 10 cm off (a blob of the wrong thing, full confidence) cannot be reached by
+    its finger: the robust loss keeps the palm and the other fingers where their markers
+    are (with plain least squares they move 5-14 deg)."""
+    rng = np.random.default_rng(6)
+    others = [i for i, n in enumerate(sk.FINGER_JOINTS) if not n.startswith("middle")]
+    for _ in range(5):
+        q = sh.random_pose(rng)
+        seen = sh.markers(q)
+        seen[sk.MARKERS.index("marker_middle_tip")] += [0.0, 0.10, 0.0]
+        fit = sk.SkeletonFitter(subject).fit(seen, np.ones(22))
+        assert np.rad2deg(np.max(np.abs(fit.angles[others] - q[others]))) < 4.5
