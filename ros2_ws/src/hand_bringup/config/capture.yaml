@@ -1,7 +1,7 @@
 # Parameters of the skill-capture node (ROS 2 params-file format): coloured markers on a
 # human hand in RGB-D images -> human joint angles -> (retarget) robot joint targets.
 #   hand run hand_skill_capture capture_node --ros-args --params-file ros2_ws/src/hand_bringup/config/capture.yaml
-hand_capture:
+/**/hand_capture:  # in any namespace (/hand by default)
   ros__parameters:
     retarget: false               # true: also publish /hand/joint_targets
     retarget_file: ""             # empty: config/retarget_pupin.yaml of hand_bringup
