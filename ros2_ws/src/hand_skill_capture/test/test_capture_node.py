@@ -141,7 +141,7 @@ def test_params_file_and_help():
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "retarget" in r.stdout and "subject_file" in r.stdout
     import yaml
-    doc = yaml.safe_load(config.read_text())["hand_capture"]["ros__parameters"]
+    doc = yaml.safe_load(config.read_text())["/**/hand_capture"]["ros__parameters"]
     from hand_skill_capture.capture_node import CaptureNode
     assert set(doc) == {p.name for p in CaptureNode.PARAMETERS}
     bad = subprocess.run([sys.executable, "-m", "hand_skill_capture.capture_node", "--ros-args",
