@@ -29,6 +29,8 @@ _SUBCOMMAND_MODULES = (
     "hand_bringup.service_cli",
     "hand_bringup.node_cli",
     "hand_bringup.param_cli",
+    "hand_bringup.grasp_cli",
+    "hand_bringup.teleop_cli",
 )
 
 # Examples for `hand --help`, shown for the commands that are installed.
@@ -46,6 +48,8 @@ _EXAMPLES = {
     "service": [("hand service --help", "list and call services (like ros2 service)")],
     "node": [("hand node list", "nodes on the domain, ROS 2 ones too (like ros2 node list)")],
     "param": [("hand param get /hand_sim scene", "a node's parameters (like ros2 param)")],
+    "grasp": [("hand grasp power", "send a named grasp to the controller")],
+    "teleop": [("hand teleop", "drive the hand from the keyboard (terminal UI)")],
 }
 
 

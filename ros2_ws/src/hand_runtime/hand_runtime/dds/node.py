@@ -44,6 +44,12 @@ class Publisher:
     def get_subscription_count(self) -> int:
         return self._writer.matched_count()
 
+    def wait_for_all_acked(self, timeout: Any = None) -> bool:
+        """rclpy's Publisher.wait_for_all_acked: True once matched reliable readers have all
+        data (a Duration; None or negative: wait up to a minute rather than forever)."""
+        ns = getattr(timeout, "nanoseconds", -1)
+        return self._writer.wait_for_acks(ns if ns >= 0 else 60_000_000_000)
+
     def destroy(self) -> None:
         self._writer.close()
 

@@ -85,6 +85,10 @@ class RawWriter:
     def matched_count(self) -> int:
         return len(self.writer.get_matched_subscriptions())
 
+    def wait_for_acks(self, timeout_ns: int) -> bool:
+        """True once every matched reliable reader acknowledged all data written."""
+        return bool(self.writer.wait_for_acks(max(0, int(timeout_ns))))
+
     def close(self) -> None:
         delete_entity(self.writer)
 

@@ -1,0 +1,135 @@
+"""`hand grasp <name>`: send one named grasp to the controller and exit (for scripts)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from typing import Any
+
+EPILOG = """\
+Publishes one trajectory_msgs/msg/JointTrajectory on <ns>/joint_targets (reliable QoS):
+every joint of the hand, one point reached after --duration seconds, with the grip as
+feed-forward effort (N·m) when --grip is given. Waits for a subscriber (the controller),
+sends, waits until it is acknowledged, exits 0. Exits 1 when no subscriber appears
+within --timeout.
+
+grasps (joint angles in rad; `hand grasp --list` prints them with their sources):
+  open  power  precision  pinch  cylindrical  top  lateral
+
+examples:
+  hand grasp --list
+  hand grasp power                      close round the 2.75 cm sphere in 2 s
+  hand grasp precision --duration 3 --grip 0.05
+  hand grasp open --ns /left_hand       the hand running in namespace /left_hand
+
+The same message by hand (what this command sends, shortened to one joint):
+  hand topic pub --once /hand/joint_targets trajectory_msgs/msg/JointTrajectory \\
+      "{joint_names: [index_mcp], points: [{positions: [1.2], time_from_start: {sec: 2}}]}"
+"""
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "grasp", help="send a named grasp (open, power, precision, ...) to the controller",
+        description="Send one named grasp to the hand's controller as a joint setpoint.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("name", nargs="?", help="the grasp: open, power, precision, pinch, "
+                        "cylindrical, top or lateral")
+    parser.add_argument("--list", action="store_true", help="list the grasps and exit")
+    parser.add_argument("--duration", type=float, default=2.0, metavar="S",
+                        help="seconds to reach the grasp (time_from_start; default 2.0)")
+    parser.add_argument("--grip", type=float, default=None, metavar="N·m",
+                        help="squeeze: the largest feed-forward joint torque, N·m "
+                             "(default: none, position only)")
+    parser.add_argument("--ns", default="/hand", help="the hand's namespace (default /hand)")
+    parser.add_argument("--preset", default="pupin",
+                        help="hand preset giving joint names and limits (default pupin)")
+    parser.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                        help="give up when no subscriber appears in this time (default 10)")
+    parser.set_defaults(func=cmd_grasp)
+
+
+def _usage(message: str) -> Exception:
+    from hand_bringup.cli import UsageError
+
+    return UsageError(message)
+
+
+def _load(preset: str) -> Any:
+    from hand_description import HandParameterError, load_hand
+
+    try:
+        return load_hand(preset)
+    except (HandParameterError, FileNotFoundError, ValueError) as exc:
+        raise _usage(f"cannot load hand preset '{preset}': {exc}") from None
+
+
+def list_grasps(hand: Any) -> str:
+    from hand_bringup.grasp_library import GRASPS, max_grip, posture
+
+    lines = []
+    for name, grasp in GRASPS.items():
+        q = posture(hand, grasp)
+        moved = ", ".join(f"{j}={v:.2f}" for j, v in zip(hand.joint_names, q) if v)
+        grip = max_grip(hand, name)
+        lines += [f"{name:<12} {grasp.summary}",
+                  f"{'':<12} source: {grasp.source}",
+                  f"{'':<12} grip: up to {grip:.3f} N·m" if grip else f"{'':<12} grip: none",
+                  f"{'':<12} {moved or 'all joints 0'}", ""]
+    return "\n".join(lines).rstrip()
+
+
+def cmd_grasp(args: argparse.Namespace) -> int:
+    from hand_bringup import joint_targets
+    from hand_bringup.grasp_library import GraspError, grasp_setpoint
+
+    hand = _load(args.preset)
+    if args.list:
+        print(list_grasps(hand))
+        return 0
+    if not args.name:
+        raise _usage("name a grasp, or --list to see them")
+    if not (math.isfinite(args.duration) and args.duration >= 0):
+        raise _usage(f"--duration must be seconds >= 0, got {args.duration}")
+    if not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise _usage(f"--timeout must be seconds > 0, got {args.timeout}")
+    try:
+        topic = joint_targets.topic(args.ns, "joint_targets")
+        setpoint = grasp_setpoint(hand, args.name, args.grip)
+    except (GraspError, ValueError) as exc:
+        raise _usage(str(exc)) from None
+    msg = joint_targets.trajectory(setpoint.joint_names, setpoint.positions,
+                                   setpoint.efforts, args.duration)
+    return _send(topic, msg, args.timeout, args.name)
+
+
+def _send(topic: str, msg: Any, timeout: float, name: str) -> int:
+    import sys
+
+    import hand_runtime as rt
+    from hand_bringup import joint_targets
+    from hand_bringup.cli_node import cli_node
+
+    with cli_node("grasp") as node:
+        pub = node.create_publisher(rt.msg_type(joint_targets.TRAJECTORY), topic,
+                                    joint_targets.targets_qos())
+        deadline = time.monotonic() + timeout
+        while pub.get_subscription_count() < 1:
+            if time.monotonic() >= deadline:
+                print(f"hand grasp: error: no subscriber on {topic} after {timeout:g} s; is "
+                      f"the controller running in that namespace? (check with 'hand topic "
+                      f"info {topic}')", file=sys.stderr)
+                return 1
+            time.sleep(0.05)
+        pub.publish(msg)
+        acked = pub.wait_for_all_acked(rt.Duration(seconds=max(1.0, min(timeout, 5.0))))
+        if not acked:
+            print(f"hand grasp: error: sent '{name}' on {topic} but the subscriber did not "
+                  f"acknowledge it", file=sys.stderr)
+            return 1
+        point = msg.points[0]
+        print(f"sent grasp '{name}' on {topic}: {len(msg.joint_names)} joints, reached in "
+              f"{point.time_from_start.sec + point.time_from_start.nanosec / 1e9:g} s"
+              + (f", grip up to {max(point.effort):.3f} N·m" if len(point.effort) else ""))
+    return 0
