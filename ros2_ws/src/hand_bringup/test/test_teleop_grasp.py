@@ -1,0 +1,259 @@
+"""`hand teleop` in a real terminal (tmux) and `hand grasp`, against a real sim_node process
+and a subscriber in this process that checks what they published."""
+
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hand_runtime as rt
+from hand_description import load_hand
+from hand_runtime.testing import NodeProcess, spin_until, wait_for
+from hand_sim.scripted_grasp import closing_targets, grasp_posture
+
+sys.path.insert(0, str(Path(__file__).parent / "fixtures"))
+from tmux_terminal import TmuxTerminal  # noqa: E402
+
+HAND = [sys.executable, "-m", "hand_bringup"]
+TELEOP = f"{sys.executable} -m hand_bringup teleop"
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return load_hand("pupin")
+
+
+@pytest.fixture(scope="module")
+def sim():
+    with NodeProcess.module("hand_sim.sim_node") as proc:
+        assert wait_for(lambda: "simulating" in proc.output, 60), proc.output
+        yield proc
+
+
+class Probe:
+    """What a controller would see: /hand/joint_targets and /hand/estop; plus the sim's state."""
+
+    def __init__(self) -> None:
+        rt.init(args=[])
+        self.node = rt.Node("teleop_probe")
+        self.targets, self.estops = [], []
+        self.joints = self.tensions = None
+        qos = rt.QoSProfile(depth=100, reliability=rt.ReliabilityPolicy.RELIABLE)
+        latched = rt.QoSProfile(depth=1, reliability=rt.ReliabilityPolicy.RELIABLE,
+                                durability=rt.DurabilityPolicy.TRANSIENT_LOCAL)
+        js = rt.msg_type("sensor_msgs/msg/JointState")
+        self.node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
+                                      "/hand/joint_targets", self.targets.append, qos)
+        self.node.create_subscription(rt.msg_type("std_msgs/msg/Bool"), "/hand/estop",
+                                      lambda m: self.estops.append(m.data), latched)
+        self.node.create_subscription(js, "/hand/joint_states",
+                                      lambda m: setattr(self, "joints", m), 10)
+        self.node.create_subscription(js, "/hand/tendon_forces",
+                                      lambda m: setattr(self, "tensions", m), 10)
+        self.commands = self.node.create_publisher(js, "/hand/actuator_commands", 10)
+
+    def until(self, predicate, timeout=20.0) -> bool:
+        return spin_until(self.node, predicate, timeout)
+
+    def joint(self, name: str) -> float:
+        return float(self.joints.position[list(self.joints.name).index(name)])
+
+    def tension(self, name: str) -> float:
+        return float(self.tensions.effort[list(self.tensions.name).index(name)])
+
+
+@pytest.fixture(scope="module")
+def probe(sim):
+    p = Probe()
+    assert p.until(lambda: p.joints is not None and p.tensions is not None, 30)
+    yield p
+    p.node.destroy_node()
+    rt.shutdown()
+
+
+@pytest.fixture
+def term():
+    t = TmuxTerminal()
+    yield t
+    t.close()
+
+
+def _point(msg):
+    p = msg.points[0]
+    return np.array(p.positions), p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+
+
+def _terminal_restored(term: TmuxTerminal) -> None:
+    assert not term.alternate_screen_on(), term.screen()
+    term.type("stty -a | tr ' ;' '\\n\\n' | grep -x -e -icanon -e icanon -e -echo -e echo "
+              "| tr '\\n' ' '; echo :ST''TY")
+    screen = term.wait_for(":STTY\n", 10)
+    line = [ln for ln in screen.splitlines() if ln.endswith(":STTY")][-1]
+    assert line.split() == ["icanon", "echo", ":STTY"], screen  # cooked mode, echo on
+
+
+def _row(screen: str, finger: str) -> list[str]:
+    row = next(ln for ln in screen.splitlines() if re.match(rf"^[* ] {finger}\s", ln))
+    return re.findall(r"([+-]\d\.\d\d)/([+-]\d\.\d\d|  -  )(?: +(\d+\.\d))?", row)
+
+
+def test_teleop_jogs_grasps_estops_shows_live_state_and_quits_cleanly(sim, probe, hand, term):
+    names = hand.joint_names
+    mcp = names.index("index_mcp")
+    # Close the simulated hand through its servos first: the UI must show the sim's live
+    # angles and tensions (compared with what this process receives from the sim), and
+    # its targets must start from that posture, not from zeros.
+    probe.commands.publish(rt.msg_type("sensor_msgs/msg/JointState")(
+        name=hand.servo_names, position=list(closing_targets(hand))))
+    assert probe.until(lambda: probe.joint("index_mcp") > 0.5, 30), probe.joint("index_mcp")
+    time.sleep(1.0)  # let it settle so the two readings are of the same posture
+    probe.until(lambda: False, 0.3)
+
+    term.type(TELEOP)
+    term.wait_for("hand teleop  /hand")
+    term.wait_for("cells: target / measured rad, tendon tension N\n")  # joint_states live
+    probe.until(lambda: False, 1.0)
+    screen = term.screen()
+    cells = _row(screen, "index")
+    assert len(cells) == 4, screen
+    shown_angle, shown_tension = float(cells[1][1]), float(cells[1][2])
+    assert shown_angle == pytest.approx(probe.joint("index_mcp"), abs=0.05), screen
+    assert shown_tension > 1.0, screen
+    assert shown_tension == pytest.approx(probe.tension("index_mcp_tendon"), abs=1.5), screen
+    seed = np.array(probe.joints.position)
+    assert float(cells[1][0]) == pytest.approx(seed[mcp], abs=0.05)  # target = measured
+
+    term.keys("2", "Down")  # index, then its second joint (mcp)
+    term.wait_for("selected: index_mcp")
+    probe.targets.clear()
+    term.keys("Right", "Right", "Right")
+    assert probe.until(lambda: len(probe.targets) == 3), len(probe.targets)
+    for k, msg in enumerate(probe.targets, start=1):
+        assert list(msg.joint_names) == names
+        q, t = _point(msg)
+        assert t == pytest.approx(0.3)
+        assert q[mcp] == pytest.approx(seed[mcp] + 0.05 * k, abs=0.02)
+        others = np.delete(np.arange(len(names)), mcp)
+        # every other joint holds where the hand was (targets start at the measured angles)
+        assert np.abs(q[others] - seed[others]).max() < 0.05
+
+    term.keys(*["Right"] * 40)  # far past the 1.57 rad limit (from > 0.5 rad)
+    term.wait_for("(at its limit)")
+    assert probe.until(lambda: len(probe.targets) == 43)
+    qs = np.array([_point(m)[0] for m in probe.targets])
+    lower, upper = hand.joint_limits.T
+    assert np.all(qs >= lower) and np.all(qs <= upper)
+    assert qs[-1, mcp] == pytest.approx(upper[mcp])
+
+    probe.targets.clear()
+    term.keys("P")  # the power grasp, at --duration 2 s
+    assert probe.until(lambda: len(probe.targets) == 1)
+    q, t = _point(probe.targets[0])
+    assert t == pytest.approx(2.0)
+    assert q == pytest.approx(grasp_posture(hand))
+
+    probe.estops.clear()
+    term.keys("e")
+    assert probe.until(lambda: probe.estops == [True])
+    term.wait_for("[ESTOP ON]")
+    assert wait_for(lambda: "ESTOP: servos limp" in sim.output, 10), sim.output
+    probe.targets.clear()
+    term.keys("Left")  # refused while estop is on
+    term.wait_for("NOT sent: estop is on")
+    assert probe.until(lambda: False, 1.0) is False and probe.targets == []
+    term.keys("e")
+    assert probe.until(lambda: probe.estops == [True, False])
+    assert wait_for(lambda: "estop released" in sim.output, 10), sim.output
+
+    term.keys("q")
+    term.wait_for("hand teleop: sent 44 setpoint(s); estop off")
+    _terminal_restored(term)
+
+
+@pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
+def test_teleop_restores_the_terminal_on_ctrl_c_and_sigterm(sim, term, how):
+    term.type(f"{TELEOP}; echo rc=$?")
+    term.wait_for("hand teleop  /hand")
+    if how == "ctrl-c":
+        term.keys("C-c")
+    else:
+        shell = term._tmux("display-message", "-p", "#{pane_pid}").strip()
+        pids = subprocess.run(["pgrep", "-P", shell], capture_output=True, text=True).stdout
+        assert len(pids.split()) == 1, pids
+        subprocess.run(["kill", "-TERM", pids.strip()], check=True)
+    term.wait_for("rc=130")
+    _terminal_restored(term)
+
+
+def test_teleop_restores_the_terminal_when_it_crashes(term):
+    # A fault injected into the key handler: the exception must reach the user with the
+    # terminal back in cooked mode.
+    script = ("import hand_bringup.teleop_state as s, hand_bringup.cli as c; "
+              "s.Teleop.key = lambda self, k: 1 / 0; raise SystemExit(c.main(['teleop']))")
+    term.type(f'{sys.executable} -c "{script}"; echo rc=$?')
+    term.wait_for("hand teleop  /hand")
+    term.keys("x")
+    screen = term.wait_for("rc=1")
+    assert "ZeroDivisionError" in screen
+    _terminal_restored(term)
+
+
+def test_teleop_refuses_without_a_terminal():
+    result = subprocess.run([*HAND, "teleop"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert "needs an interactive terminal" in result.stderr and "hand grasp" in result.stderr
+    assert result.stdout == ""
+
+
+def test_grasp_sends_one_setpoint_with_grip_and_exits(sim, probe, hand):
+    probe.targets.clear()
+    proc = subprocess.Popen([*HAND, "grasp", "precision", "--duration", "1.5", "--grip",
+                             "0.1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert probe.until(lambda: proc.poll() is not None and len(probe.targets) >= 1, 60)
+    out, err = proc.communicate()
+    assert proc.returncode == 0, err
+    assert "sent grasp 'precision' on /hand/joint_targets" in out
+    assert len(probe.targets) == 1
+    msg = probe.targets[0]
+    assert list(msg.joint_names) == hand.joint_names and len(msg.points) == 1
+    q, t = _point(msg)
+    assert t == pytest.approx(1.5)
+    assert np.all(q >= hand.joint_limits[:, 0]) and np.all(q <= hand.joint_limits[:, 1])
+    effort = np.array(msg.points[0].effort)
+    assert effort.shape == (23,) and effort.max() == pytest.approx(0.1)
+    # precision squeezes with the proximal (mcp) tendons and the thumb only
+    assert abs(effort[hand.joint_names.index("index_dip")]) < 1e-9
+
+
+def test_grasp_without_a_subscriber_fails_clearly():
+    start = time.monotonic()
+    result = subprocess.run([*HAND, "grasp", "open", "--ns", "/nobody", "--timeout", "1"],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    assert "no subscriber on /nobody/joint_targets after 1 s" in result.stderr
+    assert time.monotonic() - start < 30
+
+
+@pytest.mark.parametrize("args,message", [
+    (["fist"], "unknown grasp 'fist'; choose one of: open, power"),
+    (["power", "--duration", "-1"], "--duration must be"),
+    (["power", "--grip", "9"], "above the 30 N tendon limit"),
+    (["power", "--ns", "/bad ns"], "invalid namespace"),
+    ([], "name a grasp, or --list"),
+])
+def test_grasp_bad_arguments(args, message):
+    result = subprocess.run([*HAND, "grasp", *args], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2 and message in result.stderr, result.stderr
+
+
+def test_grasp_list_names_every_grasp():
+    result = subprocess.run([*HAND, "grasp", "--list"], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 0
+    listed = [ln.split()[0] for ln in result.stdout.splitlines() if ln and not ln[0].isspace()]
+    assert listed == ["open", "power", "precision", "pinch", "cylindrical", "top", "lateral"]
