@@ -22,6 +22,7 @@ examples:
   hand grasp power                      close round the 2.75 cm sphere in 2 s
   hand grasp precision --duration 3 --grip 0.05
   hand grasp open --ns /left_hand       the hand running in namespace /left_hand
+  hand grasp pinch --yaml               the message, for hand/ros2 topic pub
 
 The same message by hand (what this command sends, shortened to one joint):
   hand topic pub --once /hand/joint_targets trajectory_msgs/msg/JointTrajectory \\
@@ -45,6 +46,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--ns", default="/hand", help="the hand's namespace (default /hand)")
     parser.add_argument("--preset", default="pupin",
                         help="hand preset giving joint names and limits (default pupin)")
+    parser.add_argument("--yaml", action="store_true",
+                        help="print the message as one-line YAML for 'hand topic pub' or "
+                             "'ros2 topic pub' and exit, sending nothing")
     parser.add_argument("--timeout", type=float, default=10.0, metavar="S",
                         help="give up when no subscriber appears in this time (default 10)")
     parser.set_defaults(func=cmd_grasp)
@@ -101,7 +105,26 @@ def cmd_grasp(args: argparse.Namespace) -> int:
         raise _usage(str(exc)) from None
     msg = joint_targets.trajectory(setpoint.joint_names, setpoint.positions,
                                    setpoint.efforts, args.duration)
+    if args.yaml:
+        print(flow_yaml(msg))
+        return 0
     return _send(topic, msg, args.timeout, args.name)
+
+
+def flow_yaml(msg: Any, joint_names: str | None = None) -> str:
+    """The JointTrajectory as one line of flow YAML (what `topic pub` takes on its command
+    line); `joint_names` replaces the names list with that text (e.g. a shell "$J")."""
+    def numbers(values: Any) -> str:
+        return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"
+
+    point = msg.points[0]
+    fields = [f"positions: {numbers(point.positions)}"]
+    if len(point.effort):
+        fields.append(f"effort: {numbers(point.effort)}")
+    t = point.time_from_start
+    fields.append(f"time_from_start: {{sec: {t.sec}, nanosec: {t.nanosec}}}")
+    names = joint_names or "[" + ", ".join(msg.joint_names) + "]"
+    return f"{{joint_names: {names}, points: [{{{', '.join(fields)}}}]}}"
 
 
 def _send(topic: str, msg: Any, timeout: float, name: str) -> int:

@@ -61,8 +61,9 @@ class Grasp:
 
 # Angles in rad. Precision and pinch were fitted on the pupin geometry (least squares on
 # the fingertip sites): precision puts all five fingertip pads on one 2.75 cm sphere,
-# pinch brings the thumb and index tips together. Every angle lies inside the pupin preset's limits (abd 0..0.35, thumb abd 0..1.0,
-# mcp/pip 0..1.57, dip 0..1.22), checked by test_grasp_library.py.
+# pinch brings the thumb and index tips together. Every angle lies inside the pupin
+# preset's limits (abd 0..0.35, thumb abd 0..1.0, mcp/pip 0..1.57, dip 0..1.22), checked by
+# test_grasp_library.py.
 GRASPS: dict[str, Grasp] = {g.name: g for g in (
     Grasp("open", "every joint at 0: fingers straight, thumb beside the palm", "neutral",
           {}),
@@ -168,7 +169,9 @@ def grip_efforts(hand: HandModel, grasp: Grasp, q: np.ndarray,
             f"grip {grip:g} N·m needs {tension:.1f} N per tendon, above the "
             f"{limit:g} N tendon limit: grasp '{grasp.name}' squeezes at most "
             f"{peak * limit:.3f} N·m")
-    return tau_unit * tension, f * tension
+    tau = tau_unit * tension
+    tau[np.abs(tau) < 1e-12] = 0.0  # round-off where no tendon reaches (the wrist)
+    return tau, f * tension
 
 
 def max_grip(hand: HandModel, name: str) -> float:

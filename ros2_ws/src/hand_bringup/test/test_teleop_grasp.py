@@ -16,6 +16,7 @@ from hand_runtime.testing import NodeProcess, spin_until, wait_for
 from hand_sim.scripted_grasp import closing_targets, grasp_posture
 
 sys.path.insert(0, str(Path(__file__).parent / "fixtures"))
+sys.path.insert(0, str(Path(__file__).parent))
 from tmux_terminal import TmuxTerminal  # noqa: E402
 
 HAND = [sys.executable, "-m", "hand_bringup"]
@@ -257,3 +258,23 @@ def test_grasp_list_names_every_grasp():
     assert result.returncode == 0
     listed = [ln.split()[0] for ln in result.stdout.splitlines() if ln and not ln[0].isspace()]
     assert listed == ["open", "power", "precision", "pinch", "cylindrical", "top", "lateral"]
+
+
+def test_readme_recipe_line_runs_in_a_shell(sim, probe, hand):
+    # the README's own lines, run by bash as a user would paste them
+    from test_topic_recipes import recipe_block
+
+    block = recipe_block().splitlines()
+    setup = [ln for ln in block if re.match(r"^[JT]=", ln)]
+    power = [ln for i, ln in enumerate(block) if ln.startswith("hand topic pub") and
+             block[i - 1].startswith("# grasp power:")]
+    assert len(setup) == 2 and len(power) == 1
+    probe.targets.clear()
+    script = "\n".join(setup + [power[0].replace("hand ", f"{sys.executable} -m hand_bringup ",
+                                                 1)])
+    proc = subprocess.Popen(["bash", "-c", script], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert probe.until(lambda: proc.poll() is not None and len(probe.targets) >= 1, 60)
+    assert proc.wait() == 0, proc.stderr.read()
+    q, t = _point(probe.targets[0])
+    assert t == pytest.approx(2.0) and q == pytest.approx(grasp_posture(hand))
