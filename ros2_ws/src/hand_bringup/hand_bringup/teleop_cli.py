@@ -31,9 +31,9 @@ topics (<ns> is --ns, default /hand):
   shows      <ns>/tendon_forces  sensor_msgs/msg/JointState (effort = tension, N)
   shows      <ns>/estop          (so it starts knowing whether estop is on)
 
-Targets start at the measured angles (first joint_states) and are clamped to the joint
-limits. While estop is on no targets are sent. It needs a terminal: for scripts use
-`hand grasp <name>` or `hand topic pub` (README: topic recipes).
+Targets start at the measured angles (jogs wait for the first joint_states) and are
+clamped to the joint limits. While estop is on no targets are sent. It needs a
+terminal: for scripts use `hand grasp <name>` or `hand topic pub` (README: topic recipes).
 
 examples:
   hand teleop
@@ -112,7 +112,8 @@ def cmd_teleop(args: argparse.Namespace) -> int:
 
 
 _KEYS = {"KEY_UP": "UP", "KEY_DOWN": "DOWN", "KEY_LEFT": "LEFT", "KEY_RIGHT": "RIGHT",
-         "KEY_BTAB": "BTAB", "\t": "TAB", "\x1b": "ESC"}
+         "KEY_BTAB": "BTAB", "KEY_RESIZE": "RESIZE", "\t": "TAB", "\x1b": "ESC",
+         "^I": "TAB", "^[": "ESC"}
 
 
 class _Shell:

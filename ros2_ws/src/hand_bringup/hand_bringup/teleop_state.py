@@ -65,8 +65,8 @@ class Teleop:
         self.jog_time = jog_time
         self.grasp_time = grasp_time
         self.grip = grip
-        # Start where the hand is: zeros until the first joint_states seed them (a jog
-        # before that would otherwise snap every other joint to 0).
+        # Start where the hand is: jogs wait for the first joint_states to seed the
+        # targets (a jog from zeros would snap every other joint to 0).
         self.targets = np.clip(np.zeros(len(self.names)), self.lower, self.upper)
         self.seeded = False
         self.estop = False
@@ -112,7 +112,9 @@ class Teleop:
             self.estop = not self.estop
             self.status = "ESTOP ON: servos limp" if self.estop else "estop released"
             return Action("estop", estop=self.estop)
-        if key.isdigit() and 1 <= int(key) <= len(self.groups):
+        if key in ("RESIZE", ""):
+            return Action("none")  # the shell redraws at the new size
+        if len(key) == 1 and key in "123456789" and int(key) <= len(self.groups):
             return self._pick_group(int(key) - 1)
         if key == "TAB":
             return self._pick_group(self.group + 1)
@@ -142,7 +144,15 @@ class Teleop:
             return Action("none")
         return Action("send", duration=duration, efforts=efforts)
 
+    def _unseeded(self) -> bool:
+        if not self.seeded:
+            self.status = ("no joint_states yet: jog and open/close move from the measured "
+                           "angles (grasps and estop work)")
+        return not self.seeded
+
     def _jog(self, sign: int) -> Action:
+        if self._unseeded():
+            return Action("none")
         i = self.joint_index
         wanted = self.targets[i] + sign * self.step
         self.targets[i] = float(np.clip(wanted, self.lower[i], self.upper[i]))
@@ -154,6 +164,8 @@ class Teleop:
         name, idx = self.groups[self.group]
         if name == WRIST:
             self.status = "open/close is for fingers; jog the wrist joints instead"
+            return Action("none")
+        if self._unseeded():
             return Action("none")
         closed = posture(self.hand, get_grasp("power"))
         for i in idx:

@@ -16,6 +16,7 @@ def hand():
 def test_no_key_sequence_commands_past_a_limit(hand):
     rng = np.random.default_rng(3)
     t = Teleop(hand, step=0.5)
+    t.seed({})
     keys = ["RIGHT", "LEFT", "UP", "DOWN", "TAB", "BTAB", "]", "[", "c", "o", *GRASP_KEYS,
             "1", "6", "l", "h"]
     lower, upper = hand.joint_limits.T
@@ -47,8 +48,18 @@ def test_grasp_keys_set_the_library_posture_and_grip(hand):
     assert t.key("O").efforts is None  # open carries no squeeze
 
 
+def test_jog_and_open_close_wait_for_the_measured_angles(hand):
+    t = Teleop(hand)
+    assert t.key("RIGHT").kind == "none" and "no joint_states yet" in t.status
+    assert t.key("c").kind == "none"
+    assert t.key("P").kind == "send"  # a grasp is absolute: it needs no seed
+    t.seed({"thumb_abd": 0.2})
+    assert t.key("RIGHT").kind == "send"
+
+
 def test_estop_blocks_sending_until_released(hand):
     t = Teleop(hand)
+    t.seed({})
     assert t.key("e").estop is True
     assert t.key("RIGHT").kind == "none" and "estop is on" in t.status
     assert t.key(" ").estop is False
@@ -72,3 +83,11 @@ def test_wrist_cannot_be_opened_or_closed_and_screen_lists_every_key(hand):
     for keys, what in KEY_HELP:
         assert keys in screen and what in screen
     assert "no joint_states" in screen and t.key("q").kind == "quit"
+
+
+@pytest.mark.parametrize("key", ["²", "٣", "é", "RESIZE", "KEY_F(1)", "0", "9", ""])
+def test_odd_keys_do_nothing(hand, key):
+    t = Teleop(hand)
+    before = (t.group, t.joint, t.targets.copy())
+    assert t.key(key).kind == "none"
+    assert (t.group, t.joint) == before[:2] and np.array_equal(t.targets, before[2])
