@@ -1,7 +1,9 @@
 """`hand teleop` in a real terminal (tmux) and `hand grasp`, against a real sim_node process
 and a subscriber in this process that checks what they published."""
 
+import os
 import re
+import shlex
 import subprocess
 import sys
 import time
@@ -278,3 +280,40 @@ def test_readme_recipe_line_runs_in_a_shell(sim, probe, hand):
     assert proc.wait() == 0, proc.stderr.read()
     q, t = _point(probe.targets[0])
     assert t == pytest.approx(2.0) and q == pytest.approx(grasp_posture(hand))
+
+
+ROS2_ACTIVATE = os.environ.get("ROS2_JAZZY_ACTIVATE", "")  # a script that sources ROS 2 Jazzy
+
+
+def _ros2(script: str, timeout: float = 90) -> subprocess.CompletedProcess:
+    # ROS 2's Python tools run on this interpreter (the venv), as its activation expects
+    path = f"export PATH={shlex.quote(str(Path(sys.executable).parent))}:$PATH"
+    return subprocess.run(["bash", "-c", f"{path} && source {shlex.quote(ROS2_ACTIVATE)} >/dev/null 2>&1 "
+                           f"&& export ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} && {script}"],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.skipif(not ROS2_ACTIVATE, reason="set ROS2_JAZZY_ACTIVATE to a ROS 2 Jazzy "
+                    "activation script (loopback-only DDS) to run the ros2 CLI interop test")
+def test_readme_ros2_recipes_reach_our_subscriber(sim, probe, hand):
+    # The README's `ros2 topic pub` lines, run by the real ros2 CLI on rmw_cyclonedds_cpp.
+    from test_topic_recipes import recipe_block
+
+    if _ros2("ros2 topic pub --help").returncode != 0:
+        pytest.skip("the ros2 CLI does not run here")
+    block = recipe_block().splitlines()
+    setup = [ln for ln in block if re.match(r"^[JT]=", ln)]
+    power = [ln for i, ln in enumerate(block) if ln.startswith("ros2 topic pub") and
+             block[i - 2].startswith("# grasp power:")]
+    estop = [ln for ln in block if ln.startswith("ros2 topic pub") and "/hand/estop" in ln]
+    probe.targets.clear()
+    probe.estops.clear()
+    result = _ros2(" && ".join(setup + power + estop[:1]))
+    assert result.returncode == 0, result.stderr
+    assert probe.until(lambda: probe.targets and probe.estops, 20)
+    q, t = _point(probe.targets[0])
+    assert t == pytest.approx(2.0) and q == pytest.approx(grasp_posture(hand))
+    assert probe.estops == [True]
+    assert wait_for(lambda: sim.output.count("ESTOP: servos limp") >= 1, 10)
+    _ros2(estop[1])  # release it again for the tests that follow
+    assert probe.until(lambda: probe.estops == [True, False], 20)
