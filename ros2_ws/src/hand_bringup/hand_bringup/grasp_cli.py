@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import textwrap
 import time
 from typing import Any
 
@@ -80,7 +81,8 @@ def list_grasps(hand: Any) -> str:
         lines += [f"{name:<12} {grasp.summary}",
                   f"{'':<12} source: {grasp.source}",
                   f"{'':<12} grip: up to {grip:.3f} N·m" if grip else f"{'':<12} grip: none",
-                  f"{'':<12} {moved or 'all joints 0'}", ""]
+                  *textwrap.wrap(moved or "all joints 0", 88, initial_indent=" " * 13,
+                                 subsequent_indent=" " * 13), ""]
     return "\n".join(lines).rstrip()
 
 
