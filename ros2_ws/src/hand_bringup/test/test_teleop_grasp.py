@@ -248,17 +248,19 @@ def test_grasp_without_a_subscriber_fails_clearly():
     (["power", "--ns", "/bad ns"], "invalid namespace"),
     ([], "name a grasp, or --list"),
 ])
-def test_grasp_bad_arguments(args, message):
-    result = subprocess.run([*HAND, "grasp", *args], capture_output=True, text=True,
-                            timeout=60)
-    assert result.returncode == 2 and message in result.stderr, result.stderr
+def test_grasp_bad_arguments(args, message, capsys):
+    from hand_bringup.cli import main
+
+    assert main(["grasp", *args]) == 2  # refused before joining DDS, so in-process is fine
+    assert message in capsys.readouterr().err
 
 
-def test_grasp_list_names_every_grasp():
-    result = subprocess.run([*HAND, "grasp", "--list"], capture_output=True, text=True,
-                            timeout=60)
-    assert result.returncode == 0
-    listed = [ln.split()[0] for ln in result.stdout.splitlines() if ln and not ln[0].isspace()]
+def test_grasp_list_names_every_grasp(capsys):
+    from hand_bringup.cli import main
+
+    assert main(["grasp", "--list"]) == 0
+    listed = [ln.split()[0] for ln in capsys.readouterr().out.splitlines()
+              if ln and not ln[0].isspace()]
     assert listed == ["open", "power", "precision", "pinch", "cylindrical", "top", "lateral"]
 
 
