@@ -3,7 +3,6 @@ and a subscriber in this process that checks what they published."""
 
 import os
 import re
-import shlex
 import subprocess
 import sys
 import time
@@ -14,7 +13,9 @@ import pytest
 
 import hand_runtime as rt
 from hand_description import load_hand
-from hand_runtime.testing import NodeProcess, spin_until, wait_for
+from hand_runtime.testing import (
+    REQUIRE_ENV_VAR, NodeProcess, ros2_environment, spin_until, wait_for,
+)
 from hand_sim.scripted_grasp import closing_targets, grasp_posture
 
 sys.path.insert(0, str(Path(__file__).parent / "fixtures"))
@@ -268,6 +269,8 @@ def test_readme_recipe_line_runs_in_a_shell(sim, probe, hand):
     # the README's own lines, run by bash as a user would paste them
     from test_topic_recipes import recipe_block
 
+    if ROS2_ENV is None:  # required (CI) but missing
+        pytest.fail(NO_ROS2)
     block = recipe_block().splitlines()
     setup = [ln for ln in block if re.match(r"^[JT]=", ln)]
     power = [ln for i, ln in enumerate(block) if ln.startswith("hand topic pub") and
@@ -284,19 +287,15 @@ def test_readme_recipe_line_runs_in_a_shell(sim, probe, hand):
     assert t == pytest.approx(2.0) and q == pytest.approx(grasp_posture(hand))
 
 
-ROS2_ACTIVATE = os.environ.get("ROS2_JAZZY_ACTIVATE", "")  # a script that sources ROS 2 Jazzy
+ROS2_ENV, NO_ROS2 = ros2_environment()  # a real ROS 2 Jazzy (the Makefile points at it)
 
 
 def _ros2(script: str, timeout: float = 90) -> subprocess.CompletedProcess:
-    # ROS 2's Python tools run on this interpreter (the venv), as its activation expects
-    path = f"export PATH={shlex.quote(str(Path(sys.executable).parent))}:$PATH"
-    return subprocess.run(["bash", "-c", f"{path} && source {shlex.quote(ROS2_ACTIVATE)} >/dev/null 2>&1 "
-                           f"&& export ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} && {script}"],
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(["bash", "-c", script], env=ROS2_ENV, capture_output=True, text=True,
+                          timeout=timeout)
 
 
-@pytest.mark.skipif(not ROS2_ACTIVATE, reason="set ROS2_JAZZY_ACTIVATE to a ROS 2 Jazzy "
-                    "activation script (loopback-only DDS) to run the ros2 CLI interop test")
+@pytest.mark.skipif(ROS2_ENV is None and not os.environ.get(REQUIRE_ENV_VAR), reason=NO_ROS2)
 def test_readme_ros2_recipes_reach_our_subscriber(sim, probe, hand):
     # The README's `ros2 topic pub` lines, run by the real ros2 CLI on rmw_cyclonedds_cpp.
     from test_topic_recipes import recipe_block
