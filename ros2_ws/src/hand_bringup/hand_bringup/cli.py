@@ -30,6 +30,8 @@ _SUBCOMMAND_MODULES = (
     "hand_bringup.node_cli",
     "hand_bringup.param_cli",
     "hand_bag.cli",
+    "hand_bringup.grasp_cli",
+    "hand_bringup.teleop_cli",
 )
 
 # Examples for `hand --help`, shown for the commands that are installed.
@@ -48,6 +50,8 @@ _EXAMPLES = {
     "node": [("hand node list", "nodes on the domain, ROS 2 ones too (like ros2 node list)")],
     "param": [("hand param get /hand/hand_sim scene", "a node's parameters (like ros2 param)")],
     "bag": [("hand bag record -o run1", "record every topic to MCAP (like ros2 bag)")],
+    "grasp": [("hand grasp power", "send a named grasp to the controller")],
+    "teleop": [("hand teleop", "drive the hand from the keyboard (terminal UI)")],
 }
 
 
