@@ -1,0 +1,164 @@
+"""The control law: joint targets in, servo drum angles out, through tendon tensions.
+
+Computed torque on seed 003_9124894946db046b eq. (1):
+
+    tau = M(q) (q''_d + K_d e' + K_p e) + C(q, q') q' + G(q) + tau_mu - tau_c - J^T F + tau_ff
+
+with M, C q' + G, tau_c (return springs and damping) and J from MuJoCo on the
+controller's own model copy (`dynamics.HandDynamics`), tau_ff the feed-forward joint
+torques of a trajectory point (`JointTrajectoryPoint.effort`: how a grasp squeezes), then
+tensions by eq. (2) (`allocation.TendonAllocator`), then drum angles by eq. (3)-(4)
+(`actuation.ActuatorMap`). Wrist and forearm joints have their own position servos and are
+commanded directly. Mode "pd" is the baseline: tau = K_p' e + K_d' e' + G(q) - tau_c(q)
++ tau_ff with fixed gains (the computed-torque gains times the inertia at q = 0), no
+inertia, Coriolis, friction or acceleration feed-forward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hand_control.actuation import ActuatorMap
+from hand_control.allocation import FingerProblem, TendonAllocator
+from hand_control.dynamics import HandDynamics
+from hand_description import HandModel
+
+MODES = ("computed_torque", "pd")
+
+
+@dataclass
+class ControlOutput:
+    servo_positions: np.ndarray  # (n_servos,) rad, within the servo range
+    tensions: np.ndarray         # (n_tendons,) N joint side, within [f_min, f_max]
+    motor_tensions: np.ndarray   # (n_tendons,) N at the drum (capstan, eq. (4))
+    torque: np.ndarray           # (n_joints,) N m wanted
+    residual: np.ndarray         # (n_joints,) N m, P f - tau (not reachable by tendons)
+    error: np.ndarray            # (n_joints,) rad, q_d - q
+    saturated: np.ndarray        # (n_tendons,) bool
+
+
+def servo_ramp_lag(model: mujoco.MjModel, actuator: int) -> float:
+    """Steady lag, s, of a MuJoCo position servo following a ramp: (damping + kv) / kp
+    on its joint (the drum's back-EMF damping plus the servo's velocity feedback)."""
+    kp = float(model.actuator_gainprm[actuator, 0])
+    kv = -float(model.actuator_biasprm[actuator, 2])
+    gear = float(model.actuator_gear[actuator, 0])
+    joint = int(model.actuator_trnid[actuator, 0])
+    damping = float(model.dof_damping[model.jnt_dofadr[joint]])
+    return (damping + kv * gear ** 2) / (kp * gear ** 2) if kp > 0 else 0.0
+
+
+class TendonController:
+    def __init__(self, hand: HandModel, mode: str = "computed_torque",
+                 frequency: float = 60.0, damping_ratio: float = 1.0,
+                 min_tension: float = 0.5, max_tension: float | None = None,
+                 servo_lag: float | None = None, compensate_tip_wrench: bool = False) -> None:
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        if not frequency > 0 or not damping_ratio >= 0:
+            raise ValueError("frequency must be > 0 rad/s and damping_ratio >= 0")
+        self.hand, self.mode = hand, mode
+        self.dynamics = HandDynamics(hand)
+        n = hand.n_joints
+        self.kp = np.full(n, float(frequency) ** 2)
+        self.kd = np.full(n, 2.0 * damping_ratio * float(frequency))
+        self.lower, self.upper = hand.joint_limits[:, 0], hand.joint_limits[:, 1]
+        f_max = hand.rated_tension if max_tension is None else float(max_tension)
+        fingers = []
+        for finger in hand.finger_names:
+            joints = [i for i, j in enumerate(hand.joint_names) if j.startswith(finger + "_")]
+            tendons = [i for i, t in enumerate(hand.tendon_names) if t.startswith(finger + "_")]
+            if tendons:
+                fingers.append(FingerProblem(joints, tendons))
+        self.allocator = TendonAllocator(fingers, n, hand.n_tendons, min(min_tension, f_max),
+                                         f_max)
+        self.f_max = f_max
+        m = self.dynamics.model
+        lag = servo_ramp_lag(m, 0) if servo_lag is None and m.nu else (servo_lag or 0.0)
+        self.actuators = ActuatorMap(hand, servo_lag=lag)
+        self.compensate_tip_wrench = bool(compensate_tip_wrench)
+        self.dynamics.update(np.zeros(n), np.zeros(n))
+        self.nominal_inertia = np.diag(self.dynamics.mass_matrix()).copy()
+        self._previous: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the last command (no slew limit against it on the next update)."""
+        self._previous = None
+
+    def hold(self) -> np.ndarray | None:
+        """The last command sent (None before the first)."""
+        return None if self._previous is None else self._previous.copy()
+
+    def update(self, q: np.ndarray, qd: np.ndarray, q_d: np.ndarray,
+               qd_d: np.ndarray | None = None, qdd_d: np.ndarray | None = None,
+               tau_ff: np.ndarray | None = None, tip_wrench: np.ndarray | None = None,
+               dt: float = 0.0) -> ControlOutput:
+        """One control step. q, qd: measured (must be finite); the rest may hold NaN or
+        anything: desired positions are clamped to the joint limits, non-finite desired
+        values are replaced by "hold here" (q, 0, 0), and whatever the torques come to,
+        the tensions stay within [f_min, f_max] and the drum angles within the servo range."""
+        n = self.hand.n_joints
+        q = np.asarray(q, dtype=float)
+        qd = np.asarray(qd, dtype=float)
+        if q.shape != (n,) or qd.shape != (n,) or not (np.all(np.isfinite(q))
+                                                       and np.all(np.isfinite(qd))):
+            raise ValueError("measured joint positions and velocities must be finite, "
+                             f"shape ({n},)")
+        q_d = _finite_or(q_d, q)
+        q_d = np.clip(q_d, self.lower, self.upper)
+        qd_d = _finite_or(qd_d, 0.0, n)
+        qdd_d = _finite_or(qdd_d, 0.0, n)
+        tau_ff = _finite_or(tau_ff, 0.0, n)
+        e, ed = q_d - q, qd_d - qd
+        # the way each joint is meant to move: along the trajectory and toward the target
+        # (which way friction must be overcome, also when the reference is a step)
+        toward = qd_d + self.kp / np.maximum(self.kd, 1e-9) * e
+        dyn = self.dynamics
+        if self.mode == "computed_torque":
+            dyn.update(q, qd)
+            tau = (dyn.mass_matrix() @ (qdd_d + self.kd * ed + self.kp * e) + dyn.bias()
+                   - dyn.passive() + dyn.friction(toward) + tau_ff)
+        else:
+            dyn.update(q, np.zeros(n))  # bias at rest = G(q); passive at rest = springs
+            tau = (self.nominal_inertia * (self.kp * e + self.kd * ed) + dyn.bias()
+                   - dyn.passive() + tau_ff)
+        if self.compensate_tip_wrench and tip_wrench is not None:
+            tau = tau - dyn.external_torque(tip_wrench)
+        return self._actuate(q, q_d, qd_d, toward if self.mode == "computed_torque" else
+                             qd_d, tau, e, dt)
+
+    def _actuate(self, q: np.ndarray, q_d: np.ndarray, qd_d: np.ndarray, toward: np.ndarray,
+                 tau: np.ndarray, e: np.ndarray, dt: float) -> ControlOutput:
+        hand, act = self.hand, self.actuators
+        command = np.zeros(len(hand.servo_names))
+        if self._previous is not None:
+            command[:] = self._previous
+        tensions = motor = np.zeros(hand.n_tendons)
+        residual = np.zeros(hand.n_joints)
+        saturated = np.zeros(hand.n_tendons, dtype=bool)
+        if hand.n_tendons:
+            P = hand.P(q)
+            alloc = self.allocator.solve(P, tau)
+            tensions, residual, saturated = alloc.tensions, alloc.residual, alloc.saturated
+            # rate of delta_h wanted, m/s (pull-in > 0): along the trajectory, and toward
+            # the target for the direction friction acts in
+            speed = P.T @ qd_d
+            motor = act.motor_tension(tensions, P.T @ toward, q)
+            command[act.tendon_servo] = act.drum_angles(motor, q, speed / hand.drum_radius)
+        command[act.direct_servo] = q_d[act.direct_joint] + act.servo_lag * qd_d[act.direct_joint]
+        command = act.limit(command, self._previous, dt)
+        self._previous = command
+        return ControlOutput(command, tensions, motor, tau, residual, e, saturated)
+
+
+def _finite_or(values: np.ndarray | None, fallback: np.ndarray | float,
+               n: int | None = None) -> np.ndarray:
+    if values is None:
+        return np.broadcast_to(np.asarray(fallback, dtype=float), (n,)).copy() if n else \
+            np.array(fallback, dtype=float)
+    v = np.array(values, dtype=float).reshape(-1)
+    fb = np.broadcast_to(np.asarray(fallback, dtype=float), v.shape)
+    return np.where(np.isfinite(v), v, fb)
