@@ -89,7 +89,9 @@ class TendonAllocator:
         saturated = np.zeros(self.n_tendons, dtype=bool)
         for g in self.groups:
             A = P[g.joints[:, :, None], g.tendons[:, None, :]]  # (k, m, n)
-            x, sat = self._solve_group(g, A, target[g.joints], self.f_min[g.tendons],
+            # beyond +-1e6 N m nothing changes the answer (all bounds active): keep the
+            # arithmetic finite
+            x, sat = self._solve_group(g, A, np.clip(target[g.joints], -1e6, 1e6), self.f_min[g.tendons],
                                        self.f_max[g.tendons], self.weight[g.tendons])
             f[g.tendons] = x
             saturated[g.tendons] = sat
@@ -128,7 +130,7 @@ def _enumerate(g: _Group, Q: np.ndarray, rhs: np.ndarray, lo: np.ndarray,
     tol = 1e-9 * (1.0 + np.abs(hi))
     feasible = np.all((xs >= lo - tol) & (xs <= hi + tol), axis=1)
     cost = 0.5 * np.einsum("pi,ij,pj->p", xs, Q, xs) - xs @ rhs
-    cost[~feasible] = np.inf
+    cost[~feasible | ~np.isfinite(cost)] = np.inf
     x = np.clip(xs[int(np.argmin(cost))], lo, hi)
     grad = Q @ x - rhs
     return x, ((x <= lo) & (grad > 0)) | ((x >= hi) & (grad < 0))
