@@ -118,7 +118,9 @@ class TendonController:
         toward = qd_d + self.kp / np.maximum(self.kd, 1e-9) * e
         dyn = self.dynamics
         if self.mode == "computed_torque":
-            dyn.update(q, qd)
+            # velocity terms (Coriolis, damping) at the desired velocity: feed-forward,
+            # free of the measured velocity's noise and of the loop delay
+            dyn.update(q, qd_d)
             tau = (dyn.mass_matrix() @ (qdd_d + self.kd * ed + self.kp * e) + dyn.bias()
                    - dyn.passive() + dyn.friction(toward) + tau_ff)
         else:

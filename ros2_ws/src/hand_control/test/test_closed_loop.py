@@ -70,8 +70,8 @@ def test_computed_torque_beats_pd_on_a_fast_closing(probe, loop):
         with loop.controller_process(f"mode:={mode}") as ctl:
             assert spin_until(probe.node, lambda: len(probe.commands) > 10, 30), \
                 ctl.output[-3000:]
-            results[mode] = loop.track_closing(probe, 0.35)
+            results[mode] = loop.track_closing(probe, 0.6)
         probe.commands.clear()
-    print(f"\n0.35 s closing: RMS computed torque {results['computed_torque']:.4f} rad, "
+    print(f"\n0.6 s closing (drum speeds near the servo limit): RMS computed torque {results['computed_torque']:.4f} rad, "
           f"PD + gravity {results['pd']:.4f} rad")
     assert results["computed_torque"] < results["pd"]

@@ -1,0 +1,30 @@
+"""Named grasps as joint targets plus feed-forward squeeze (a JointTrajectoryPoint's
+positions and effort): the target lies inside the object, the effort is the grip."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hand_description import HandModel
+
+# Power grasp of the 2.75 cm-radius sphere of seed 004_e10886e0809e0078 lying in the palm
+# (hand_sim scene "sphere"). Chosen by a search on the pupin preset: every fingertip
+# reaches the sphere, the fingers cage it against the opposed thumb, and 0.03 N m of
+# squeeze per flexion joint holds it without pushing it out toward the wrist.
+SPHERE_FINGERS = (1.4, 0.4, 0.4)   # mcp, pip, dip target, rad
+SPHERE_THUMB = (1.0, 0.9, 0.4, 0.2)  # abd, mcp, pip, dip target, rad
+SPHERE_SQUEEZE = 0.03              # N m on every flexion joint
+
+
+def sphere_power_grasp(hand: HandModel) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """(joint names, target positions rad, feed-forward efforts N m) for the fingers."""
+    names, pos, eff = [], [], []
+    for finger in hand.finger_names:
+        values = SPHERE_THUMB if finger == "thumb" else (0.0, *SPHERE_FINGERS)
+        for joint, value in zip(("abd", "mcp", "pip", "dip"), values):
+            name = f"{finger}_{joint}"
+            if name in hand.joint_names:
+                names.append(name)
+                pos.append(value)
+                eff.append(0.0 if joint == "abd" else SPHERE_SQUEEZE)
+    return names, np.array(pos), np.array(eff)
