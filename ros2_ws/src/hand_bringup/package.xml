@@ -10,6 +10,7 @@
   <exec_depend>hand_runtime</exec_depend>
   <exec_depend>hand_description</exec_depend>
   <exec_depend>hand_sim</exec_depend>
+  <exec_depend>hand_control</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>launch_yaml</exec_depend>

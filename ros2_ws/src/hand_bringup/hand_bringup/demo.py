@@ -1,10 +1,11 @@
 """`make demo`: the simulated hand grasps the sphere of seed 004, end to end over DDS.
 
-For now this is the smallest real end-to-end run the stack has: `hand launch` starts the
-MuJoCo node (demo.launch.yaml); this process is a teleop client that closes the hand on
-the sphere through /hand/actuator_commands, watches /hand/joint_states,
-/hand/tendon_forces, the fingertip wrenches and /tf, then prints a summary and writes
-a CSV and a plot. Controller, capture and bag recording join it as they are built.
+`hand launch` starts the MuJoCo node and the computed-torque controller
+(demo.launch.yaml); this process sends the power grasp of the sphere as one
+/hand/joint_targets point (targets inside the sphere plus a feed-forward squeeze), watches
+/hand/joint_states, /hand/tendon_forces, the fingertip wrenches and /tf, then prints a
+summary (how far the sphere moved after first contact, which fingertips touch it) and
+writes a CSV and a plot. Capture and bag recording join it as they are built.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 import hand_runtime as rt
 from hand_description import load_hand
 from hand_runtime.testing import spin_until
-from hand_sim.scripted_grasp import closing_targets
+from hand_control.grasps import sphere_power_grasp
 
 
 class Watcher:
@@ -38,8 +39,16 @@ class Watcher:
             node.create_subscription(rt.msg_type("geometry_msgs/msg/WrenchStamped"),
                                      f"/hand/{finger}/tip_wrench", self._keep(finger), 10)
 
+    first_contact: np.ndarray | None = None
+
     def _keep(self, key):
-        return lambda msg: self.latest.__setitem__(key, msg)
+        def keep(msg):
+            self.latest[key] = msg
+            if key in self.hand.finger_names and self.first_contact is None:
+                f = msg.wrench.force
+                if np.linalg.norm([f.x, f.y, f.z]) > 0.05:
+                    self.first_contact = self.sphere()
+        return keep
 
     def _joints(self, msg) -> None:
         self.latest["joints"] = msg
@@ -91,21 +100,37 @@ def run(hand, args) -> int:
         reset = node.create_client(rt.srv_type("std_srvs/srv/Trigger"), "/hand/sim/reset")
         reset.wait_for_service(10)
         reset.call(rt.srv_type("std_srvs/srv/Trigger").Request(), 10)
-        start = watch.sphere()
-        commands = node.create_publisher(rt.msg_type("sensor_msgs/msg/JointState"),
-                                         "/hand/actuator_commands", 10)
-        print("demo: closing the hand on the 2.75 cm sphere (seed 004)")
-        commands.publish(rt.msg_type("sensor_msgs/msg/JointState")(
-            name=hand.servo_names, position=closing_targets(hand)))
+        targets = node.create_publisher(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
+                                        "/hand/joint_targets", 10)
+        controller_up = node.create_subscription(
+            rt.msg_type("sensor_msgs/msg/JointState"), "/hand/controller/state",
+            watch._keep("controller"), 10)
+        if not spin_until(node, lambda: "controller" in watch.latest, 60):
+            print("demo: no /hand/controller/state after 60 s", file=sys.stderr)
+            return 1
+        del controller_up
+        print("demo: the controller closes the hand on the 2.75 cm sphere (seed 004)")
+        targets.publish(grasp_message(hand))
         watch.rows.clear()
+        watch.first_contact = None
         spin_until(node, lambda: False, 1.0 + args.hold)
-        summary(hand, watch, start)
+        summary(hand, watch, watch.first_contact)
         write_csv(args.out / "grasp.csv", hand, watch.rows)
         write_plot(args.out / "grasp.png", hand, watch.rows)
     finally:
         node.destroy_node()
         rt.shutdown()
     return 0
+
+
+def grasp_message(hand):
+    """One JointTrajectory point: the sphere power grasp, reached in 0.8 s."""
+    names, positions, efforts = sphere_power_grasp(hand)
+    point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")(
+        positions=positions, effort=efforts)
+    point.time_from_start.nanosec = 800_000_000
+    return rt.msg_type("trajectory_msgs/msg/JointTrajectory")(joint_names=names,
+                                                               points=[point])
 
 
 def summary(hand, watch: Watcher, start: np.ndarray | None) -> None:
@@ -119,9 +144,12 @@ def summary(hand, watch: Watcher, start: np.ndarray | None) -> None:
     print("  fingertip contact force (N): " + ", ".join(f"{f} {v:.1f}" for f, v in forces.items()))
     print(f"  max tendon tension: {max(r[-1] for r in watch.rows):.1f} N "
           f"(rated {hand.rated_tension:.0f} N)")
+    touching = [f for f, v in forces.items() if v > 0.05]
+    print(f"  fingertips touching: {', '.join(touching) if touching else 'none'}")
     if start is not None and end is not None:
-        print(f"  sphere moved {1000 * np.linalg.norm(end - start):.1f} mm while grasped")
-    print("  note: controller, capture and bag recording are not part of the demo yet")
+        print(f"  sphere moved {1000 * np.linalg.norm(end - start):.1f} mm after first "
+              "fingertip contact")
+    print("  note: capture and bag recording are not part of the demo yet")
 
 
 def write_csv(path: Path, hand, rows: list) -> None:

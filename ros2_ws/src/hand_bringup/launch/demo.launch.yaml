@@ -14,3 +14,10 @@ launch:
         - from: $(find-pkg-share hand_bringup)/config/sim.yaml
         - name: scene
           value: $(var scene)
+  - node:
+      pkg: hand_control
+      exec: controller_node
+      name: hand_control
+      output: screen
+      param:
+        - from: $(find-pkg-share hand_bringup)/config/controller.yaml

@@ -118,11 +118,11 @@ class TendonController:
         toward = qd_d + self.kp / np.maximum(self.kd, 1e-9) * e
         dyn = self.dynamics
         if self.mode == "computed_torque":
-            # velocity terms (Coriolis, damping) at the desired velocity: feed-forward,
-            # free of the measured velocity's noise and of the loop delay
+            # Coriolis at the desired velocity (feed-forward, free of the loop delay);
+            # tau_c = return springs at q and joint damping at the measured velocity
             dyn.update(q, qd_d)
             tau = (dyn.mass_matrix() @ (qdd_d + self.kd * ed + self.kp * e) + dyn.bias()
-                   - dyn.passive() + dyn.friction(toward) + tau_ff)
+                   - dyn.spring() - dyn.damping(qd) + dyn.friction(toward) + tau_ff)
         else:
             dyn.update(q, np.zeros(n))  # bias at rest = G(q); passive at rest = springs
             tau = (self.nominal_inertia * (self.kp * e + self.kd * ed) + dyn.bias()

@@ -33,6 +33,7 @@ class HandDynamics:
         self.tip_sites = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, s)
                           for s in hand.tip_site_names]
         self._frictionloss = m.dof_frictionloss[self.dof].copy()
+        self._damping = m.dof_damping[self.dof].copy()
 
     def update(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Evaluate kinematics, inertia and velocity terms at (q, q')."""
@@ -53,6 +54,14 @@ class HandDynamics:
     def bias(self) -> np.ndarray:
         """C(q, q') q' + G(q), N m (MuJoCo's qfrc_bias)."""
         return self.data.qfrc_bias[self.dof].copy()
+
+    def spring(self) -> np.ndarray:
+        """The return springs' joint torques at q, N m (MuJoCo's qfrc_spring)."""
+        return self.data.qfrc_spring[self.dof].copy()
+
+    def damping(self, velocity: np.ndarray) -> np.ndarray:
+        """Joint damping torque at `velocity`, N m (opposes it)."""
+        return -self._damping * np.asarray(velocity)
 
     def passive(self) -> np.ndarray:
         """tau_c: joint return springs and damping acting on the joints, N m."""

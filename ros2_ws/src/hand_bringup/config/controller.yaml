@@ -1,0 +1,18 @@
+# Parameters of the computed-torque tendon controller (ROS 2 params-file format).
+#   hand run hand_control controller_node --ros-args --params-file ros2_ws/src/hand_bringup/config/controller.yaml
+hand_control:
+  ros__parameters:
+    preset: pupin
+    use_sim_time: true        # follow the simulator's /clock
+    rate: 250.0               # Hz on the node's clock
+    mode: computed_torque     # or pd (the PD + gravity baseline)
+    frequency: 80.0           # rad/s closed-loop natural frequency
+    damping_ratio: 1.0
+    min_tension: 0.2          # N, keeps the cables taut
+    max_tension: 0.0          # N, 0: the hand's rated tension (89 N)
+    servo_lag: -1.0           # s, -1: from the model's servo gains
+    compensate_tip_wrench: false
+    joint_state_timeout: 0.05 # s
+    max_velocity: 3.0         # rad/s for set-point approaches
+    max_acceleration: 40.0    # rad/s^2
+    max_effort: 0.2           # N m feed-forward limit
