@@ -23,13 +23,14 @@ import hand_runtime as rt
 from hand_description import load_hand
 from hand_runtime.testing import spin_until
 from hand_control.grasps import sphere_power_grasp
+from hand_sim.grasp_evaluation import evaluate_messages
 
 
 class Watcher:
     """Keeps the latest of each state topic and a row per joint-state message."""
 
     def __init__(self, node: rt.Node, hand) -> None:
-        self.hand, self.rows, self.latest = hand, [], {}
+        self.hand, self.rows, self.latest, self.history = hand, [], {}, {}
         js = rt.msg_type("sensor_msgs/msg/JointState")
         node.create_subscription(js, "/hand/joint_states", self._joints, 100)
         node.create_subscription(js, "/hand/tendon_forces", self._keep("tendons"), 100)
@@ -39,15 +40,11 @@ class Watcher:
             node.create_subscription(rt.msg_type("geometry_msgs/msg/WrenchStamped"),
                                      f"/hand/{finger}/tip_wrench", self._keep(finger), 10)
 
-    first_contact: np.ndarray | None = None
-
     def _keep(self, key):
-        def keep(msg):
+        def keep(msg) -> None:
             self.latest[key] = msg
-            if key in self.hand.finger_names and self.first_contact is None:
-                f = msg.wrench.force
-                if np.linalg.norm([f.x, f.y, f.z]) > 0.05:
-                    self.first_contact = self.sphere()
+            if key != "tendons":  # /tf and the tip wrenches, for the grasp evaluation
+                self.history.setdefault(key, []).append(msg)
         return keep
 
     def _joints(self, msg) -> None:
@@ -63,13 +60,6 @@ class Watcher:
                 v = self.latest[f].wrench.force
                 out[f] = float(np.linalg.norm([v.x, v.y, v.z]))
         return out
-
-    def sphere(self) -> np.ndarray | None:
-        for t in self.latest.get("tf", rt.msg_type("tf2_msgs/msg/TFMessage")()).transforms:
-            if t.child_frame_id == "sphere":
-                p = t.transform.translation
-                return np.array([p.x, p.y, p.z])
-        return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,9 +102,9 @@ def run(hand, args) -> int:
         print("demo: the controller closes the hand on the 2.75 cm sphere (seed 004)")
         targets.publish(grasp_message(hand))
         watch.rows.clear()
-        watch.first_contact = None
+        watch.history.clear()
         spin_until(node, lambda: False, 1.0 + args.hold)
-        summary(hand, watch, watch.first_contact)
+        summary(hand, watch)
         write_csv(args.out / "grasp.csv", hand, watch.rows)
         write_plot(args.out / "grasp.png", hand, watch.rows)
     finally:
@@ -133,10 +123,9 @@ def grasp_message(hand):
                                                                points=[point])
 
 
-def summary(hand, watch: Watcher, start: np.ndarray | None) -> None:
+def summary(hand, watch: Watcher) -> None:
     joints = dict(zip(watch.latest["joints"].name, watch.latest["joints"].position))
     forces = watch.tip_forces()
-    end = watch.sphere()
     print("\ndemo summary")
     print(f"  joint-state messages: {len(watch.rows)}")
     print("  flexion (rad): " + ", ".join(f"{f} {joints[f + '_mcp']:.2f}/{joints[f + '_pip']:.2f}"
@@ -144,11 +133,11 @@ def summary(hand, watch: Watcher, start: np.ndarray | None) -> None:
     print("  fingertip contact force (N): " + ", ".join(f"{f} {v:.1f}" for f, v in forces.items()))
     print(f"  max tendon tension: {max(r[-1] for r in watch.rows):.1f} N "
           f"(rated {hand.rated_tension:.0f} N)")
-    touching = [f for f, v in forces.items() if v > 0.05]
-    print(f"  fingertips touching: {', '.join(touching) if touching else 'none'}")
-    if start is not None and end is not None:
-        print(f"  sphere moved {1000 * np.linalg.norm(end - start):.1f} mm after first "
-              "fingertip contact")
+    grasp = evaluate_messages(watch.history.get("tf", []),
+                              {f: watch.history.get(f, []) for f in hand.finger_names},
+                              hand.finger_names)
+    for line in grasp.lines():
+        print(f"  {line}")
     print("  note: capture and bag recording are not part of the demo yet")
 
 
