@@ -18,8 +18,7 @@ from hand_description import load_hand
 
 
 def timed_updates(ctl: TendonController, hand, cycles: int) -> np.ndarray:
-    """Seconds per update along a moving closing motion (the wrap-angle cache refreshes
-    as the posture moves, as it does in use)."""
+    """Seconds per update along a moving closing motion (a new posture every update)."""
     lo, hi = hand.joint_limits.T
     rng = np.random.default_rng(0)
     q0 = np.clip(np.zeros(hand.n_joints), lo, hi)
@@ -79,8 +78,7 @@ def main() -> int:
         t = timed_updates(ctl, hand, args.cycles)
         med, p99 = np.median(t), np.percentile(t, 99)
         print(f"{mode:16s} update: median {1e6 * med:7.1f} us, p99 {1e6 * p99:7.1f} us, "
-              f"max {1e6 * t.max():7.1f} us ({ctl.actuators.alpha_evaluations} wrap-angle "
-              f"refreshes in {args.cycles + 50} updates)")
+              f"max {1e6 * t.max():7.1f} us (sliding wrap angles evaluated every update)")
         print(f"{'':16s} ratio to 4 ms (250 Hz): {med / 4e-3:.3f} (p99 {p99 / 4e-3:.3f}); "
               f"to 1 ms (1 kHz): {med / 1e-3:.3f} (p99 {p99 / 1e-3:.3f}); goal < 1")
     for duration in (1.0, 0.6):

@@ -22,7 +22,7 @@ import numpy as np
 import hand_runtime as rt
 from hand_description import load_hand
 from hand_runtime.testing import spin_until
-from hand_control.grasps import sphere_power_grasp
+from hand_control.grasps import SPHERE_CLOSE_TIME, sphere_power_grasp
 from hand_sim.grasp_evaluation import evaluate_messages
 
 
@@ -53,6 +53,11 @@ class Watcher:
         tension = self.latest["tendons"].effort if "tendons" in self.latest else []
         self.rows.append([t, *msg.position, float(np.max(tension, initial=0.0))])
 
+    def sim_time(self) -> float:
+        """Stamp of the latest joint state, s (sim time)."""
+        js = self.latest.get("joints")
+        return 0.0 if js is None else js.header.stamp.sec + 1e-9 * js.header.stamp.nanosec
+
     def tip_forces(self) -> dict[str, float]:
         out = {}
         for f in self.hand.finger_names:
@@ -66,7 +71,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
-    parser.add_argument("--hold", type=float, default=3.0, help="seconds to hold the grasp")
+    parser.add_argument("--hold", type=float, default=3.0,
+                        help="seconds of sim time to watch the held grasp (the evaluation "
+                        "needs 3 s after the first fingertip contact)")
     args = parser.parse_args(argv)
     hand = load_hand("pupin")
     print("demo: starting the simulated hand (hand launch hand_bringup demo.launch.yaml)")
@@ -103,7 +110,13 @@ def run(hand, args) -> int:
         targets.publish(grasp_message(hand))
         watch.rows.clear()
         watch.history.clear()
-        spin_until(node, lambda: False, 1.0 + args.hold)
+        # watch for the close plus the hold window in SIM time (the simulator may run
+        # slower than the wall clock on a loaded machine; the grasp is judged on sim time)
+        sent = watch.sim_time()
+        span = SPHERE_CLOSE_TIME + 0.5 + args.hold
+        if not spin_until(node, lambda: watch.sim_time() - sent >= span, 30 + 10 * span):
+            print("demo: the simulator fell behind; judging the grasp on what came in",
+                  file=sys.stderr)
         summary(hand, watch)
         write_csv(args.out / "grasp.csv", hand, watch.rows)
         write_plot(args.out / "grasp.png", hand, watch.rows)
@@ -114,11 +127,12 @@ def run(hand, args) -> int:
 
 
 def grasp_message(hand):
-    """One JointTrajectory point: the sphere power grasp, reached in 0.8 s."""
+    """One JointTrajectory point: the sphere power grasp, reached in SPHERE_CLOSE_TIME."""
     names, positions, efforts = sphere_power_grasp(hand)
     point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")(
         positions=positions, effort=efforts)
-    point.time_from_start.nanosec = 800_000_000
+    point.time_from_start.sec, point.time_from_start.nanosec = divmod(
+        round(SPHERE_CLOSE_TIME * 1e9), 1_000_000_000)
     return rt.msg_type("trajectory_msgs/msg/JointTrajectory")(joint_names=names,
                                                                points=[point])
 

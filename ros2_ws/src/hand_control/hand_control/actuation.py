@@ -18,18 +18,16 @@ class ActuatorMap:
     out. The direction is the sign of the wanted tendon speed P^T q'_d (rate of delta_h),
     blended smoothly over `slide_speed` so a resting tendon gets the mean (factor 1).
 
-    The wrap angles come from HandModel.alpha(q), which is slow (a loop over the wrap
-    points), so they are refreshed only when the posture moved more than `alpha_step` rad
-    since the last evaluation: e^(0.14 * 0.02) - 1 = 0.3 % of tension at most.
+    alpha is where the cable slides (HandModel.sliding_wrap: the guides and joints it
+    crosses; the driving pulley it is wound on does not slide), evaluated every update.
     """
 
-    def __init__(self, hand: HandModel, servo_lag: float = 0.0, slide_speed: float = 1e-3,
-                 alpha_step: float = 0.02, compensate_friction: bool = True) -> None:
+    def __init__(self, hand: HandModel, servo_lag: float = 0.0, slide_speed: float = 5e-3,
+                 compensate_friction: bool = True) -> None:
         self.hand = hand
         self.mu = hand.pulley_friction
         self.servo_lag = float(servo_lag)
         self.slide_speed = float(slide_speed)
-        self.alpha_step = float(alpha_step)
         n_t = hand.n_tendons
         self.tendon_servo = np.arange(n_t)  # tendon i is pulled by servo i (hand_description)
         self.lower, self.upper = hand.ctrl_range[:, 0].copy(), hand.ctrl_range[:, 1].copy()
@@ -46,16 +44,10 @@ class ActuatorMap:
         model = hand.make_model()
         self.tendon_friction = model.tendon_frictionloss.copy() if compensate_friction else \
             np.zeros(n_t)
-        self._alpha_q: np.ndarray | None = None
-        self._alpha = np.zeros(n_t)
-        self.alpha_evaluations = 0
 
     def wrap_angles(self, q: np.ndarray) -> np.ndarray:
-        if self._alpha_q is None or np.max(np.abs(q - self._alpha_q)) > self.alpha_step:
-            self._alpha = self.hand.alpha(q)
-            self._alpha_q = np.array(q, dtype=float)
-            self.alpha_evaluations += 1
-        return self._alpha
+        """Sliding wrap angle of each tendon at q, rad (the alpha of eq. (4))."""
+        return self.hand.sliding_wrap(q)
 
     def motor_tension(self, joint_tension: np.ndarray, tendon_speed: np.ndarray,
                       q: np.ndarray) -> np.ndarray:

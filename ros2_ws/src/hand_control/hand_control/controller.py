@@ -53,9 +53,10 @@ def servo_ramp_lag(model: mujoco.MjModel, actuator: int) -> float:
 
 class TendonController:
     def __init__(self, hand: HandModel, mode: str = "computed_torque",
-                 frequency: float = 60.0, damping_ratio: float = 1.0,
-                 min_tension: float = 0.5, max_tension: float | None = None,
-                 servo_lag: float | None = None, compensate_tip_wrench: bool = False) -> None:
+                 frequency: float = 80.0, damping_ratio: float = 1.0,
+                 min_tension: float = 0.2, max_tension: float | None = None,
+                 servo_lag: float | None = None, compensate_tip_wrench: bool = False,
+                 approach_speed: float = 8.0, lookahead: float = 0.0) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         if not frequency > 0 or not damping_ratio >= 0:
@@ -80,6 +81,12 @@ class TendonController:
         lag = servo_ramp_lag(m, 0) if servo_lag is None and m.nu else (servo_lag or 0.0)
         self.actuators = ActuatorMap(hand, servo_lag=lag)
         self.compensate_tip_wrench = bool(compensate_tip_wrench)
+        if not approach_speed > 0:
+            raise ValueError("approach_speed must be > 0 rad/s")
+        self.approach_speed = float(approach_speed)
+        if not lookahead >= 0:
+            raise ValueError("lookahead must be >= 0 s")
+        self.lookahead = float(lookahead)
         self.dynamics.update(np.zeros(n), np.zeros(n))
         self.nominal_inertia = np.diag(self.dynamics.mass_matrix()).copy()
         self._previous: np.ndarray | None = None
@@ -112,16 +119,24 @@ class TendonController:
         qd_d = _finite_or(qd_d, 0.0, n)
         qdd_d = _finite_or(qdd_d, 0.0, n)
         tau_ff = _finite_or(tau_ff, 0.0, n)
-        e, ed = q_d - q, qd_d - qd
+        # the error where the joint will be when this command takes effect (transport
+        # delay plus the servo's lag): q + lookahead q'
+        e, ed = q_d - (q + self.lookahead * qd), qd_d - qd
         # the way each joint is meant to move: along the trajectory and toward the target
-        # (which way friction must be overcome, also when the reference is a step)
-        toward = qd_d + self.kp / np.maximum(self.kd, 1e-9) * e
+        # (which way friction must be overcome, also when the reference is a step). The
+        # approach toward the target is at most approach_speed: K_p e + K_d e' written as
+        # K_d (q'_d + (K_p/K_d) e - q'), with the catch-up speed (K_p/K_d) e saturated, so
+        # a large error is closed at a speed the drums can wind (5 rad/s servos) instead
+        # of asking for a tension the slew limit only delivers late, then overshoots with.
+        catch_up = np.clip(self.kp / np.maximum(self.kd, 1e-9) * e, -self.approach_speed,
+                           self.approach_speed)
+        toward = qd_d + catch_up
         dyn = self.dynamics
         if self.mode == "computed_torque":
             # Coriolis at the desired velocity (feed-forward, free of the loop delay);
             # tau_c = return springs at q and joint damping at the measured velocity
             dyn.update(q, qd_d)
-            tau = (dyn.mass_matrix() @ (qdd_d + self.kd * ed + self.kp * e) + dyn.bias()
+            tau = (dyn.mass_matrix() @ (qdd_d + self.kd * (toward - qd)) + dyn.bias()
                    - dyn.spring() - dyn.damping(qd) + dyn.friction(toward) + tau_ff)
         else:
             dyn.update(q, np.zeros(n))  # bias at rest = G(q); passive at rest = springs

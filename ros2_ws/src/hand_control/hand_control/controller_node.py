@@ -46,6 +46,9 @@ class ControllerNode(rt.Node):
         rt.ParameterSpec("frequency", 80.0, "closed-loop natural frequency of each joint, "
                          "rad/s (K_p = w^2, K_d = 2 zeta w)"),
         rt.ParameterSpec("damping_ratio", 1.0, "closed-loop damping ratio zeta"),
+        rt.ParameterSpec("approach_speed", 8.0, "largest speed, rad/s, at which the "
+                         "feedback closes a tracking error (a step is approached at this "
+                         "speed, within what the 5 rad/s drums can wind)"),
         rt.ParameterSpec("min_tension", 0.2, "least tendon tension, N (keeps cables taut)"),
         rt.ParameterSpec("max_tension", 0.0, "most tendon tension, N (0: the rated tension "
                          "of the hand, 89 N on the Pupin hand)"),
@@ -75,6 +78,7 @@ class ControllerNode(rt.Node):
         self.ctl = TendonController(
             self.hand, mode=self.p["mode"], frequency=self.p["frequency"],
             damping_ratio=self.p["damping_ratio"], min_tension=self.p["min_tension"],
+            approach_speed=self.p["approach_speed"],
             max_tension=self.p["max_tension"] or None, servo_lag=None if lag < 0 else lag,
             compensate_tip_wrench=self.p["compensate_tip_wrench"])
         lo, hi = self.hand.joint_limits.T
@@ -92,7 +96,7 @@ class ControllerNode(rt.Node):
         self._warned: dict[str, float] = {}
         self.last_period_time: float | None = None
         self._wire()
-        self.create_timer(1.0 / self.p["rate"], self._tick)
+        self.create_timer(1.0 / self.p["rate"], self._on_timer)
         self.create_timer(self.p["diagnostics_period"], self._diagnose)
         self.get_logger().info(
             f"controlling '{self.hand.name}' ({self.p['mode']}, {self.p['frequency']:g} rad/s, "
@@ -145,6 +149,11 @@ class ControllerNode(rt.Node):
             self._warn("joint_states: NaN, infinite or missing joint positions: ignored")
             return
         self.q, self.qd, self.js_time = q, qd, self._now()
+        # Update as soon as a fresh state is in (at most at `rate`): the timer's phase
+        # against the simulator's publishing would otherwise add up to a period of state
+        # age to the loop delay, and at 80 rad/s that makes the fingers oscillate.
+        if self._due(self.js_time, 0.75):
+            self._tick()
 
     def _on_tendons(self, msg: Any) -> None:
         if list(msg.name) == self.hand.tendon_names and len(msg.effort) == self.hand.n_tendons:
@@ -184,9 +193,23 @@ class ControllerNode(rt.Node):
             self.ctl.reset()
 
     # -- loop ----------------------------------------------------------------------------
+    def _on_timer(self) -> None:
+        """The loop's floor: runs an update when joint states did not (they stopped or
+        are late), so stale states and estop are acted on at `rate` regardless."""
+        if self._due(self._now(), 1.5):
+            self._tick()
+
+    def _due(self, now: float, periods: float) -> bool:
+        """At least `periods` loop periods since the last update (or the clock went back,
+        as when the simulator is reset)."""
+        if self.last_period_time is None:
+            return True
+        elapsed = now - self.last_period_time
+        return elapsed < 0 or elapsed >= periods / self.p["rate"]
+
     def _tick(self) -> None:
         now = self._now()
-        dt = 0.0 if self.last_period_time is None else now - self.last_period_time
+        dt = 0.0 if self.last_period_time is None else max(now - self.last_period_time, 0.0)
         self.last_period_time = now
         if self.estopped:
             self.state = "estop: not commanding"

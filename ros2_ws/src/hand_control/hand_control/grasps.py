@@ -11,9 +11,13 @@ from hand_description import HandModel
 # (hand_sim scene "sphere"). Chosen by a search on the pupin preset: every fingertip
 # reaches the sphere, the fingers cage it against the opposed thumb, and 0.03 N m of
 # squeeze per flexion joint holds it without pushing it out toward the wrist.
-SPHERE_FINGERS = (1.4, 0.4, 0.4)   # mcp, pip, dip target, rad
-SPHERE_THUMB = (1.0, 0.9, 0.4, 0.2)  # abd, mcp, pip, dip target, rad
-SPHERE_SQUEEZE = 0.03              # N m on every flexion joint
+SPHERE_FINGERS = (1.2, 1.2, 0.8)   # mcp, pip, dip target, rad
+SPHERE_THUMB = (0.9, 0.5, 0.6, 0.5)  # abd, mcp, pip, dip target, rad
+SPHERE_SQUEEZE = 0.06              # N m on every flexion joint of index..little
+SPHERE_THUMB_SQUEEZE = 0.10        # N m on the thumb's flexion joints
+# s to reach the targets: closing fast cages the sphere before the first finger to touch
+# pushes it (closing in 1.2 s let it move 6 mm after contact, in 0.5 s 2 mm)
+SPHERE_CLOSE_TIME = 0.5
 
 
 def sphere_power_grasp(hand: HandModel) -> tuple[list[str], np.ndarray, np.ndarray]:
@@ -26,5 +30,6 @@ def sphere_power_grasp(hand: HandModel) -> tuple[list[str], np.ndarray, np.ndarr
             if name in hand.joint_names:
                 names.append(name)
                 pos.append(value)
-                eff.append(0.0 if joint == "abd" else SPHERE_SQUEEZE)
+                eff.append(0.0 if joint == "abd" else SPHERE_THUMB_SQUEEZE
+                           if finger == "thumb" else SPHERE_SQUEEZE)
     return names, np.array(pos), np.array(eff)

@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 
 from hand_control.controller import TendonController
-from hand_control.grasps import sphere_power_grasp
+from hand_control.grasps import SPHERE_CLOSE_TIME, sphere_power_grasp
 from hand_control.trajectory import TrajectoryFollower, TrajectoryPoint
 from hand_description import load_hand
 from hand_sim.scenes import scene_objects
@@ -35,7 +35,7 @@ def test_controller_grasp_holds_the_sphere_with_all_fingertips():
     follower = TrajectoryFollower(HAND.joint_names, *HAND.joint_limits.T, 3.0, 40.0, 0.2)
     follower.hold(sim.joint_positions(), 0.0)
     names, positions, efforts = sphere_power_grasp(HAND)
-    follower.set(0.0, None, names, [TrajectoryPoint(0.8, positions, effort=efforts)])
+    follower.set(0.0, None, names, [TrajectoryPoint(SPHERE_CLOSE_TIME, positions, effort=efforts)])
     m, d = sim.model, sim.data
     sphere = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "sphere")
     palm = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "palm_center")
