@@ -7,16 +7,17 @@ Per time step (inverse statics plus dynamics, MuJoCo terms from HandDynamics):
 
     tau = M q'' + C q' + G - tau_c (return springs, damping) + tau_mu - J^T F
     f   = allocation of tau over the finger's tendons (eq. (2), TendonAllocator)
-    f_m = f e^(mu alpha) at the drum while the cable is pulled in (eq. (4), mu = 0.14,
-          alpha the wrap where the cable slides: HandModel.sliding_wrap)
+    f_m = f e^(mu alpha) at the drum, the cable pulled in against the load (eq. (4),
+          mu = 0.14, alpha the wrap where the cable slides: HandModel.sliding_wrap)
     drag = delta_h(q) + f_m / k: cable the drum winds (excursion plus series-spring
           stretch, k = 3.30 kg/cm)
 
 The servo check: the largest drum-side tension against the rated 89 N (0.89 N m on a
-10 mm-diameter drum, seed 003 Table 1), and whether the finger can resist 30 N at the
-fingertip (the seed's design goal) at the final posture, along the phalanx axis and
-normal to the pad: the largest force whose torques the tendons give with every drum
-tension <= 89 N (bisection on the allocation residual).
+10 mm-diameter drum, seed 003 Table 1); the seed's 30 N check as the seed states it (of
+the 89 N, what is left at the finger after the friction loss, per tendon: 89 e^(-mu alpha)
+>= 30 N); and, stricter, whether the finger resists 30 N at the fingertip at the final
+posture, along the phalanx axis and normal to the pad: the largest force whose torques
+the tendons give with every drum tension <= 89 N (bisection on the allocation residual).
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ class PayloadResult:
     capacity_axial: float     # N along the axis at the final posture
     capacity_normal: float    # N normal to the pad at the final posture
     tendon_names: list[str]
+    after_friction: np.ndarray | None = None  # (4,) N of the rated 89 N left at the joint
 
 
 def run(out: Path, preset: str = "pupin", finger: str = "index",
@@ -102,7 +104,9 @@ def run(out: Path, preset: str = "pupin", finger: str = "index",
                - dyn.external_torque(_axial_wrench(hand, dyn, tip, load[k])))
         P = hand.P(q)
         alloc = allocator.solve(P, tau)
-        motor = act.motor_tension(alloc.tensions, P.T @ qd, q)
+        # the drum pulls in against the payload (the worst case for the servo, also while
+        # the finger is still at the end: friction may hold or oppose, so take it opposing)
+        motor = act.motor_tension(alloc.tensions, np.ones(hand.n_tendons), q)
         res.q[k], res.torque[k] = q[joints], tau[joints]
         res.tension[k], res.drum_tension[k] = alloc.tensions[tendons], motor[tendons]
         stretch = motor[tendons] / hand.tendon_stiffness[tendons]
@@ -115,6 +119,7 @@ def run(out: Path, preset: str = "pupin", finger: str = "index",
     progress("  fingertip force capacity at the final posture")
     res.capacity_axial = capacity(hand, dyn, act, allocator, q_end, tip, tendons, "axial")
     res.capacity_normal = capacity(hand, dyn, act, allocator, q_end, tip, tendons, "normal")
+    res.after_friction = rated * np.exp(-act.mu * act.wrap_angles(q_end)[tendons])
     out.mkdir(parents=True, exist_ok=True)
     _write(out, res)
     return res
@@ -238,6 +243,13 @@ def table(r: PayloadResult) -> str:
     lines.append(f"servo check: peak drum tension {peak:.1f} N of {r.rated:.0f} N rated "
                  f"({100 * peak / r.rated:.0f} %): {'within' if peak <= r.rated else 'OVER'} "
                  "the servo (seed 003: within)")
+    if r.after_friction is not None:
+        flex = r.after_friction[1:]  # the flexion tendons (mcp, pip, dip)
+        lines.append(f"rated {r.rated:.0f} N at the drum arrives at the finger as "
+                     f"{flex.min():.1f}..{flex.max():.1f} N after capstan friction (eq. (4)) at "
+                     f"the final posture: {SEED_FINGER_FORCE:.0f} N per finger "
+                     f"{'ensured' if flex.min() >= SEED_FINGER_FORCE else 'NOT ensured'} "
+                     "(seed 003's reading of the 30 N check)")
     for label, value in (("along the distal axis", r.capacity_axial),
                          ("normal to the pad", r.capacity_normal)):
         verdict = "reached" if value >= SEED_FINGER_FORCE else "NOT reached"
