@@ -112,25 +112,28 @@ class TendonAllocator:
         x = np.linalg.solve(Q, rhs[..., None])[..., 0]
         inside = np.all((x >= lo) & (x <= hi), axis=1)
         sat = np.zeros_like(x, dtype=bool)
-        for k in np.flatnonzero(~inside):
-            x[k], sat[k] = _enumerate(g, Q[k], rhs[k], lo[k], hi[k])
+        out = np.flatnonzero(~inside)
+        if len(out):  # every finger outside the box in one batched solve
+            x[out], sat[out] = _enumerate(g, Q[out], rhs[out], lo[out], hi[out])
         return x, sat
 
 
 def _enumerate(g: _Group, Q: np.ndarray, rhs: np.ndarray, lo: np.ndarray,
                hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The exact minimiser of 1/2 x^T Q x - rhs^T x over lo <= x <= hi: every pattern of
-    active bounds solved at once (free rows keep Q, fixed rows read x_i = bound), the best
-    feasible kept. "All at the lower bound" is always feasible, so one always exists."""
-    free = g.free
-    bound = np.where(g.patterns == 2, hi, lo)
-    systems = np.where(free[:, :, None], Q[None], g.eye[None])
-    xs = np.linalg.solve(systems, np.where(free, rhs[None], bound)[..., None])[..., 0]
+    """The exact minimisers of 1/2 x^T Q x - rhs^T x over lo <= x <= hi, for k fingers
+    ((k, n, n), (k, n), ...): every pattern of active bounds solved at once (free rows keep
+    Q, fixed rows read x_i = bound), the best feasible kept per finger. "All at the lower
+    bound" is always feasible, so one always exists."""
+    free = g.free[None]                                        # (1, p, n)
+    bound = np.where(g.patterns[None] == 2, hi[:, None], lo[:, None])  # (k, p, n)
+    systems = np.where(free[..., None], Q[:, None], g.eye)     # (k, p, n, n)
+    xs = np.linalg.solve(systems, np.where(free, rhs[:, None], bound)[..., None])[..., 0]
     xs = np.where(free, xs, bound)
-    tol = 1e-9 * (1.0 + np.abs(hi))
-    feasible = np.all((xs >= lo - tol) & (xs <= hi + tol), axis=1)
-    cost = 0.5 * np.einsum("pi,ij,pj->p", xs, Q, xs) - xs @ rhs
+    tol = 1e-9 * (1.0 + np.abs(hi))[:, None]
+    feasible = np.all((xs >= lo[:, None] - tol) & (xs <= hi[:, None] + tol), axis=2)
+    cost = 0.5 * np.einsum("kpi,kij,kpj->kp", xs, Q, xs) - np.einsum("kpi,ki->kp", xs, rhs)
     cost[~feasible | ~np.isfinite(cost)] = np.inf
-    x = np.clip(xs[int(np.argmin(cost))], lo, hi)
-    grad = Q @ x - rhs
+    best = np.argmin(cost, axis=1)
+    x = np.clip(xs[np.arange(len(best)), best], lo, hi)
+    grad = np.einsum("kij,kj->ki", Q, x) - rhs
     return x, ((x <= lo) & (grad > 0)) | ((x >= hi) & (grad < 0))
