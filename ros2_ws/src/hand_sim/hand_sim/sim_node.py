@@ -8,6 +8,7 @@ Publishes /hand/joint_states, /hand/tendon_forces, /hand/actuator_states,
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -163,8 +164,13 @@ class SimNode(rt.Node):
             return self.steps_per_publish
         target = self._sim0 + rtf * (time.monotonic() - self._wall0)
         due = int((target - self.sim.time) / self.sim.timestep + 1e-9)
-        limit = 25 * self.steps_per_publish
-        if due > limit:  # far behind: do not try to catch up in one burst
+        # Far behind (the process was not scheduled): slow sim time down rather than catch
+        # up in a burst. A burst runs that much sim time with the controller's last command
+        # held (commands are only read between ticks), which a closed loop sees as a delay
+        # as long as the stall; a tick's worth of sim time (one publish period times the
+        # real-time factor) at most keeps it at ~4 ms.
+        limit = max(1, math.ceil(rtf)) * self.steps_per_publish
+        if due > limit:
             self._sync_clock()
             return limit
         return due
