@@ -1,0 +1,194 @@
+"""`hand-capture`: tools around the capture (camera calibration, ...)."""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import sys
+from pathlib import Path
+
+import numpy as np
+
+_EPILOG = """examples:
+  hand-capture calibrate --images 'calib/*.png' --pattern 8x6 --square 0.03 \\
+      --plane depth_060.png=0.60 --plane depth_090.png=0.90 --out camera.yaml
+  ros2 run hand_skill_capture capture_node --ros-args -p calibration_file:=camera.yaml
+  hand-capture save --name cylindrical --duration 5      # while capture_node retargets
+  ros2 run hand_skill_capture grasp_player_node --ros-args -p grasp:=cylindrical
+"""
+
+
+def _pattern(text: str) -> tuple[int, int]:
+    try:
+        cols, rows = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected COLSxROWS inner corners, e.g. 8x6, got {text!r}")
+    if cols < 2 or rows < 2:
+        raise argparse.ArgumentTypeError("a chessboard needs at least 2x2 inner corners")
+    return cols, rows
+
+
+def _plane(text: str) -> tuple[str, float]:
+    path, sep, dist = text.rpartition("=")
+    try:
+        value = float(dist)
+    except ValueError:
+        value = -1.0
+    if not sep or value <= 0:
+        raise argparse.ArgumentTypeError(f"expected DEPTH_IMAGE=DISTANCE_M, got {text!r}")
+    return path, value
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="hand-capture", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Tools for capturing human grasps with an RGB-D camera (seed 003, "
+                    "section 5).", epilog=_EPILOG)
+    sub = p.add_subparsers(dest="command", required=True)
+    c = sub.add_parser(
+        "calibrate", formatter_class=argparse.RawDescriptionHelpFormatter,
+        help="camera intrinsics from chessboard images, and the depth correction",
+        description="Step 1: intrinsics (pinhole + k1 k2 p1 p2 k3) from images of a "
+                    "chessboard in several poses (OpenCV). Step 2 (optional): the Kinect "
+                    "depth-disparity correction 1/z = a/z_measured + b, from 16-bit depth "
+                    "images (mm) of a flat wall at known distances. Writes one YAML file "
+                    "that capture_node reads (parameter calibration_file).", epilog=_EPILOG)
+    c.add_argument("--images", required=True,
+                   help="colour or grey images of the board: a directory or a glob pattern")
+    c.add_argument("--pattern", type=_pattern, required=True,
+                   help="inner corners COLSxROWS (a board of 9x7 squares has 8x6)")
+    c.add_argument("--square", type=float, required=True, help="square side, m")
+    c.add_argument("--plane", type=_plane, action="append", default=[],
+                   metavar="DEPTH_IMAGE=DISTANCE_M",
+                   help="a depth image (16UC1 PNG, mm) of a wall facing the camera at this "
+                        "distance; give two or more to fit the depth model")
+    c.add_argument("--out", required=True, help="output YAML")
+    s = sub.add_parser(
+        "save", formatter_class=argparse.RawDescriptionHelpFormatter,
+        help="record a captured grasp (human joints and robot targets) into the library",
+        description="Listens to <namespace>/capture/human_joint_states and "
+                    "<namespace>/joint_targets (run capture_node with retarget:=true) for "
+                    "--duration seconds, pairs them by stamp and writes <library>/<name>.yaml; "
+                    "grasp_player_node plays it back.", epilog=_EPILOG)
+    s.add_argument("--name", required=True, help="grasp name (letters, digits, _ and -)")
+    s.add_argument("--duration", type=float, default=5.0, help="seconds to record")
+    s.add_argument("--namespace", default="/hand", help="the capture node's namespace")
+    s.add_argument("--library", default="", help="directory (default $HAND_GRASP_LIBRARY or "
+                   "~/.local/share/hand_skill_capture/grasps)")
+    s.add_argument("--wait", type=float, default=10.0,
+                   help="seconds to wait for the first message before giving up")
+    return p
+
+
+def _images(spec: str) -> list[Path]:
+    path = Path(spec)
+    if path.is_dir():
+        files = sorted(f for f in path.iterdir() if f.suffix.lower() in (".png", ".jpg", ".jpeg",
+                                                                          ".bmp", ".tif", ".tiff"))
+    else:
+        files = sorted(Path(f) for f in glob.glob(spec))
+    return files
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    import cv2
+
+    from .camera_calibration import CalibrationError, calibrate_intrinsics, fit_depth_model
+
+    if args.square <= 0:
+        raise CalibrationError("--square must be > 0 (m)")
+    files = _images(args.images)
+    if not files:
+        raise CalibrationError(f"no images match {args.images!r}")
+    images = []
+    for f in files:
+        img = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
+        if img is None:
+            raise CalibrationError(f"{f}: not an image OpenCV can read")
+        images.append(img)
+    cal, used = calibrate_intrinsics(images, args.pattern, args.square)
+    print(f"chessboard found in {len(used)} of {len(files)} images; reprojection RMS "
+          f"{cal.rms:.3f} px")
+    k = cal.camera_matrix
+    print(f"fx {k[0, 0]:.2f} fy {k[1, 1]:.2f} cx {k[0, 2]:.2f} cy {k[1, 2]:.2f} px; "
+          f"distortion {np.round(cal.distortion, 5).tolist()}")
+    if args.plane:
+        depths = []
+        for f, _ in args.plane:
+            d = cv2.imread(f, cv2.IMREAD_UNCHANGED)
+            if d is None or d.dtype != np.uint16 or d.ndim != 2:
+                raise CalibrationError(f"{f}: expected a 16-bit single-channel depth PNG (mm)")
+            depths.append(d.astype(float) / 1000.0)
+        cal.depth = fit_depth_model(depths, [z for _, z in args.plane])
+        print(f"depth model: 1/z = {cal.depth.a:.5f}/z_measured + {cal.depth.b:.5f} (1/m)")
+    cal.to_yaml(args.out)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _save(args: argparse.Namespace) -> int:
+    import time
+
+    import hand_runtime as rt
+    from hand_runtime.testing import spin_until
+
+    from .grasp_library import GraspRecording, grasp_path
+
+    if args.duration <= 0:
+        raise ValueError("--duration must be > 0 s")
+    path = grasp_path(args.name, args.library or None)
+    ns = "/" + args.namespace.strip("/")
+    human: dict[tuple[int, int], tuple[list[str], list[float]]] = {}
+    robot: dict[tuple[int, int], tuple[list[str], list[float]]] = {}
+
+    def key(msg: object) -> tuple[int, int]:
+        return (msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+    rt.init(args=[])
+    node = rt.Node("grasp_recorder")
+    try:
+        node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
+                                 f"{ns}/capture/human_joint_states",
+                                 lambda m: human.__setitem__(key(m), (list(m.name), list(m.position))), 50)
+        node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
+                                 f"{ns}/joint_targets",
+                                 lambda m: robot.__setitem__(key(m), (list(m.joint_names),
+                                                                      list(m.points[0].positions)))
+                                 if m.points else None, 50)
+        if not spin_until(node, lambda: bool(robot), args.wait):
+            raise ValueError(f"nothing on {ns}/joint_targets within {args.wait:g} s: is "
+                             "capture_node running with retarget:=true?")
+        print(f"recording '{args.name}' for {args.duration:g} s ...")
+        end = time.monotonic() + args.duration
+        spin_until(node, lambda: time.monotonic() > end, args.duration + 1)
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+    stamps = sorted(set(human) & set(robot))
+    if len(stamps) < 2:
+        raise ValueError(f"only {len(stamps)} frames had both human joints and robot targets")
+    t0 = stamps[0][0] + 1e-9 * stamps[0][1]
+    rec = GraspRecording(args.name, [s[0] + 1e-9 * s[1] - t0 for s in stamps],
+                         human[stamps[0]][0], [human[s][1] for s in stamps],
+                         robot[stamps[0]][0], [robot[s][1] for s in stamps])
+    rec.save(path)
+    print(f"wrote {path}: {len(stamps)} samples over {rec.duration:.2f} s")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from .camera_calibration import CalibrationError
+    try:
+        if args.command == "calibrate":
+            return _calibrate(args)
+        if args.command == "save":
+            return _save(args)
+    except (CalibrationError, OSError, ValueError) as exc:
+        print(f"hand-capture {args.command}: {exc}", file=sys.stderr)
+        return 2
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
