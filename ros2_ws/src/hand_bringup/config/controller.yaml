@@ -1,6 +1,6 @@
 # Parameters of the computed-torque tendon controller (ROS 2 params-file format).
 #   hand run hand_control controller_node --ros-args --params-file ros2_ws/src/hand_bringup/config/controller.yaml
-hand_control:
+/**/hand_control:  # in any namespace (/hand by default); a bare key matches only /hand_control
   ros__parameters:
     preset: pupin
     use_sim_time: true        # follow the simulator's /clock

@@ -82,6 +82,9 @@ class NodeSpec:
     env: tuple[tuple[str, str], ...] = ()
     exec_name: str | None = None
     source: str = ""  # the launch file that declared the node
+    # ("-p", "name:=value") and ("--params-file", path) in the order the file lists them:
+    # rcl applies them in command-line order, later wins (as launch_ros passes them).
+    param_args: tuple[tuple[str, str], ...] = ()
 
     @property
     def label(self) -> str:
@@ -95,12 +98,15 @@ class NodeSpec:
             ros += ["-r", f"__node:={self.name}"]
         if self.namespace is not None:
             ros += ["-r", f"__ns:={self.namespace}"]
-        for key, value in self.params:
-            ros += ["-p", f"{key}:={value}"]
+        if self.param_args:
+            ros += [word for pair in self.param_args for word in pair]
+        else:  # a spec built by hand: files first, so that its values win
+            for path in self.params_files:
+                ros += ["--params-file", path]
+            for key, value in self.params:
+                ros += ["-p", f"{key}:={value}"]
         for source, target in self.remaps:
             ros += ["-r", f"{source}:={target}"]
-        for path in self.params_files:
-            ros += ["--params-file", path]
         ros += self.ros_args
         return [*self.args, "--ros-args", *ros] if ros else list(self.args)
 
@@ -273,14 +279,18 @@ class _State:
                    "env", "output", "emulate_tty"})  # output: every node prints to screen
         params: list[tuple[str, str]] = []
         files: list[str] = []
+        ordered: list[tuple[str, str]] = []
         for entry in self.entries(body, "param", "node", {"name", "value", "param", "from"}):
             if "from" in entry:
                 if "name" in entry or "value" in entry or "param" in entry:
                     raise self.error("node.param: 'from' (a params file) takes no "
                                      "name, value or param")
                 files.append(self.text(entry["from"], "node.param.from"))
+                ordered.append(("--params-file", files[-1]))
             else:
-                params += self.param(entry, "")
+                values = self.param(entry, "")
+                params += values
+                ordered += [("-p", f"{key}:={value}") for key, value in values]
         namespace = None
         if "namespace" in body:
             namespace = self.text(body["namespace"], "node.namespace")
@@ -302,6 +312,7 @@ class _State:
                       for e in self.entries(body, "env", "node", {"name", "value"})),
             exec_name=self.optional_text(body, "exec_name", "node"),
             source=str(self.files[-1]),
+            param_args=tuple(ordered),
         ))
 
     def param(self, entry: dict[str, Any], prefix: str) -> list[tuple[str, str]]:

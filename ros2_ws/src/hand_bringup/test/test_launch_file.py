@@ -64,8 +64,8 @@ def test_node_with_everything():
         "-p", "s:=text", "-p", "i:=2", "-p", "f:=2.5", "-p", "b:=true",
         "-p", "l:=[2, 5, 8]", "-p", "ls:=['2', '5']", "-p", "quoted:='2'",
         "-p", "gains.kp:=1.0", "-p", "gains.inner.kd:=0.1",
-        "-r", "joint_states:=/hand/joint_states",
         "--params-file", "/cfg/sim.yaml",
+        "-r", "joint_states:=/hand/joint_states",
         "--log-level", "debug",
     ]
 
@@ -233,3 +233,20 @@ def test_errors_name_the_file_and_include_cycles_are_caught(tmp_path):
         parse_launch_file(loop)
     with pytest.raises(UsageError, match="launch file not found"):
         parse_launch_file(tmp_path / "missing.launch.yaml")
+
+
+def test_params_files_and_values_keep_the_files_order():
+    # rcl applies --params-file and -p in command-line order (later wins), and launch_ros
+    # passes them in the order the file lists them: a value after a file overrides it.
+    node = only_node("""
+        launch:
+          - node:
+              pkg: hand_sim
+              exec: sim_node
+              param:
+                - {name: scene, value: box}
+                - {from: /cfg/sim.yaml}
+                - {name: scene, value: sphere}
+        """)
+    assert node.argv() == ["--ros-args", "-p", "scene:=box", "--params-file", "/cfg/sim.yaml",
+                           "-p", "scene:=sphere"]

@@ -1,0 +1,87 @@
+# Skill capture into the robot: a camera (the simulated demonstrator, or a real RGB-D
+# camera on /camera/rgb/image_raw, /camera/depth_registered/image_raw and
+# /camera/rgb/camera_info), the capture node retargeting the human hand onto the robot's
+# /hand/joint_targets, and the simulated hand with its controller and recorder
+# (sim.launch.yaml; sim:=false for none, e.g. with hardware.launch.yaml running).
+#   hand launch hand_bringup capture.launch.yaml grasp:=precision scene:=sphere
+#   hand launch hand_bringup capture.launch.yaml demonstrator:=false   (a real camera)
+#   ros2 launch hand_bringup capture.launch.yaml record:=false   (after colcon build)
+launch:
+  - arg:
+      name: grasp
+      default: cylindrical
+      description: what the demonstrator does (cylindrical, top, lateral, prehensile, precision, pinch, open_close)
+  - arg:
+      name: demonstrator
+      default: "true"
+      choices: ["true", "false"]
+      description: the simulated demonstrator camera; false - a real camera publishes /camera/...
+  - arg:
+      name: loop
+      default: "true"
+      choices: ["true", "false"]
+      description: the demonstrator repeats the grasp (false - grasps once and holds)
+  - arg:
+      name: sim
+      default: "true"
+      choices: ["true", "false"]
+      description: also start the simulated hand, controller and recorder (sim.launch.yaml)
+  - arg:
+      name: preset
+      default: pupin
+      description: robot hand preset
+  - arg:
+      name: scene
+      default: empty
+      description: what lies in the robot's palm (empty, sphere, cylinder, box or a YAML file)
+  - arg:
+      name: record
+      default: "true"
+      choices: ["true", "false"]
+      description: record every topic but the camera images to an MCAP bag
+  - arg:
+      name: bag
+      default: ""
+      description: bag directory to record to (empty - rosbag2_YYYY_MM_DD-HH_MM_SS here)
+  - arg:
+      name: use_sim_time
+      default: "true"
+      choices: ["true", "false"]
+      description: controller and recorder follow the simulator's /clock
+  - arg:
+      name: log_level
+      default: info
+      description: log level of every node (debug, info, warn, error, fatal)
+  - node:
+      if: $(var demonstrator)
+      pkg: hand_sim
+      exec: demonstrator_node
+      name: demonstrator
+      output: screen
+      param:
+        - from: $(find-pkg-share hand_bringup)/config/demonstrator.yaml
+        - name: grasp
+          value: $(var grasp)
+        - name: loop
+          value: $(var loop)
+      ros_args: --log-level $(var log_level)
+  - node:
+      pkg: hand_skill_capture
+      exec: capture_node
+      name: hand_capture
+      output: screen
+      param:
+        - from: $(find-pkg-share hand_bringup)/config/capture.yaml
+        - name: retarget
+          value: true
+      ros_args: --log-level $(var log_level)
+  - include:
+      if: $(var sim)
+      file: $(find-pkg-share hand_bringup)/launch/sim.launch.yaml
+      arg:
+        - {name: preset, value: $(var preset)}
+        - {name: scene, value: $(var scene)}
+        - {name: record, value: $(var record)}
+        - {name: bag, value: $(var bag)}
+        - {name: use_sim_time, value: $(var use_sim_time)}
+        - {name: log_level, value: $(var log_level)}

@@ -1,0 +1,87 @@
+# Replay a recorded bag (hand_bag's player_node). By default only the commands are played
+# (/hand/joint_targets, /hand/estop) into a fresh simulated hand and controller
+# (sim.launch.yaml), which repeat the recorded motion; drive:=false plays the whole bag
+# (topics:="" for all) with /clock for viewers such as Foxglove, and starts nothing else.
+#   hand launch hand_bringup replay.launch.yaml bag:=/tmp/grasp_bag
+#   hand launch hand_bringup replay.launch.yaml bag:=/tmp/grasp_bag drive:=false topics:=""
+#   ros2 launch hand_bringup replay.launch.yaml bag:=/tmp/grasp_bag   (after colcon build)
+launch:
+  - arg:
+      name: bag
+      description: bag directory or .mcap file to play
+  - arg:
+      name: topics
+      default: /hand/joint_targets /hand/estop
+      description: topics to play, separated by spaces or commas (empty - all)
+  - arg:
+      name: rate
+      default: "1.0"
+      description: playback speed factor (0 - as fast as possible)
+  - arg:
+      name: loop
+      default: "false"
+      choices: ["true", "false"]
+      description: start again at the end of the bag
+  - arg:
+      name: drive
+      default: "true"
+      choices: ["true", "false"]
+      description: start the simulated hand and controller that consume the played commands
+  - arg:
+      name: clock
+      default: "0.0"
+      description: publish /clock from bag time at this rate, Hz (0 - off; use with drive:=false)
+  - arg:
+      name: preset
+      default: pupin
+      description: hand model preset of the driven simulation
+  - arg:
+      name: scene
+      default: empty
+      description: what lies in the driven hand's palm
+  - arg:
+      name: record
+      default: "false"
+      choices: ["true", "false"]
+      description: record the replayed run to a new bag (drive:=true only)
+  - arg:
+      name: record_bag
+      default: ""
+      description: bag directory of that recording
+  - arg:
+      name: use_sim_time
+      default: "true"
+      choices: ["true", "false"]
+      description: the driven controller follows the simulator's /clock
+  - arg:
+      name: log_level
+      default: info
+      description: log level of every node (debug, info, warn, error, fatal)
+  - node:
+      pkg: hand_bag
+      exec: player_node
+      name: hand_bag_player
+      output: screen
+      param:
+        - from: $(find-pkg-share hand_bringup)/config/player.yaml
+        - name: bag
+          value: $(var bag)
+        - name: topics
+          value: "'$(var topics)'"
+        - name: rate
+          value: $(var rate)
+        - name: loop
+          value: $(var loop)
+        - name: clock
+          value: $(var clock)
+      ros_args: --log-level $(var log_level)
+  - include:
+      if: $(var drive)
+      file: $(find-pkg-share hand_bringup)/launch/sim.launch.yaml
+      arg:
+        - {name: preset, value: $(var preset)}
+        - {name: scene, value: $(var scene)}
+        - {name: record, value: $(var record)}
+        - {name: bag, value: $(var record_bag)}
+        - {name: use_sim_time, value: $(var use_sim_time)}
+        - {name: log_level, value: $(var log_level)}
