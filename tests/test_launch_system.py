@@ -156,7 +156,7 @@ def test_missing_package_fails_fast_with_a_clear_message(tmp_path):
 
 def test_bad_launch_arguments_fail_fast_with_a_clear_message():
     err = _fails_fast("hand_bringup", "sim.launch.yaml", "record:=maybe")
-    assert "launch argument 'record' is 'maybe', expected one of: true, false" in err
+    assert "$(var record) is 'maybe', expected true, false, 1 or 0" in err
     err = _fails_fast("hand_bringup", "sim.launch.yaml", "scnee:=sphere")
     assert "unknown launch argument 'scnee'" in err and "scene" in err
     err = _fails_fast("hand_bringup", "replay.launch.yaml")

@@ -221,7 +221,8 @@ class _State:
             if key in body:
                 value = self.text(body[key], f"{kind}.{key}").strip().lower()
                 if value not in ("true", "1", "false", "0"):
-                    raise self.error(f"{kind}.{key}: expected true/false/1/0, got '{value}'")
+                    raise self.error(f"{kind}.{key}: {body[key]} is '{value}', expected "
+                                     "true, false, 1 or 0")
                 return (value in ("true", "1")) == wanted
         return True
 

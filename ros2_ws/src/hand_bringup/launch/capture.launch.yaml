@@ -14,17 +14,14 @@ launch:
   - arg:
       name: demonstrator
       default: "true"
-      choices: ["true", "false"]
       description: the simulated demonstrator camera; false - a real camera publishes /camera/...
   - arg:
       name: loop
       default: "true"
-      choices: ["true", "false"]
       description: the demonstrator repeats the grasp (false - grasps once and holds)
   - arg:
       name: sim
       default: "true"
-      choices: ["true", "false"]
       description: also start the simulated hand, controller and recorder (sim.launch.yaml)
   - arg:
       name: preset
@@ -37,7 +34,6 @@ launch:
   - arg:
       name: record
       default: "true"
-      choices: ["true", "false"]
       description: record every topic but the camera images to an MCAP bag
   - arg:
       name: bag
@@ -46,7 +42,6 @@ launch:
   - arg:
       name: use_sim_time
       default: "true"
-      choices: ["true", "false"]
       description: controller and recorder follow the simulator's /clock
   - arg:
       name: log_level

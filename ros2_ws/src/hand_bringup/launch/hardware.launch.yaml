@@ -14,7 +14,6 @@ launch:
   - arg:
       name: emulated
       default: "false"
-      choices: ["true", "false"]
       description: drive the servo emulator instead of a real servo bus
   - arg:
       name: can_interface
@@ -31,7 +30,6 @@ launch:
   - arg:
       name: record
       default: "true"
-      choices: ["true", "false"]
       description: record every topic but the camera images to an MCAP bag
   - arg:
       name: bag
@@ -40,7 +38,6 @@ launch:
   - arg:
       name: use_sim_time
       default: "false"
-      choices: ["true", "false"]
       description: follow a /clock (the hardware runs on wall time)
   - arg:
       name: log_level

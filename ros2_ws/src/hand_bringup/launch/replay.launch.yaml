@@ -20,12 +20,10 @@ launch:
   - arg:
       name: loop
       default: "false"
-      choices: ["true", "false"]
       description: start again at the end of the bag
   - arg:
       name: drive
       default: "true"
-      choices: ["true", "false"]
       description: start the simulated hand and controller that consume the played commands
   - arg:
       name: clock
@@ -42,7 +40,6 @@ launch:
   - arg:
       name: record
       default: "false"
-      choices: ["true", "false"]
       description: record the replayed run to a new bag (drive:=true only)
   - arg:
       name: record_bag
@@ -51,7 +48,6 @@ launch:
   - arg:
       name: use_sim_time
       default: "true"
-      choices: ["true", "false"]
       description: the driven controller follows the simulator's /clock
   - arg:
       name: log_level
@@ -62,10 +58,9 @@ launch:
       exec: player_node
       name: hand_bag_player
       output: screen
+      args: $(var bag)  # player_node takes its bag as a command-line argument
       param:
         - from: $(find-pkg-share hand_bringup)/config/player.yaml
-        - name: bag
-          value: $(var bag)
         - name: topics
           value: "'$(var topics)'"
         - name: rate

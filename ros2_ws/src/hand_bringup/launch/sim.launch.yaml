@@ -17,7 +17,6 @@ launch:
   - arg:
       name: record
       default: "true"
-      choices: ["true", "false"]
       description: record every topic but the camera images to an MCAP bag
   - arg:
       name: bag
@@ -26,7 +25,6 @@ launch:
   - arg:
       name: use_sim_time
       default: "true"
-      choices: ["true", "false"]
       description: controller and recorder follow the simulator's /clock
   - arg:
       name: real_time_factor

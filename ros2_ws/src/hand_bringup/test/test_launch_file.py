@@ -218,7 +218,7 @@ def test_example_launch_file_parses():
     ("launch: [{include: {file: /nonexistent/x.launch.yaml}}]", None,
      "launch file not found: /nonexistent/x.launch.yaml"),
     ("launch: [{include: {file: /x/y.launch.py}}]", None, "not a YAML launch file"),
-    ("launch: [{node: {pkg: p, exec: e, if: maybe}}]", None, "expected true/false/1/0"),
+    ("launch: [{node: {pkg: p, exec: e, if: maybe}}]", None, "expected true, false, 1 or 0"),
 ])
 def test_bad_input_names_the_problem(text, arguments, message):
     with pytest.raises(UsageError, match=message) as caught:
