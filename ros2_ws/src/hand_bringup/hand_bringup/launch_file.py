@@ -63,7 +63,6 @@ class LaunchArgument:
     name: str
     default: str | None = None
     description: str = ""
-    choices: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -238,15 +237,13 @@ class _State:
                 raise self.error(f"{kind}: missing required key '{key}'")
 
     def arg(self, body: dict[str, Any]) -> None:
-        self.keys("arg", body, {"name"}, {"default", "description", "choices"})
+        if "choices" in body:  # launch has it in Python; Jazzy's launch_yaml rejects it
+            raise self.error("arg: 'choices' is not supported: ros2 launch on Jazzy rejects "
+                             "it in YAML launch files (\"Unexpected attribute in `arg`\")")
+        self.keys("arg", body, {"name"}, {"default", "description"})
         name = self.text(body["name"], "arg.name")
         default = self.text(body["default"], "arg.default") if "default" in body else None
-        choices = None
-        if "choices" in body:
-            if not isinstance(body["choices"], list):
-                raise self.error(f"arg '{name}': 'choices' must be a list")
-            choices = tuple(self.text(c, "arg.choices") for c in body["choices"])
-        declared = LaunchArgument(name, default, str(body.get("description", "")), choices)
+        declared = LaunchArgument(name, default, str(body.get("description", "")))
         if all(a.name != name for a in self.out.arguments):
             self.out.arguments.append(declared)
         if name not in self.configs:
@@ -255,9 +252,6 @@ class _State:
                 raise self.error(f"launch argument '{name}' is required{hint}: "
                                  f"pass {name}:=<value>")
             self.configs[name] = default
-        if choices is not None and self.configs[name] not in choices:
-            raise self.error(f"launch argument '{name}' is '{self.configs[name]}', expected "
-                             f"one of: {', '.join(choices)}")
 
     def let(self, body: dict[str, Any]) -> None:
         self.keys("let", body, {"name", "value"}, set())

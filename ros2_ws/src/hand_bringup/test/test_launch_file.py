@@ -178,11 +178,12 @@ def test_conditions():
     assert [n.executable for n in nodes] == ["a"]
 
 
-def test_choices():
+def test_choices_is_refused_as_ros2_launch_on_jazzy_refuses_it():
+    # Seen with Jazzy's ros2 launch: "Unexpected attribute in `arg`: {'choices'}"; a file
+    # hand launch accepts must run under ros2 launch too.
     text = "launch: [{arg: {name: m, default: a, choices: [a, b]}}]"
-    parse(text, {"m": "b"})
-    with pytest.raises(UsageError, match="'m' is 'c', expected one of: a, b"):
-        parse(text, {"m": "c"})
+    with pytest.raises(UsageError, match="'choices' is not supported"):
+        parse(text, {"m": "b"})
 
 
 def test_example_launch_file_parses():

@@ -29,13 +29,21 @@ class RosArgs:
     log_level: str | None = None
     log_levels: dict[str, str] = field(default_factory=dict)  # logger name -> level
     enclave: str | None = None
+    # (is_file, index into params_files or params) in command-line order: rcl applies
+    # --params-file and -p in the order given, a later value replacing an earlier one.
+    order: list[tuple[bool, int]] = field(default_factory=list)
 
     def parameter_overrides(self, node_name: str, fq_name: str) -> dict[str, Any]:
-        """Parameter values for one node: params files first, then -p (later wins)."""
+        """Parameter values for one node: params files and -p in command-line order,
+        later wins, as rcl_arguments does (files first where the order is not known)."""
+        order = self.order or ([(True, i) for i in range(len(self.params_files))]
+                               + [(False, i) for i in range(len(self.params))])
         values: dict[str, Any] = {}
-        for path in self.params_files:
-            values.update(load_params_file(path, fq_name))
-        for node, name, value in self.params:
+        for is_file, index in order:
+            if is_file:
+                values.update(load_params_file(self.params_files[index], fq_name))
+                continue
+            node, name, value = self.params[index]
             if node is None or node in (node_name, fq_name):
                 values[name] = value
         return values
@@ -73,6 +81,7 @@ def _parse_ros_flag(argv: list[str], i: int, out: RosArgs) -> int:
     value = argv[i + 1]
     if flag in ("-p", "--param"):
         out.params.append(parse_param_rule(value))
+        out.order.append((False, len(out.params) - 1))
     elif flag in ("-r", "--remap"):
         try:
             out.remaps.append(Remap.parse(value))
@@ -80,6 +89,7 @@ def _parse_ros_flag(argv: list[str], i: int, out: RosArgs) -> int:
             raise RosArgsError(str(exc)) from None
     elif flag == "--params-file":
         out.params_files.append(Path(value))
+        out.order.append((True, len(out.params_files) - 1))
         load_params_file(Path(value), "/check")  # fail early on a malformed file
     elif flag == "--log-level":
         name, sep, level = value.rpartition(":=")
