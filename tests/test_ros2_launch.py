@@ -40,8 +40,11 @@ def probe():
     probe = Probe("ros2_launch_probe")
     for topic in ("/hand/joint_states", "/hand/controller/state",
                   "/hand/emulator/joint_states", "/hand/demonstrator/joint_states",
-                  "/hand/capture/markers"):
-        probe.watch(topic, "visualization_msgs/msg/MarkerArray" if "markers" in topic else JS)
+                  "/hand/capture/markers", "/hand/capture/human_joint_states",
+                  "/hand/joint_targets"):
+        probe.watch(topic, {"/hand/capture/markers": "visualization_msgs/msg/MarkerArray",
+                            "/hand/joint_targets": "trajectory_msgs/msg/JointTrajectory"
+                            }.get(topic, JS))
     yield probe.start()
     probe.close()
 
@@ -108,15 +111,31 @@ def test_hardware_launch_under_ros2_launch_drives_the_emulator(ros2_env, probe, 
         _stop(launch)
 
 
-@pytest.mark.xfail(reason="hand_skill_capture: capture_node dies with ValueError 'calibration: "
-                   "markers never seen in the flat pose' when the demonstrator starts "
-                   "mid-grasp (its own defect: bad input must not crash the node)")
-def test_capture_launch_under_ros2_launch_sees_the_demonstrator(ros2_env, probe):
+@pytest.fixture(scope="module")
+def subject_file(tmp_path_factory):
+    """The demonstrator's subject calibrated from its true marker points (as
+    hand_skill_capture's own node test does): the demonstrator never holds the flat pose
+    that capture_node's calibration at start needs."""
+    sys.path.insert(0, str(ROOT / "ros2_ws/src/hand_skill_capture/test"))
+    import demonstrator_capture as dc
+    import numpy as np
+
+    from hand_skill_capture import skeleton as sk
+    with dc.Demonstrator("open_close") as demo:
+        truth = np.array([dc.render_pose(demo, q)[2] for q in dc.calibration_sequence()])
+    path = tmp_path_factory.mktemp("subject") / "subject.yaml"
+    sk.calibrate(truth[:6], truth[6:]).to_yaml(path)
+    return path
+
+
+def test_capture_launch_under_ros2_launch_retargets_the_demonstrator(ros2_env, probe,
+                                                                     subject_file):
     import time
 
     since = time.monotonic()
-    with _ros2_launch(ros2_env, "capture.launch.yaml", "record:=false") as launch:
+    with _ros2_launch(ros2_env, "capture.launch.yaml", "record:=false", "grasp:=open_close",
+                      f"subject:={subject_file}") as launch:
         _publishing(probe, launch, ["/hand/demonstrator/joint_states", "/hand/capture/markers",
-                                    "/hand/joint_states", "/hand/controller/state"], since,
-                    timeout=45)
+                                    "/hand/capture/human_joint_states", "/hand/joint_targets",
+                                    "/hand/joint_states", "/hand/controller/state"], since)
         _stop(launch)

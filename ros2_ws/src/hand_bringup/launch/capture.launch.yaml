@@ -3,7 +3,9 @@
 # /camera/rgb/camera_info), the capture node retargeting the human hand onto the robot's
 # /hand/joint_targets, and the simulated hand with its controller and recorder
 # (sim.launch.yaml; sim:=false for none, e.g. with hardware.launch.yaml running).
-#   hand launch hand_bringup capture.launch.yaml grasp:=precision scene:=sphere
+# Without subject:=<skeleton.yaml> the capture node calibrates the subject at start (hold
+# the hand flat, then move the fingers); the demonstrator does not do that, so give it one.
+#   hand launch hand_bringup capture.launch.yaml grasp:=precision subject:=subject.yaml
 #   hand launch hand_bringup capture.launch.yaml demonstrator:=false   (a real camera)
 #   ros2 launch hand_bringup capture.launch.yaml record:=false   (after colcon build)
 launch:
@@ -11,6 +13,10 @@ launch:
       name: grasp
       default: cylindrical
       description: what the demonstrator does (cylindrical, top, lateral, prehensile, precision, pinch, open_close)
+  - arg:
+      name: subject
+      default: ""
+      description: the subject's skeleton YAML (empty - calibrate at start - hold the hand flat, then move the fingers)
   - arg:
       name: demonstrator
       default: "true"
@@ -69,6 +75,8 @@ launch:
         - from: $(find-pkg-share hand_bringup)/config/capture.yaml
         - name: retarget
           value: true
+        - name: subject_file
+          value: "'$(var subject)'"
       ros_args: --log-level $(var log_level)
   - include:
       if: $(var sim)
