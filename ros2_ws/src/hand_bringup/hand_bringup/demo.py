@@ -1,10 +1,11 @@
 """`make demo`: the simulated hand grasps the sphere of seed 004, end to end over DDS.
 
-For now this is the smallest real end-to-end run the stack has: `hand launch` starts the
-MuJoCo node (demo.launch.yaml); this process is a teleop client that closes the hand on
-the sphere through /hand/actuator_commands, watches /hand/joint_states,
-/hand/tendon_forces, the fingertip wrenches and /tf, then prints a summary and writes
-a CSV and a plot. Controller, capture and bag recording join it as they are built.
+`hand launch` starts the MuJoCo node and the computed-torque controller
+(demo.launch.yaml); this process sends the power grasp of the sphere as one
+/hand/joint_targets point (targets inside the sphere plus a feed-forward squeeze), watches
+/hand/joint_states, /hand/tendon_forces, the fingertip wrenches and /tf, then prints a
+summary (how far the sphere moved after first contact, which fingertips touch it) and
+writes a CSV and a plot. Capture and bag recording join it as they are built.
 """
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ import hand_runtime as rt
 from hand_runtime import convert, messages
 from hand_description import load_hand
 from hand_runtime.testing import spin_until
+from hand_control.grasps import SPHERE_CLOSE_TIME, sphere_power_grasp
 from hand_sim.grasp_evaluation import evaluate_messages
-from hand_sim.scripted_grasp import closing_targets
 
 
 class Watcher:
@@ -53,6 +54,11 @@ class Watcher:
         tension = self.latest["tendons"].effort if "tendons" in self.latest else []
         self.rows.append([t, *msg.position, float(np.max(tension, initial=0.0))])
 
+    def sim_time(self) -> float:
+        """Stamp of the latest joint state, s (sim time)."""
+        js = self.latest.get("joints")
+        return 0.0 if js is None else js.header.stamp.sec + 1e-9 * js.header.stamp.nanosec
+
     def tip_forces(self) -> dict[str, float]:
         out = {}
         for f in self.hand.finger_names:
@@ -61,19 +67,14 @@ class Watcher:
                 out[f] = float(np.linalg.norm([v.x, v.y, v.z]))
         return out
 
-    def sphere(self) -> np.ndarray | None:
-        for t in self.latest.get("tf", rt.msg_type("tf2_msgs/msg/TFMessage")()).transforms:
-            if t.child_frame_id == "sphere":
-                p = t.transform.translation
-                return np.array([p.x, p.y, p.z])
-        return None
-
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
-    parser.add_argument("--hold", type=float, default=3.0, help="seconds to hold the grasp")
+    parser.add_argument("--hold", type=float, default=3.0,
+                        help="seconds of sim time to watch the held grasp (the evaluation "
+                        "needs 3 s after the first fingertip contact)")
     args = parser.parse_args(argv)
     hand = load_hand("pupin")
     print("demo: starting the simulated hand (hand launch hand_bringup demo.launch.yaml)")
@@ -97,18 +98,27 @@ def run(hand, args) -> int:
         reset = node.create_client(rt.srv_type("std_srvs/srv/Trigger"), "/hand/sim/reset")
         reset.wait_for_service(10)
         convert.call(node, reset, messages.srv_type("std_srvs/srv/Trigger").Request(), 10)
-        start = watch.sphere()
-        commands = node.create_publisher(rt.msg_type("sensor_msgs/msg/JointState"),
-                                         "/hand/actuator_commands", 10)
-        print("demo: closing the hand on the 2.75 cm sphere (seed 004)")
-        commands.publish(rt.msg_type("sensor_msgs/msg/JointState")(
-            name=hand.servo_names, position=closing_targets(hand)))
+        targets = node.create_publisher(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
+                                        "/hand/joint_targets", 10)
+        controller_up = node.create_subscription(
+            rt.msg_type("sensor_msgs/msg/JointState"), "/hand/controller/state",
+            watch._keep("controller"), 10)
+        if not spin_until(node, lambda: "controller" in watch.latest, 60):
+            print("demo: no /hand/controller/state after 60 s", file=sys.stderr)
+            return 1
+        del controller_up
+        print("demo: the controller closes the hand on the 2.75 cm sphere (seed 004)")
+        targets.publish(grasp_message(hand))
         watch.rows.clear()
         watch.history.clear()
-        # sim time, not wall time: a loaded machine runs the sim slower than real time
-        spin_until(node, lambda: len(watch.rows) > 1 and
-                   watch.rows[-1][0] - watch.rows[0][0] >= 1.0 + args.hold, 3 * (1.0 + args.hold))
-        summary(hand, watch, start)
+        # watch for the close plus the hold window in SIM time (the simulator may run
+        # slower than the wall clock on a loaded machine; the grasp is judged on sim time)
+        sent = watch.sim_time()
+        span = SPHERE_CLOSE_TIME + 0.5 + args.hold
+        if not spin_until(node, lambda: watch.sim_time() - sent >= span, 30 + 10 * span):
+            print("demo: the simulator fell behind; judging the grasp on what came in",
+                  file=sys.stderr)
+        summary(hand, watch)
         write_csv(args.out / "grasp.csv", hand, watch.rows)
         write_plot(args.out / "grasp.png", hand, watch.rows)
     finally:
@@ -117,10 +127,20 @@ def run(hand, args) -> int:
     return 0
 
 
-def summary(hand, watch: Watcher, start: np.ndarray | None) -> None:
+def grasp_message(hand):
+    """One JointTrajectory point: the sphere power grasp, reached in SPHERE_CLOSE_TIME."""
+    names, positions, efforts = sphere_power_grasp(hand)
+    point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")(
+        positions=positions, effort=efforts)
+    point.time_from_start.sec, point.time_from_start.nanosec = divmod(
+        round(SPHERE_CLOSE_TIME * 1e9), 1_000_000_000)
+    return rt.msg_type("trajectory_msgs/msg/JointTrajectory")(joint_names=names,
+                                                               points=[point])
+
+
+def summary(hand, watch: Watcher) -> None:
     joints = dict(zip(watch.latest["joints"].name, watch.latest["joints"].position))
     forces = watch.tip_forces()
-    end = watch.sphere()
     print("\ndemo summary")
     print(f"  joint-state messages: {len(watch.rows)}")
     print("  flexion (rad): " + ", ".join(f"{f} {joints[f + '_mcp']:.2f}/{joints[f + '_pip']:.2f}"
@@ -128,14 +148,12 @@ def summary(hand, watch: Watcher, start: np.ndarray | None) -> None:
     print("  fingertip contact force (N): " + ", ".join(f"{f} {v:.1f}" for f, v in forces.items()))
     print(f"  max tendon tension: {max(r[-1] for r in watch.rows):.1f} N "
           f"(rated {hand.rated_tension:.0f} N)")
-    if start is not None and end is not None:
-        print(f"  sphere moved {1000 * np.linalg.norm(end - start):.1f} mm in the world")
     grasp = evaluate_messages(watch.history.get("tf", []),
                               {f: watch.history.get(f, []) for f in hand.finger_names},
                               hand.finger_names)
     for line in grasp.lines():
         print(f"  {line}")
-    print("  note: controller, capture and bag recording are not part of the demo yet")
+    print("  note: capture and bag recording are not part of the demo yet")
 
 
 def write_csv(path: Path, hand, rows: list) -> None:

@@ -63,7 +63,6 @@ class LaunchArgument:
     name: str
     default: str | None = None
     description: str = ""
-    choices: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -82,6 +81,9 @@ class NodeSpec:
     env: tuple[tuple[str, str], ...] = ()
     exec_name: str | None = None
     source: str = ""  # the launch file that declared the node
+    # ("-p", "name:=value") and ("--params-file", path) in the order the file lists them:
+    # rcl applies them in command-line order, later wins (as launch_ros passes them).
+    param_args: tuple[tuple[str, str], ...] = ()
 
     @property
     def label(self) -> str:
@@ -95,12 +97,15 @@ class NodeSpec:
             ros += ["-r", f"__node:={self.name}"]
         if self.namespace is not None:
             ros += ["-r", f"__ns:={self.namespace}"]
-        for key, value in self.params:
-            ros += ["-p", f"{key}:={value}"]
+        if self.param_args:
+            ros += [word for pair in self.param_args for word in pair]
+        else:  # a spec built by hand: files first, so that its values win
+            for path in self.params_files:
+                ros += ["--params-file", path]
+            for key, value in self.params:
+                ros += ["-p", f"{key}:={value}"]
         for source, target in self.remaps:
             ros += ["-r", f"{source}:={target}"]
-        for path in self.params_files:
-            ros += ["--params-file", path]
         ros += self.ros_args
         return [*self.args, "--ros-args", *ros] if ros else list(self.args)
 
@@ -215,7 +220,8 @@ class _State:
             if key in body:
                 value = self.text(body[key], f"{kind}.{key}").strip().lower()
                 if value not in ("true", "1", "false", "0"):
-                    raise self.error(f"{kind}.{key}: expected true/false/1/0, got '{value}'")
+                    raise self.error(f"{kind}.{key}: {body[key]} is '{value}', expected "
+                                     "true, false, 1 or 0")
                 return (value in ("true", "1")) == wanted
         return True
 
@@ -231,15 +237,13 @@ class _State:
                 raise self.error(f"{kind}: missing required key '{key}'")
 
     def arg(self, body: dict[str, Any]) -> None:
-        self.keys("arg", body, {"name"}, {"default", "description", "choices"})
+        if "choices" in body:  # launch has it in Python; Jazzy's launch_yaml rejects it
+            raise self.error("arg: 'choices' is not supported: ros2 launch on Jazzy rejects "
+                             "it in YAML launch files (\"Unexpected attribute in `arg`\")")
+        self.keys("arg", body, {"name"}, {"default", "description"})
         name = self.text(body["name"], "arg.name")
         default = self.text(body["default"], "arg.default") if "default" in body else None
-        choices = None
-        if "choices" in body:
-            if not isinstance(body["choices"], list):
-                raise self.error(f"arg '{name}': 'choices' must be a list")
-            choices = tuple(self.text(c, "arg.choices") for c in body["choices"])
-        declared = LaunchArgument(name, default, str(body.get("description", "")), choices)
+        declared = LaunchArgument(name, default, str(body.get("description", "")))
         if all(a.name != name for a in self.out.arguments):
             self.out.arguments.append(declared)
         if name not in self.configs:
@@ -248,9 +252,6 @@ class _State:
                 raise self.error(f"launch argument '{name}' is required{hint}: "
                                  f"pass {name}:=<value>")
             self.configs[name] = default
-        if choices is not None and self.configs[name] not in choices:
-            raise self.error(f"launch argument '{name}' is '{self.configs[name]}', expected "
-                             f"one of: {', '.join(choices)}")
 
     def let(self, body: dict[str, Any]) -> None:
         self.keys("let", body, {"name", "value"}, set())
@@ -273,14 +274,18 @@ class _State:
                    "env", "output", "emulate_tty"})  # output: every node prints to screen
         params: list[tuple[str, str]] = []
         files: list[str] = []
+        ordered: list[tuple[str, str]] = []
         for entry in self.entries(body, "param", "node", {"name", "value", "param", "from"}):
             if "from" in entry:
                 if "name" in entry or "value" in entry or "param" in entry:
                     raise self.error("node.param: 'from' (a params file) takes no "
                                      "name, value or param")
                 files.append(self.text(entry["from"], "node.param.from"))
+                ordered.append(("--params-file", files[-1]))
             else:
-                params += self.param(entry, "")
+                values = self.param(entry, "")
+                params += values
+                ordered += [("-p", f"{key}:={value}") for key, value in values]
         namespace = None
         if "namespace" in body:
             namespace = self.text(body["namespace"], "node.namespace")
@@ -302,6 +307,7 @@ class _State:
                       for e in self.entries(body, "env", "node", {"name", "value"})),
             exec_name=self.optional_text(body, "exec_name", "node"),
             source=str(self.files[-1]),
+            param_args=tuple(ordered),
         ))
 
     def param(self, entry: dict[str, Any], prefix: str) -> list[tuple[str, str]]:

@@ -64,8 +64,8 @@ def test_node_with_everything():
         "-p", "s:=text", "-p", "i:=2", "-p", "f:=2.5", "-p", "b:=true",
         "-p", "l:=[2, 5, 8]", "-p", "ls:=['2', '5']", "-p", "quoted:='2'",
         "-p", "gains.kp:=1.0", "-p", "gains.inner.kd:=0.1",
-        "-r", "joint_states:=/hand/joint_states",
         "--params-file", "/cfg/sim.yaml",
+        "-r", "joint_states:=/hand/joint_states",
         "--log-level", "debug",
     ]
 
@@ -178,11 +178,12 @@ def test_conditions():
     assert [n.executable for n in nodes] == ["a"]
 
 
-def test_choices():
+def test_choices_is_refused_as_ros2_launch_on_jazzy_refuses_it():
+    # Seen with Jazzy's ros2 launch: "Unexpected attribute in `arg`: {'choices'}"; a file
+    # hand launch accepts must run under ros2 launch too.
     text = "launch: [{arg: {name: m, default: a, choices: [a, b]}}]"
-    parse(text, {"m": "b"})
-    with pytest.raises(UsageError, match="'m' is 'c', expected one of: a, b"):
-        parse(text, {"m": "c"})
+    with pytest.raises(UsageError, match="'choices' is not supported"):
+        parse(text, {"m": "b"})
 
 
 def test_example_launch_file_parses():
@@ -218,7 +219,7 @@ def test_example_launch_file_parses():
     ("launch: [{include: {file: /nonexistent/x.launch.yaml}}]", None,
      "launch file not found: /nonexistent/x.launch.yaml"),
     ("launch: [{include: {file: /x/y.launch.py}}]", None, "not a YAML launch file"),
-    ("launch: [{node: {pkg: p, exec: e, if: maybe}}]", None, "expected true/false/1/0"),
+    ("launch: [{node: {pkg: p, exec: e, if: maybe}}]", None, "expected true, false, 1 or 0"),
 ])
 def test_bad_input_names_the_problem(text, arguments, message):
     with pytest.raises(UsageError, match=message) as caught:
@@ -233,3 +234,20 @@ def test_errors_name_the_file_and_include_cycles_are_caught(tmp_path):
         parse_launch_file(loop)
     with pytest.raises(UsageError, match="launch file not found"):
         parse_launch_file(tmp_path / "missing.launch.yaml")
+
+
+def test_params_files_and_values_keep_the_files_order():
+    # rcl applies --params-file and -p in command-line order (later wins), and launch_ros
+    # passes them in the order the file lists them: a value after a file overrides it.
+    node = only_node("""
+        launch:
+          - node:
+              pkg: hand_sim
+              exec: sim_node
+              param:
+                - {name: scene, value: box}
+                - {from: /cfg/sim.yaml}
+                - {name: scene, value: sphere}
+        """)
+    assert node.argv() == ["--ros-args", "-p", "scene:=box", "--params-file", "/cfg/sim.yaml",
+                           "-p", "scene:=sphere"]
