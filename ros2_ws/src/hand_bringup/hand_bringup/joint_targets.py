@@ -25,7 +25,7 @@ def targets_qos() -> Any:
 
 
 def estop_qos() -> Any:
-    """DESIGN.md: estop is reliable + transient local, so a late joiner sees the last one."""
+    """estop is published reliable + transient local, so a late joiner sees the last one."""
     return rt.QoSProfile(depth=1, reliability=rt.ReliabilityPolicy.RELIABLE,
                          durability=rt.DurabilityPolicy.TRANSIENT_LOCAL)
 

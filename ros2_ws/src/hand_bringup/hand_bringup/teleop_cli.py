@@ -140,8 +140,9 @@ class _Shell:
                                  rt.qos_profile_sensor_data)
         node.create_subscription(js, topics["tendon_forces"], self._on_tendons,
                                  rt.qos_profile_sensor_data)
-        node.create_subscription(boolean, topics["estop"], self._on_estop,
-                                 joint_targets.estop_qos())
+        from hand_runtime.estop import subscribe_any_durability
+
+        subscribe_any_durability(node, boolean, topics["estop"], self._on_estop)
 
     def _on_joints(self, msg: Any) -> None:
         if len(msg.position) == len(msg.name):

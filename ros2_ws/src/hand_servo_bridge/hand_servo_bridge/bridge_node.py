@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 import hand_runtime as rt
+from hand_runtime.estop import subscribe_any_durability
 from hand_description import load_hand
 from hand_runtime.command_validation import CommandRejected, CommandValidator, StampOrder
 from hand_runtime.fixed_layout_encoders import JointStateEncoder
@@ -117,8 +118,7 @@ class BridgeNode(rt.Node):
         self.diag_pub = self.create_publisher(
             rt.msg_type("diagnostic_msgs/msg/DiagnosticArray"), "/diagnostics", 10)
         self.create_subscription(js, "actuator_commands", self._on_command, 10)
-        self.create_subscription(rt.msg_type("std_msgs/msg/Bool"), "estop", self._on_estop,
-                                 rt.qos_profile_latched)
+        subscribe_any_durability(self, rt.msg_type("std_msgs/msg/Bool"), "estop", self._on_estop)
         self._levels: list[int] = []
         self._next_diag = 0.0
         self._last_diag = 0.0
