@@ -20,6 +20,9 @@ from .parameters import Finger, FingerJoint, HandParameters
 
 SITE_GAP = 1.05  # routing sites sit 5 % outside the pulley so the wrap starts cleanly at q=0
 SITE_SPAN = 1.5  # guide sites sit 1.5 pulley radii before and after a joint axis
+CROSS_BACK = 1.0  # knuckle guide of the cables crossing the first flexion joint, pulley radii
+ENTRY_BACK = 4.0  # their palm entry, pulley radii behind that joint's axis (further back: the
+# cable turns more from the wrist, nearer: a stronger pull on the abduction)
 PREWRAP = 0.5  # rad of wrap left on a driving pulley at the upper limit (minus tangency)
 WRIST_LINK_MASS = 0.01  # kg, chosen: small gimbal parts between the wrist axes
 
@@ -186,11 +189,15 @@ def _route_finger(f: Finger, palm: Body, bodies: dict[str, Body]) -> list[Tendon
 
     A tendon enters the finger on the palm above the first flexion axis (on the
     abduction axis), then runs along the palm side of each link at 1.05 r from the joint
-    axes it crosses (guided by sites 1.5 r either side of the joint: it bowstrings a little on
-    flexion, so its moment arm there grows from 1.05 r to ~1.8 r), and ends wound on the pulley
-    of the joint it drives: anchored on the child's pulley rim, pre-wrapped by
+    axes it crosses (guided by sites 1.5 r either side of the joint), and ends wound on the
+    pulley of the joint it drives: anchored on the child's pulley rim, pre-wrapped by
     upper + 0.5 rad, so flexing unwinds it at a constant moment arm r and the wrap angle
     (capstan, eq. (4)) is about upper + 0.2 - q (the last 0.3 rad is tangency).
+
+    Where a tendon crosses a flexion joint it does not drive, it runs on the palm
+    (concave) side between a guide on the parent behind the axis and one on the child in
+    front of it, so it flexes that joint over the whole range (no pulley can hold it there:
+    on the concave side a cable leaves the axis as the joint bends).
     """
     tendons, flex_path = [], []
     swings = any(j.kind == "abd" for j in f.joints)
@@ -210,6 +217,18 @@ def _route_finger(f: Finger, palm: Body, bodies: dict[str, Body]) -> list[Tendon
             knuckle = bodies[f"{f.name}_knuckle"]
             palm.sites.append(Site(f"{jt.name}_before", knuckle.pos + knuckle.rot @ (
                 child.pos + child.rot @ (SITE_GAP * r * side))))
+            # The tendons that cross the joint cannot enter there: a cable from a point
+            # straight above the axis to the proximal link swings to the back of the axis
+            # past ~0.95 rad (it would extend the joint). They pass it from a guide on the
+            # knuckle CROSS_BACK r behind the axis (on the palm side up to the upper
+            # limit, moment arm 0.88-1.45 r), reached from a palm site in line behind it, so
+            # the cable runs straight at rest; the price is a small centring pull on the
+            # abduction (about CROSS_BACK r sin(abd): at most 2.2 mm on the fingers, 4.7 mm on
+            # the thumb at 1 rad).
+            palm.sites.append(Site(f"{jt.name}_entry", knuckle.pos + knuckle.rot @ (
+                child.pos + child.rot @ (-ENTRY_BACK * r * fwd + SITE_GAP * r * side))))
+            knuckle.sites.append(Site(f"{jt.name}_cross", child.pos + child.rot @ (
+                -CROSS_BACK * r * fwd + SITE_GAP * r * side)))
         else:
             parent.sites.append(Site(f"{jt.name}_before", child.pos + child.rot @ (
                 -SITE_SPAN * r * fwd + SITE_GAP * r * side)))
@@ -223,7 +242,12 @@ def _route_finger(f: Finger, palm: Body, bodies: dict[str, Body]) -> list[Tendon
                  ("site", f"{jt.name}_anchor")]
         path = (drive if jt.kind == "abd" else flex_path + drive)
         if jt.kind == "flex":
-            flex_path = flex_path + [("site", f"{jt.name}_before"), ("site", f"{jt.name}_pass")]
+            if swings and jt is first_flex:
+                flex_path = flex_path + [("site", f"{jt.name}_entry"), ("site", f"{jt.name}_cross"),
+                                         ("site", f"{jt.name}_pass")]
+            else:
+                flex_path = flex_path + [("site", f"{jt.name}_before"),
+                                         ("site", f"{jt.name}_pass")]
         tendons.append(Tendon(f"{jt.name}_tendon", f"{jt.name}_drum", list(path),
                               [f"{jt.name}_pulley"]))
     return tendons

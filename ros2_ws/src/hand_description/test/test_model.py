@@ -38,7 +38,9 @@ def test_P_structure(pupin):
         radius = next(jt.pulley_radius for f in pupin.parameters.fingers for jt in f.joints
                       if jt.name == pupin.joint_names[j])
         assert P[j, t] == pytest.approx(radius, rel=1e-6)
-    assert np.all(P[:20] >= -1e-6)  # every tendon flexes every finger joint it crosses
+    flex = [i for i, n in enumerate(pupin.joint_names[:20]) if not n.endswith("_abd")]
+    assert np.all(P[flex] >= -1e-6)  # every tendon flexes every flexion joint it crosses
+    # (over the whole range and about the abduction joints: test_routing.py)
     assert np.allclose(P[20:], 0.0)  # routed through the wrist centre: no wrist coupling
     assert np.linalg.matrix_rank(P[:20]) == 20
 

@@ -7,13 +7,17 @@ posture the spring stretches further and the tension rises.
 
 Chosen by trial on the pupin preset and the 2.75 cm sphere of seed 004 (scene "sphere",
 gravity on, elliptic friction cones, skin friction 1.0): the fingers curl to
-mcp/pip/dip = 1.2/1.2/0.8 rad at 10 N per tendon, their side-swing tendons are held
+mcp/pip/dip = 1.2/1.2/0.8 rad at 8 N per tendon, their side-swing tendons are held
 just taut (0.5 N: pulling them harder splays the fingers and rolls the sphere sideways),
 and the thumb opposes at abd/mcp/pip/dip = 0.9/0.5/0.6/0.5 rad with 20 N per tendon,
-so that it stops the sphere being squeezed back toward the wrist. Four or five fingertips
+so that it stops the sphere being squeezed back toward the wrist. Three or more fingertips
 then press on the sphere and it moves < 5 mm relative to the palm after the first
 fingertip contact (``test_grasp.py``). With every tension halved, or skin friction 0.1,
-the grasp does not hold.
+the grasp does not hold. (10 N per finger tendon held with half of it too once the pip and
+dip flexors were routed to flex the mcp over its whole range instead of extending it past
+~0.95 rad: they add to the mcp torque, and 8 N leaves the grasp the margin it had.)
+Measured: thumb, ring and little press (5.7, 2.0, 3.5 N) and the sphere moves 2.0 mm; at
+half tension the thumb loses it.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from hand_description import HandModel
 
 FINGER_POSTURE = {"mcp": 1.2, "pip": 1.2, "dip": 0.8}  # rad, index..little
 THUMB_POSTURE = {"abd": 0.9, "mcp": 0.5, "pip": 0.6, "dip": 0.5}  # rad
-FINGER_TENSION = 10.0  # N per flexion tendon (a ninth of the 89 N rating)
+FINGER_TENSION = 8.0  # N per flexion tendon (a ninth of the 89 N rating was 10 N: see above)
 THUMB_TENSION = 20.0  # N per thumb tendon
 SPREAD_TENSION = 0.5  # N on the side-swing tendons of index..little: just taut
 

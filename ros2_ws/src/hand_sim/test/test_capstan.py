@@ -118,11 +118,12 @@ def test_the_hand_simulation_puts_it_where_the_cables_slide():
     assert sim.capstan.names and len(sim.capstan.names) == len(hand.crossing_names)
     i = hand.servo_names.index("index_dip_servo")
     sim.set_targets(np.array([i]), np.array([2.0]))
-    sim.step(400)  # flexing: the cable slides over the palm, the proximal and middle links
+    sim.step(400)  # flexing: the cable slides over the palm, the knuckle guide, the proximal
+    # and middle links
     np.testing.assert_array_equal(sim.model.tendon_frictionloss[sim.tendon_ids], 0.0)
     mine = [k for k, c in enumerate(sim.capstan.crossings) if c.tendon_name == "index_dip_tendon"]
     assert [sim.capstan.crossings[k].body for k in mine] == [
-        "palm", "index_proximal", "index_middle"]
+        "palm", "index_knuckle", "index_proximal", "index_middle"]
     limits = sim.model.tendon_frictionloss[sim.capstan.slide_ids]
     assert np.all(limits[mine] > 0)
     others = [k for k, c in enumerate(sim.capstan.crossings)

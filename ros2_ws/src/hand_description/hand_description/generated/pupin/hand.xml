@@ -32,14 +32,19 @@
             <site name="wrist_center" pos="0 0 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="thumb_abd_before" pos="0.0170717 -0.0323217 0.00771233" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="thumb_mcp_before" pos="0.027625 -0.032375 0.00771229" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+            <site name="thumb_mcp_entry" pos="0.0134829 -0.0182329 0.00771229" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="index_abd_before" pos="0.0824 -0.03375 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="index_mcp_before" pos="0.0899 -0.0285 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+            <site name="index_mcp_entry" pos="0.0699 -0.0285 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="middle_abd_before" pos="0.0845 -0.01475 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="middle_mcp_before" pos="0.092 -0.0095 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+            <site name="middle_mcp_entry" pos="0.072 -0.0095 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="ring_abd_before" pos="0.0815 0.01475 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="ring_mcp_before" pos="0.089 0.0095 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+            <site name="ring_mcp_entry" pos="0.069 0.0095 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="little_abd_before" pos="0.0755 0.03375 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <site name="little_mcp_before" pos="0.083 0.0285 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+            <site name="little_mcp_entry" pos="0.063 0.0285 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
             <body name="thumb_knuckle" pos="0.025 -0.035 0.004" quat="0.853552543 -0.353555437 0.146447457 -0.353553039">
               <inertial pos="0 0 0" mass="0.00265938" diaginertia="6.80801e-08 6.80801e-08 6.80801e-08" />
               <joint name="thumb_abd" type="hinge" axis="0 0 -1" range="0 1" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.001995" />
@@ -48,6 +53,7 @@
               <site name="thumb_abd_pass" pos="0.0075 -0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="thumb_abd_side" pos="0.00841471 -0.00540302 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="thumb_abd_anchor" pos="0.00523685 -0.00037137 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+              <site name="thumb_mcp_cross" pos="-0.005 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="thumb_proximal" pos="0 0 0">
                 <inertial pos="0.01953 0 0" mass="0.00973831" diaginertia="3.11626e-07 1.39395e-06 1.39395e-06" />
                 <joint name="thumb_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.001995" />
@@ -87,6 +93,7 @@
               <site name="index_abd_pass" pos="0.0075 -0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="index_abd_side" pos="0.00490358 -0.00871521 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="index_abd_anchor" pos="0.00394422 -0.00346491 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+              <site name="index_mcp_cross" pos="-0.005 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="index_proximal" pos="0 0 0">
                 <inertial pos="0.0217 0 0" mass="0.0108203" diaginertia="3.46251e-07 1.87152e-06 1.87152e-06" />
                 <joint name="index_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.001995" />
@@ -126,6 +133,7 @@
               <site name="middle_abd_pass" pos="0.0075 -0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="middle_abd_side" pos="0.00490358 -0.00871521 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="middle_abd_anchor" pos="0.00394422 -0.00346491 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+              <site name="middle_mcp_cross" pos="-0.005 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="middle_proximal" pos="0 0 0">
                 <inertial pos="0.02387 0 0" mass="0.0119024" diaginertia="3.80876e-07 2.45101e-06 2.45101e-06" />
                 <joint name="middle_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.001995" />
@@ -165,6 +173,7 @@
               <site name="ring_abd_pass" pos="0.0075 0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="ring_abd_side" pos="0.00490358 0.00871521 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="ring_abd_anchor" pos="0.00394422 0.00346491 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+              <site name="ring_mcp_cross" pos="-0.005 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="ring_proximal" pos="0 0 0">
                 <inertial pos="0.022785 0 0" mass="0.0113614" diaginertia="3.63564e-07 2.14789e-06 2.14789e-06" />
                 <joint name="ring_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.001995" />
@@ -204,6 +213,7 @@
               <site name="little_abd_pass" pos="0.0075 0.00525 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="little_abd_side" pos="0.00490358 0.00871521 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <site name="little_abd_anchor" pos="0.00394422 0.00346491 0" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
+              <site name="little_mcp_cross" pos="-0.005 0 0.00525" size="0.001" group="3" rgba="0.9 0.2 0.2 1" />
               <body name="little_proximal" pos="0 0 0">
                 <inertial pos="0.018445 0 0" mass="0.0091973" diaginertia="2.94313e-07 1.19019e-06 1.19019e-06" />
                 <joint name="little_mcp" type="hinge" axis="0 -1 0" range="0 1.57" damping="0.002" armature="2e-06" solreflimit="0.005 1" solimplimit="0.99 0.999 0.001" stiffness="0.03" springref="-0.5" frictionloss="0.001995" />
@@ -382,19 +392,21 @@
       <geom geom="thumb_mcp_pulley" sidesite="thumb_mcp_side" />
       <site site="thumb_mcp_anchor" />
     </spatial>
-    <spatial name="thumb_pip_tendon" stiffness="3236.2" springlength="0 0.1879209328" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="thumb_pip_tendon" stiffness="3236.2" springlength="0 0.1886207658" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="thumb_pip_drum_site" />
       <site site="wrist_center" />
-      <site site="thumb_mcp_before" />
+      <site site="thumb_mcp_entry" />
+      <site site="thumb_mcp_cross" />
       <site site="thumb_mcp_pass" />
       <site site="thumb_pip_before" />
       <geom geom="thumb_pip_pulley" sidesite="thumb_pip_side" />
       <site site="thumb_pip_anchor" />
     </spatial>
-    <spatial name="thumb_dip_tendon" stiffness="3236.2" springlength="0 0.2278585163" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="thumb_dip_tendon" stiffness="3236.2" springlength="0 0.2285583493" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="thumb_dip_drum_site" />
       <site site="wrist_center" />
-      <site site="thumb_mcp_before" />
+      <site site="thumb_mcp_entry" />
+      <site site="thumb_mcp_cross" />
       <site site="thumb_mcp_pass" />
       <site site="thumb_pip_before" />
       <site site="thumb_pip_pass" />
@@ -416,19 +428,21 @@
       <geom geom="index_mcp_pulley" sidesite="index_mcp_side" />
       <site site="index_mcp_anchor" />
     </spatial>
-    <spatial name="index_pip_tendon" stiffness="3236.2" springlength="0 0.3149230108" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="index_pip_tendon" stiffness="3236.2" springlength="0 0.3161367761" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="index_pip_drum_site" />
       <site site="wrist_center" />
-      <site site="index_mcp_before" />
+      <site site="index_mcp_entry" />
+      <site site="index_mcp_cross" />
       <site site="index_mcp_pass" />
       <site site="index_pip_before" />
       <geom geom="index_pip_pulley" sidesite="index_pip_side" />
       <site site="index_pip_anchor" />
     </spatial>
-    <spatial name="index_dip_tendon" stiffness="3236.2" springlength="0 0.3576962691" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="index_dip_tendon" stiffness="3236.2" springlength="0 0.3589100343" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="index_dip_drum_site" />
       <site site="wrist_center" />
-      <site site="index_mcp_before" />
+      <site site="index_mcp_entry" />
+      <site site="index_mcp_cross" />
       <site site="index_mcp_pass" />
       <site site="index_pip_before" />
       <site site="index_pip_pass" />
@@ -450,19 +464,21 @@
       <geom geom="middle_mcp_pulley" sidesite="middle_mcp_side" />
       <site site="middle_mcp_anchor" />
     </spatial>
-    <spatial name="middle_pip_tendon" stiffness="3236.2" springlength="0 0.2107187212" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="middle_pip_tendon" stiffness="3236.2" springlength="0 0.2108941947" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="middle_pip_drum_site" />
       <site site="wrist_center" />
-      <site site="middle_mcp_before" />
+      <site site="middle_mcp_entry" />
+      <site site="middle_mcp_cross" />
       <site site="middle_mcp_pass" />
       <site site="middle_pip_before" />
       <geom geom="middle_pip_pulley" sidesite="middle_pip_side" />
       <site site="middle_pip_anchor" />
     </spatial>
-    <spatial name="middle_dip_tendon" stiffness="3236.2" springlength="0 0.2558193042" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="middle_dip_tendon" stiffness="3236.2" springlength="0 0.2559947777" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="middle_dip_drum_site" />
       <site site="wrist_center" />
-      <site site="middle_mcp_before" />
+      <site site="middle_mcp_entry" />
+      <site site="middle_mcp_cross" />
       <site site="middle_mcp_pass" />
       <site site="middle_pip_before" />
       <site site="middle_pip_pass" />
@@ -484,19 +500,21 @@
       <geom geom="ring_mcp_pulley" sidesite="ring_mcp_side" />
       <site site="ring_mcp_anchor" />
     </spatial>
-    <spatial name="ring_pip_tendon" stiffness="3236.2" springlength="0 0.2764921914" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="ring_pip_tendon" stiffness="3236.2" springlength="0 0.2766812631" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="ring_pip_drum_site" />
       <site site="wrist_center" />
-      <site site="ring_mcp_before" />
+      <site site="ring_mcp_entry" />
+      <site site="ring_mcp_cross" />
       <site site="ring_mcp_pass" />
       <site site="ring_pip_before" />
       <geom geom="ring_pip_pulley" sidesite="ring_pip_side" />
       <site site="ring_pip_anchor" />
     </spatial>
-    <spatial name="ring_dip_tendon" stiffness="3236.2" springlength="0 0.3205797426" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="ring_dip_tendon" stiffness="3236.2" springlength="0 0.3207688143" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="ring_dip_drum_site" />
       <site site="wrist_center" />
-      <site site="ring_mcp_before" />
+      <site site="ring_mcp_entry" />
+      <site site="ring_mcp_cross" />
       <site site="ring_mcp_pass" />
       <site site="ring_pip_before" />
       <site site="ring_pip_pass" />
@@ -518,19 +536,21 @@
       <geom geom="little_mcp_pulley" sidesite="little_mcp_side" />
       <site site="little_mcp_anchor" />
     </spatial>
-    <spatial name="little_pip_tendon" stiffness="3236.2" springlength="0 0.3377489389" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="little_pip_tendon" stiffness="3236.2" springlength="0 0.3391808758" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="little_pip_drum_site" />
       <site site="wrist_center" />
-      <site site="little_mcp_before" />
+      <site site="little_mcp_entry" />
+      <site site="little_mcp_cross" />
       <site site="little_mcp_pass" />
       <site site="little_pip_before" />
       <geom geom="little_pip_pulley" sidesite="little_pip_side" />
       <site site="little_pip_anchor" />
     </spatial>
-    <spatial name="little_dip_tendon" stiffness="3236.2" springlength="0 0.3764817649" width="0.0008" rgba="0.95 0.95 0.3 1">
+    <spatial name="little_dip_tendon" stiffness="3236.2" springlength="0 0.3779137017" width="0.0008" rgba="0.95 0.95 0.3 1">
       <site site="little_dip_drum_site" />
       <site site="wrist_center" />
-      <site site="little_mcp_before" />
+      <site site="little_mcp_entry" />
+      <site site="little_mcp_cross" />
       <site site="little_mcp_pass" />
       <site site="little_pip_before" />
       <site site="little_pip_pass" />
