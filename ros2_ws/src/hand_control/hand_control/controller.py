@@ -56,7 +56,8 @@ class TendonController:
                  frequency: float = 80.0, damping_ratio: float = 1.0,
                  min_tension: float = 0.2, max_tension: float | None = None,
                  servo_lag: float | None = None, compensate_tip_wrench: bool = False,
-                 approach_speed: float = 8.0, lookahead: float = 0.0) -> None:
+                 approach_speed: float = 8.0, lookahead: float = 0.0,
+                 approach_lead: float = 0.5) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         if not frequency > 0 or not damping_ratio >= 0:
@@ -87,6 +88,9 @@ class TendonController:
         if not lookahead >= 0:
             raise ValueError("lookahead must be >= 0 s")
         self.lookahead = float(lookahead)
+        if not 0.0 <= approach_lead <= 1.0:
+            raise ValueError("approach_lead must be in [0, 1]")
+        self.approach_lead = float(approach_lead)
         self.dynamics.update(np.zeros(n), np.zeros(n))
         self.nominal_inertia = np.diag(self.dynamics.mass_matrix()).copy()
         self._previous: np.ndarray | None = None
@@ -144,7 +148,13 @@ class TendonController:
                    - dyn.passive() + tau_ff)
         if self.compensate_tip_wrench and tip_wrench is not None:
             tau = tau - dyn.external_torque(tip_wrench)
-        return self._actuate(q, q_d, qd_d, toward if self.mode == "computed_torque" else
+        # the drums lead (servo lag) by the trajectory's speed and approach_lead of the
+        # catch-up speed: a step has no trajectory speed, and without the lead each drum
+        # trails the cable it must wind by the servo's lag, so a pip or dip flexor's spring
+        # loses ~1 N of its ~5 N while the joint moves (all of the torque that moves it:
+        # with its flexors on the palm side the pip/dip step is spring- and friction-bound)
+        lead = qd_d + self.approach_lead * catch_up if self.mode == "computed_torque" else qd_d
+        return self._actuate(q, q_d, lead, toward if self.mode == "computed_torque" else
                              qd_d, tau, e, dt)
 
     def _actuate(self, q: np.ndarray, q_d: np.ndarray, qd_d: np.ndarray, toward: np.ndarray,

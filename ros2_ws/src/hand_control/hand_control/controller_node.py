@@ -49,6 +49,8 @@ class ControllerNode(rt.Node):
         rt.ParameterSpec("approach_speed", 8.0, "largest speed, rad/s, at which the "
                          "feedback closes a tracking error (a step is approached at this "
                          "speed, within what the 5 rad/s drums can wind)"),
+        rt.ParameterSpec("approach_lead", 0.5, "fraction, 0..1, of that catch-up speed the "
+                         "drums lead by (their servo lag times the cable speed it asks for)"),
         rt.ParameterSpec("min_tension", 0.2, "least tendon tension, N (keeps cables taut)"),
         rt.ParameterSpec("max_tension", 0.0, "most tendon tension, N (0: the rated tension "
                          "of the hand, 89 N on the Pupin hand)"),
@@ -78,7 +80,7 @@ class ControllerNode(rt.Node):
         self.ctl = TendonController(
             self.hand, mode=self.p["mode"], frequency=self.p["frequency"],
             damping_ratio=self.p["damping_ratio"], min_tension=self.p["min_tension"],
-            approach_speed=self.p["approach_speed"],
+            approach_speed=self.p["approach_speed"], approach_lead=self.p["approach_lead"],
             max_tension=self.p["max_tension"] or None, servo_lag=None if lag < 0 else lag,
             compensate_tip_wrench=self.p["compensate_tip_wrench"])
         lo, hi = self.hand.joint_limits.T
