@@ -11,9 +11,12 @@ from hand_runtime.testing import spin_until
 J = load_hand("pupin").joint_names
 INDEX = [J.index(f"index_{j}") for j in ("mcp", "pip", "dip")]
 # Base postures from which a +0.5 rad step of one joint stays inside what the tendons can
-# hold against the return springs (pip and dip tendons also flex the joints before them).
+# hold against the return springs (pip and dip tendons also flex the joints before them:
+# the dip flexor has 7 mm at the pip against the pip flexor's 4 mm, so from pip 1.4 the
+# dip step's transient already drives the pip flexor to its least tension, with a residual;
+# from pip 1.5 it stays within reach).
 STEPS = {"index_mcp": (1.0, 0.6, 0.0), "index_pip": (1.4, 0.4, 0.0),
-         "index_dip": (1.5, 1.4, 0.0)}
+         "index_dip": (1.5, 1.5, 0.0)}
 
 
 @pytest.fixture(scope="module")
