@@ -56,6 +56,25 @@ def test_measured_state_must_be_finite():
         ctl.update(np.full(23, np.nan), np.zeros(23), np.zeros(23))
 
 
+@pytest.mark.parametrize("lead", [-0.1, 1.5, float("nan")])
+def test_approach_lead_outside_0_1_is_refused(lead):
+    with pytest.raises(ValueError, match="approach_lead"):
+        TendonController(HAND, approach_lead=lead)
+
+
+def test_drums_lead_a_step_by_the_catch_up_speed():
+    """A step (no trajectory speed): with the lead, each flexor's drum is set further on
+    (more cable wound) than without, by servo_lag x its cable speed; none in "pd" mode."""
+    q = np.zeros(HAND.n_joints)
+    q_d = q.copy()
+    q_d[HAND.joint_names.index("index_pip")] = 0.5
+    out = {lead: TendonController(HAND, approach_lead=lead).update(q, q * 0, q_d)
+           for lead in (0.0, 0.5)}
+    pip = HAND.servo_names.index("index_pip_servo")
+    assert out[0.5].servo_positions[pip] > out[0.0].servo_positions[pip]
+    np.testing.assert_allclose(out[0.5].tensions, out[0.0].tensions)  # same torque, tensions
+
+
 def test_gravity_and_inertia_match_a_mujoco_inverse_dynamics_of_the_simulator_model():
     """Independent oracle: mj_inverse on the simulator's scene model (a different MjModel)
     gives the torque for a chosen acceleration; M qdd + bias must agree."""
