@@ -102,10 +102,6 @@ def test_latched_estop_from_hand_topic_pub_stops_actuator_commands_within_50ms(s
                                                "--qos-durability", "transient_local")
 
 
-@pytest.mark.xfail(strict=True, reason="hand_control and hand_sim subscribe to estop with "
-                   "transient-local durability, which a volatile writer (the default of "
-                   "`hand topic pub` and of `ros2 topic pub`) cannot match in DDS; the fix "
-                   "is theirs: a volatile (or a second, volatile) estop subscription")
 def test_estop_from_plain_hand_topic_pub_stops_actuator_commands_within_50ms(system, probe):
     _estop_stops_actuator_commands_within_50ms(system, probe)
 

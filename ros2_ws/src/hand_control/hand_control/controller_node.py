@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 import hand_runtime as rt
+from hand_runtime.estop import subscribe_any_durability
 from hand_control.controller import MODES, TendonController
 from hand_control.trajectory import TrajectoryFollower, TrajectoryPoint, TrajectoryRejected
 from hand_description import HandModel, load_hand
@@ -120,8 +121,7 @@ class ControllerNode(rt.Node):
                                      lambda m, i=i: self._on_wrench(i, m), 10)
         self.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
                                  "joint_targets", self._on_targets, 10)
-        self.create_subscription(rt.msg_type("std_msgs/msg/Bool"), "estop", self._on_estop,
-                                 rt.qos_profile_latched)
+        subscribe_any_durability(self, rt.msg_type("std_msgs/msg/Bool"), "estop", self._on_estop)
         self.cmd_pub = self.create_publisher(js, "actuator_commands", 10)
         self.state_pub = self.create_publisher(js, "controller/state", 10)
         self.tension_pub = self.create_publisher(js, "controller/tensions", 10)

@@ -16,6 +16,7 @@ from typing import Any
 
 
 import hand_runtime as rt
+from hand_runtime.estop import subscribe_any_durability
 from hand_description import HandModel, load_hand
 from hand_runtime.command_validation import CommandRejected, CommandValidator, StampOrder
 from hand_sim.scenes import SCENES, scene_objects
@@ -93,8 +94,7 @@ class SimNode(rt.Node):
     def _wire_inputs(self) -> None:
         js = rt.msg_type("sensor_msgs/msg/JointState")
         self.create_subscription(js, "actuator_commands", self._on_command, 10)
-        self.create_subscription(rt.msg_type("std_msgs/msg/Bool"), "estop",
-                                 self._on_estop, rt.qos_profile_latched)
+        subscribe_any_durability(self, rt.msg_type("std_msgs/msg/Bool"), "estop", self._on_estop)
         self.create_service(rt.srv_type("std_srvs/srv/Trigger"), "sim/reset", self._on_reset)
         self.create_service(rt.srv_type("std_srvs/srv/SetBool"), "sim/pause", self._on_pause)
 
