@@ -11,7 +11,7 @@ from typing import Any, Sequence
 
 import hand_runtime as rt
 from hand_bag import qos_profiles
-from hand_bag.bag_writer import COMPRESSION, BagWriter, default_bag_name
+from hand_bag.bag_writer import COMPRESSION, BagWriteError, BagWriter, default_bag_name
 from hand_bag.node_cli import make_parser, run_with_flags
 from hand_bag.selection import TopicSelection
 from hand_runtime import messages
@@ -114,11 +114,19 @@ class RecorderNode(rt.Node):
 
     def _guarded(self, fn: Any) -> Any:
         """`fn` made uninterruptible by Ctrl-C / SIGTERM: a stop that arrives during it
-        takes effect right after it, so the file is never left half-updated."""
+        takes effect right after it, so the file is never left half-updated. A write that
+        fails (disk full, ...) stops the recording cleanly with one clear error line."""
         def call(*args: Any) -> Any:
             self._in_write = True
             try:
                 return fn(*args)
+            except BagWriteError as exc:
+                # The writer names the file and offset; closing keeps what is readable
+                # and writes metadata.yaml. Exit code 1: it failed while running (2 is
+                # for bad arguments at start), without a traceback: nothing is broken.
+                self.get_logger().error(f"{exc}; recording stopped")
+                self.exit_code = 1
+                raise KeyboardInterrupt from None
             finally:
                 self._in_write = False
                 if self._stop_requested:

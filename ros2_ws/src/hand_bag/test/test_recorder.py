@@ -178,9 +178,12 @@ def test_disk_full_while_recording_is_named_and_the_bag_stays_readable(sim, tmp_
         [sys.executable, "-m", "hand_bag.recorder_node", "-o", str(bag),
          "--chunk-size", "16384", "--progress-period", "0"],
         preexec_fn=_limit_file_size, capture_output=True, text=True, timeout=90)
-    assert proc.returncode == 2, proc.stdout + proc.stderr
+    # One clear error line that names the cause and the offset, no traceback; exit code 1
+    # (it failed while running: 2 is for bad arguments at start).
+    assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "the file size limit was reached" in proc.stderr
-    assert "failed at byte offset" in proc.stderr
+    assert "failed at byte offset" in proc.stderr and "recording stopped" in proc.stderr
+    assert "Traceback" not in proc.stderr and "node failed" not in proc.stderr, proc.stderr
     reader = BagReader(bag)
     got = list(reader.messages())
     assert len(got) > 500 and reader.errors
