@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import gc
+import itertools
 import os
 import signal
 import sys
@@ -15,11 +17,15 @@ from hand_bag import qos_profiles, schemas
 from hand_bag.bag_reader import BagReader, BagTopic
 from hand_bag.node_cli import make_parser, run_with_flags
 from hand_bag.playback_clock import PlaybackClock
+from hand_bag.read_ahead import ReadAhead
 from hand_bag.recorder_node import _rt_profile
 from hand_bag.selection import TopicSelection
 from hand_runtime import messages
 
 _DRAIN_S = 0.5  # after the last message, time for reliable readers to receive it
+# The last stretch before a deadline is busy-waited (yielding the CPU): a sleep wakes up
+# some 0.1 ms late even on an idle machine (timer slack), later on a busy one.
+_SPIN_NS = 300_000
 
 
 class PlayerNode(rt.Node):
@@ -139,20 +145,30 @@ class PlayerNode(rt.Node):
             time.sleep(0.05)
         if self.p["delay"]:
             self._stop.wait(self.p["delay"])
+        # What exists now (type registry, DDS entities) lives until the end: keep it out of
+        # the collector's full passes, tens of ms each, which would stall the schedule.
+        gc.collect()
+        gc.freeze()
         self._started = time.monotonic()
 
     def _play_once(self) -> None:
         start, _end = self.reader.time_range()
         start_ns = start + int(self.p["start_offset"] * 1e9)
-        self.playback.start(start_ns, paused=self.p["start_paused"] and not self.played)
         clock_period = int(1e9 / self.p["clock"]) if self.p["clock"] else 0
         self._next_clock = 0
-        for msg in self.reader.messages(set(self._bag_publishers), start_ns):
-            if not self._wait_for(msg.log_time, clock_period):
+        with ReadAhead(self.reader.messages(set(self._bag_publishers), start_ns),
+                       size=lambda m: len(m.data)) as ahead:
+            messages = iter(ahead)
+            first = next(messages, None)  # the first chunk is read before the clock starts
+            self.playback.start(start_ns, paused=self.p["start_paused"] and not self.played)
+            if first is None:
                 return
-            self._bag_publishers[msg.topic].publish(msg.data)
-            self.playback.last_bag_ns = msg.log_time
-            self.played += 1
+            for msg in itertools.chain((first,), messages):
+                if not self._wait_for(msg.log_time, clock_period):
+                    return
+                self._bag_publishers[msg.topic].publish(msg.data)
+                self.playback.last_bag_ns = msg.log_time
+                self.played += 1
 
     def _wait_for(self, bag_ns: int, clock_period: int) -> bool:
         """Sleep until bag time `bag_ns` is due, publishing /clock meanwhile; False when
@@ -165,7 +181,10 @@ class PlayerNode(rt.Node):
                 return True
             if clock_period:
                 wait = min(wait, max(self._next_clock - time.monotonic_ns(), 0))
-            time.sleep(min(wait, 20_000_000) / 1e9)
+            if wait > _SPIN_NS:
+                time.sleep(min(wait - _SPIN_NS, 20_000_000) / 1e9)
+            else:
+                os.sched_yield()  # other threads and processes still get the CPU
         return False
 
     def _publish_clock(self, period: int) -> None:

@@ -4,7 +4,10 @@ serialised messages, untouched, into a rosbag2 MCAP bag."""
 from __future__ import annotations
 
 import argparse
+import gc
+import queue
 import signal
+import sys
 import threading
 import time
 from typing import Any, Sequence
@@ -62,21 +65,38 @@ class RecorderNode(rt.Node):
                                 max_bag_duration_s=self.p["max_bag_duration"])
         self._recorded: dict[str, Any] = {}
         self._skipped: set[str] = set()
+        # Graph queries cost milliseconds of Python each (one per topic, too): a discovery
+        # thread makes them, like rosbag2's, and the executor only subscribes to what it
+        # found, so they never delay taking messages (which stamps their receive time).
+        self._found: queue.SimpleQueue = queue.SimpleQueue()
+        self._discovery_stop = threading.Event()
+        self._discovery = threading.Thread(target=self._discovery_loop, name="bag-discovery",
+                                           daemon=True)
         self._progress = (time.monotonic(), 0, 0)
         self._in_write = False
         self._stop_requested = False
         self._defer_stop_signals()
         # Every callback is guarded: a stop signal never lands inside Cyclone's callbacks
         # (which would turn it into another error) or inside a write.
-        self.create_timer(self.p["discovery_period"], self._guarded(self._discover))
+        self.create_timer(self.p["discovery_period"], self._guarded(self._subscribe_found))
         self.create_timer(self.p["flush_period"], self._guarded(self.writer.flush))
         if self.p["progress_period"] > 0:
             self.create_timer(self.p["progress_period"], self._guarded(self._report_progress))
         self.get_logger().info(f"recording to {self.writer.directory} "
                                f"({self.p['compression']} chunks)")
-        self._guarded(self._discover)()
+        for found in self._discover():  # what is there already is recorded from the start
+            self._guarded(self._subscribe)(*found)
+        # The discovery thread must get the GIL back to the executor at once (default
+        # hand-off interval: 5 ms); start-up objects stay out of the collector's full passes.
+        sys.setswitchinterval(0.0005)
+        gc.collect()
+        gc.freeze()
+        if not self._all_named_recorded():
+            self._discovery.start()
 
-    def _discover(self) -> None:
+    def _discover(self) -> list[tuple[str, str, list[Any]]]:
+        """(name, type, publishers) of each wanted topic with publishers not yet recorded."""
+        found = []
         for name, types in self.get_topic_names_and_types():
             if name in self._recorded or name in self._skipped:
                 continue
@@ -85,7 +105,42 @@ class RecorderNode(rt.Node):
             publishers = self.get_publishers_info_by_topic(name)
             if not publishers:
                 continue  # only subscribers so far: nothing to record yet
-            self._subscribe(name, types[0], publishers)
+            found.append((name, types[0], publishers))
+        return found
+
+    def _all_named_recorded(self) -> bool:
+        """Only named topics are wanted and each is recorded (or skipped): nothing more
+        to discover, as rosbag2 stops discovery then."""
+        sel = self.selection
+        if sel.everything or sel.regex is not None:
+            return False
+        return all(t in self._recorded or t in self._skipped
+                   for t in sel.topics if sel.wants(t))
+
+    def _discovery_loop(self) -> None:
+        failures = 0
+        while not self._discovery_stop.wait(self.p["discovery_period"]):
+            try:
+                for found in self._discover():
+                    self._found.put(found)
+                failures = 0
+            except Exception as exc:  # noqa: BLE001 - a graph query failed: try again later
+                failures += 1
+                if failures == 1:
+                    self.get_logger().warn(f"topic discovery failed: {exc}")
+            if self._all_named_recorded():
+                return
+
+    def _subscribe_found(self) -> None:
+        while True:
+            try:
+                name, type_name, publishers = self._found.get_nowait()
+            except queue.Empty:
+                return
+            if name not in self._recorded and name not in self._skipped:
+                self._subscribe(name, type_name, publishers)
+                if self._all_named_recorded():
+                    self._discovery_stop.set()
 
     def _subscribe(self, name: str, type_name: str, publishers: list[Any]) -> None:
         try:
@@ -160,6 +215,10 @@ class RecorderNode(rt.Node):
             f"file {self.writer.bytes_written / _MB:.1f} MB")
 
     def destroy_node(self) -> None:
+        discovery = getattr(self, "_discovery", None)
+        if discovery is not None and discovery.is_alive():
+            self._discovery_stop.set()
+            discovery.join(timeout=5)  # before DDS shuts down under its graph queries
         writer = getattr(self, "writer", None)
         if writer is not None and not writer.closed:
             try:

@@ -71,16 +71,22 @@ def test_play_then_record_gives_the_same_messages_in_order_and_time(tmp_path):
     again.sort(key=lambda m: m.publish_time)
     assert [(m.topic, _canonical(m.data, m.type)) for m in again] == \
         [(topic, _canonical(data, types[topic])) for _, topic, data in events]
+    # Timing against the bag's schedule, message by message: how far each one is off the
+    # typical (median) offset between the recording and the bag, in ms.
     orig = np.array([t for t, _, _ in events], dtype=np.int64)
-    sent = np.array([m.publish_time for m in again], dtype=np.int64)
-    received = np.array(sorted(m.log_time for m in again), dtype=np.int64)
-    # Timing relative to the bag's: each message's offset from the typical (median) one.
-    sent_err = np.abs((sent - orig) - np.median(sent - orig)) / 1e6
-    assert sent_err.max() < 5.0, (
-        f"publish timing off by up to {sent_err.max():.2f} ms; meanwhile a bare sleeper in "
-        f"the test process woke up to {jitter:.2f} ms late (machine load)")
-    recv_err = np.abs((received - orig) - np.median(received - orig)) / 1e6
-    assert np.percentile(recv_err, 99) < 5.0, f"receive timing p99 {np.percentile(recv_err, 99)}"
+
+    def off_schedule(stamps):
+        offset = np.array(stamps, dtype=np.int64) - orig
+        return np.abs(offset - np.median(offset)) / 1e6
+
+    sent_err = off_schedule([m.publish_time for m in again])  # the player's DDS write stamp
+    log_err = off_schedule([m.log_time for m in again])  # the recording's own (receive) time
+    load = (f"; meanwhile a bare sleeper in the test process woke up to {jitter:.2f} ms late "
+            "(machine load)")
+    assert sent_err.max() < 5.0, f"publish timing off by up to {sent_err.max():.2f} ms" + load
+    assert np.percentile(log_err, 99) < 5.0, (
+        f"recorded (log) timing p99 {np.percentile(log_err, 99):.2f} ms, max "
+        f"{log_err.max():.2f} ms" + load)
     qos = {t.name: t.qos for t in BagReader(out).topics.values()}
     assert qos["/hand/estop"][0]["durability"] == "transient_local"  # QoS as recorded
 
