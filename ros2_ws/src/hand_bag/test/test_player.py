@@ -48,11 +48,29 @@ def sim_like_bag(directory, seconds=2.0):
     return events
 
 
+# A run during which the test's own bare sleeper woke up this late (ms) could not have kept
+# the 5 ms budget whatever the player did: the machine stalled. Such a run is measured again
+# (at most ATTEMPTS times); a run on a machine that was prompt must meet the budget.
+STALLED_MS = 5.0
+ATTEMPTS = 3
+
+
 def test_play_then_record_gives_the_same_messages_in_order_and_time(tmp_path):
     source = tmp_path / "source"
     events = sim_like_bag(source)
+    for attempt in range(1, ATTEMPTS + 1):
+        problems, jitter = _play_and_record_again(source, events, tmp_path / f"again{attempt}")
+        if not problems or jitter < STALLED_MS:
+            break
+    assert not problems, "; ".join(problems) + (
+        f"; meanwhile a bare sleeper in the test process woke up to {jitter:.2f} ms late "
+        f"(machine load; attempt {attempt} of {ATTEMPTS})")
+
+
+def _play_and_record_again(source, events, out):
+    """Play `source`, record it to `out`; check content, order and QoS (asserted), and
+    timing: (what missed the 5 ms budget, the test process's own wake-up lateness, ms)."""
     topics = ["/hand/joint_states", "/hand/index/tip_wrench", "/notes", "/hand/estop"]
-    out = tmp_path / "again"
     with node_process("hand_bag.recorder_node", "-o", str(out), *topics,
                       "--progress-period", "0") as rec:
         assert wait_for_output(rec, "recording to", 30), rec.output
@@ -71,6 +89,8 @@ def test_play_then_record_gives_the_same_messages_in_order_and_time(tmp_path):
     again.sort(key=lambda m: m.publish_time)
     assert [(m.topic, _canonical(m.data, m.type)) for m in again] == \
         [(topic, _canonical(data, types[topic])) for _, topic, data in events]
+    qos = {t.name: t.qos for t in BagReader(out).topics.values()}
+    assert qos["/hand/estop"][0]["durability"] == "transient_local"  # QoS as recorded
     # Timing against the bag's schedule, message by message: how far each one is off the
     # typical (median) offset between the recording and the bag, in ms.
     orig = np.array([t for t, _, _ in events], dtype=np.int64)
@@ -81,14 +101,13 @@ def test_play_then_record_gives_the_same_messages_in_order_and_time(tmp_path):
 
     sent_err = off_schedule([m.publish_time for m in again])  # the player's DDS write stamp
     log_err = off_schedule([m.log_time for m in again])  # the recording's own (receive) time
-    load = (f"; meanwhile a bare sleeper in the test process woke up to {jitter:.2f} ms late "
-            "(machine load)")
-    assert sent_err.max() < 5.0, f"publish timing off by up to {sent_err.max():.2f} ms" + load
-    assert np.percentile(log_err, 99) < 5.0, (
-        f"recorded (log) timing p99 {np.percentile(log_err, 99):.2f} ms, max "
-        f"{log_err.max():.2f} ms" + load)
-    qos = {t.name: t.qos for t in BagReader(out).topics.values()}
-    assert qos["/hand/estop"][0]["durability"] == "transient_local"  # QoS as recorded
+    problems = []
+    if not sent_err.max() < 5.0:
+        problems.append(f"publish timing off by up to {sent_err.max():.2f} ms")
+    if not np.percentile(log_err, 99) < 5.0:
+        problems.append(f"recorded (log) timing p99 {np.percentile(log_err, 99):.2f} ms, "
+                        f"max {log_err.max():.2f} ms")
+    return problems, jitter
 
 
 def _sleeper_lateness_until(done, timeout):
