@@ -8,7 +8,7 @@ values are clamped into the limits, never passed on past a limit.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -79,3 +79,20 @@ class StampOrder:
 
     def reset(self) -> None:
         self.last_ns = 0
+
+
+def check_command_message(msg: Any, validator: CommandValidator, stamp_order: StampOrder,
+                          logger: Any, topic: str = "actuator_commands") -> CheckedCommand | None:
+    """A JointState-style command checked against stamp order and limits, or None if refused.
+
+    Refusals and clamps are logged, rate-limited (one line a second), by `logger`."""
+    try:
+        stamp_order.check(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        cmd = validator.check(list(msg.name), msg.position)
+    except CommandRejected as exc:
+        logger.warning(f"ignoring {topic}: {exc}", throttle_duration_sec=1.0)
+        return None
+    if cmd.clamped:
+        logger.warning(f"clamped servo targets to their range: {', '.join(cmd.clamped)}",
+                       throttle_duration_sec=1.0)
+    return cmd

@@ -18,7 +18,7 @@ import numpy as np
 import hand_runtime as rt
 from hand_runtime.estop import subscribe_any_durability
 from hand_description import load_hand
-from hand_runtime.command_validation import CommandRejected, CommandValidator, StampOrder
+from hand_runtime.command_validation import CommandValidator, StampOrder, check_command_message
 from hand_runtime.fixed_layout_encoders import JointStateEncoder
 from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bridge import BridgeConfig, BridgeCore, Level
@@ -133,16 +133,9 @@ class BridgeNode(rt.Node):
 
     # -- inputs --------------------------------------------------------------------------
     def _on_command(self, msg: Any) -> None:
-        try:
-            self.stamp_order.check(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
-            cmd = self.validator.check(list(msg.name), msg.position)
-        except CommandRejected as exc:
-            self.get_logger().warning(f"ignoring actuator_commands: {exc}",
-                                      throttle_duration_sec=1.0)
+        cmd = check_command_message(msg, self.validator, self.stamp_order, self.get_logger())
+        if cmd is None:
             return
-        if cmd.clamped:
-            self.get_logger().warning(f"clamped servo targets to their range: "
-                                      f"{', '.join(cmd.clamped)}", throttle_duration_sec=1.0)
         with self.lock:
             if self.core.estopped:
                 self.get_logger().warning("estop active: ignoring actuator_commands",

@@ -24,7 +24,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hand_sim.demonstrator import DEFAULT_DISTANCE, Demonstrator  # noqa: E402
-from hand_sim.demonstrator_scene import FINGER_COLOURS, marker_finger  # noqa: E402
+from hand_sim.demonstrator_scene import MARKER_COLOURS, marker_finger  # noqa: E402
 from hand_sim.grasp_trajectories import GRASPS  # noqa: E402
 from hand_sim.kinect import KinectDepthNoise, KinectUnavailable  # noqa: E402
 
@@ -54,7 +54,7 @@ def cmd_render(args: argparse.Namespace) -> int:
                  "K": demo.intrinsics.K.tolist(), "width": demo.intrinsics.width,
                  "height": demo.intrinsics.height, "joint_names": demo.hand.joint_names,
                  "marker_names": demo.marker_names,
-                 "marker_colours": {n: FINGER_COLOURS[marker_finger(n)]
+                 "marker_colours": {n: MARKER_COLOURS[marker_finger(n)]
                                     for n in demo.marker_names},
                  "frames": []}
         for k in range(count):

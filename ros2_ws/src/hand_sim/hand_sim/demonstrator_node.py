@@ -24,7 +24,7 @@ import hand_runtime as rt  # noqa: E402
 from hand_runtime.fixed_layout_encoders import JointStateEncoder  # noqa: E402
 from hand_sim.camera_encoders import ImageEncoder, StampedEncoder  # noqa: E402
 from hand_sim.demonstrator import DEFAULT_DISTANCE, Demonstrator  # noqa: E402
-from hand_sim.demonstrator_scene import FINGER_COLOURS, marker_finger  # noqa: E402
+from hand_sim.demonstrator_scene import MARKER_COLOURS, marker_finger  # noqa: E402
 from hand_sim.grasp_trajectories import GRASPS  # noqa: E402
 from hand_sim.kinect import KinectDepthNoise, KinectIntrinsics  # noqa: E402
 
@@ -107,7 +107,7 @@ class DemonstratorNode(rt.Node):
             m.type, m.action = marker_cls.SPHERE, marker_cls.ADD
             m.pose.orientation.w = 1.0
             m.scale.x = m.scale.y = m.scale.z = 0.012
-            r, g, b = FINGER_COLOURS[marker_finger(name)]
+            r, g, b = MARKER_COLOURS[marker_finger(name)]
             m.color.r, m.color.g, m.color.b, m.color.a = r, g, b, 1.0
             array.markers.append(m)
         return array

@@ -18,19 +18,10 @@ import numpy as np
 from scipy.ndimage import zoom
 
 from hand_description import HandModel
+from hand_description.marker_colours import MARKER_COLOURS
 
-# Marker colours (linear RGB). One hue per finger, tips and joints alike, so fingers are
-# told apart by colour and the points along a finger by the chain; the wrist gets red.
 # Skin (orange, hue ~25 deg) sits between red and yellow on purpose: a naive hue
 # threshold has to cope with it.
-FINGER_COLOURS: dict[str, tuple[float, float, float]] = {
-    "thumb": (0.95, 0.10, 0.85),   # magenta
-    "index": (1.00, 0.90, 0.05),   # yellow
-    "middle": (0.10, 0.80, 0.15),  # green
-    "ring": (0.05, 0.75, 0.95),    # cyan
-    "little": (0.15, 0.25, 1.00),  # blue
-    "wrist": (0.95, 0.05, 0.05),   # red
-}
 SKIN_RGBA = (0.87, 0.66, 0.53, 1.0)
 SLEEVE_RGBA = (0.16, 0.20, 0.30, 1.0)
 MARKER_GROUP = 2  # geom group of the marker spheres (visible, never collide)
@@ -127,7 +118,7 @@ def build_scene(hand: HandModel, held: HeldObject | None, distance: float, fovy_
     for name in hand.marker_names:
         site = spec.site(name)
         finger = marker_finger(name)
-        mat = spec.add_material(name=f"{name}_mat", rgba=[*FINGER_COLOURS[finger], 1.0],
+        mat = spec.add_material(name=f"{name}_mat", rgba=[*MARKER_COLOURS[finger], 1.0],
                                 specular=0.1, emission=0.15)
         site.parent.add_geom(name=f"{name}_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                       size=[float(site.size[0]), 0, 0], pos=list(site.pos), material=mat.name,

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hand_sim.demonstrator import Demonstrator
-from hand_sim.demonstrator_scene import FINGER_COLOURS, MARKER_GROUP, marker_finger
+from hand_sim.demonstrator_scene import MARKER_COLOURS, MARKER_GROUP, marker_finger
 from hand_sim.grasp_trajectories import GRASPS
 
 # Khoshelham & Elberink 2012: f ~580 px, b ~7.5 cm, 1/8 px disparity steps; 0.06 px noise
@@ -97,7 +97,7 @@ def test_markers_project_onto_their_pixels_with_true_depth(grasp, segmenter):
                     f"{grasp} t={t}: {name} projects to ({u:.1f}, {v:.1f}), which shows "
                     f"{seg[row, col]}")
                 pixel = frame.rgb[row, col] / 255.0
-                colour = FINGER_COLOURS[marker_finger(name)]
+                colour = MARKER_COLOURS[marker_finger(name)]
                 assert hue_distance(pixel, colour) < 25, (name, pixel, colour)
                 assert colorsys.rgb_to_hsv(*pixel)[1] > 0.45, (name, pixel)
                 truth = ray_sphere_depth(k_inv @ np.array([col, row, 1.0]), frame.markers[i],

@@ -28,18 +28,10 @@ import cv2
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from hand_description.marker_colours import MARKER_COLOURS
+
 from . import skeleton as sk
 
-# The marker set: one colour per finger, the wrist red (linear RGB, as painted on the
-# demonstrator and as a real glove would be chosen: six well-separated hues).
-MARKER_COLOURS: dict[str, tuple[float, float, float]] = {
-    "thumb": (0.95, 0.10, 0.85),   # magenta
-    "index": (1.00, 0.90, 0.05),   # yellow
-    "middle": (0.10, 0.80, 0.15),  # green
-    "ring": (0.05, 0.75, 0.95),    # cyan
-    "little": (0.15, 0.25, 1.00),  # blue
-    "wrist": (0.95, 0.05, 0.05),   # red
-}
 CLASS_MARKERS: dict[str, tuple[str, ...]] = {
     **{f: sk.marker_chain(f) for f in sk.FINGERS}, "wrist": sk.WRIST_MARKERS}
 _IDX = {m: i for i, m in enumerate(sk.MARKERS)}
