@@ -2,7 +2,7 @@
 
 A plain core, no middleware: ``grasp_setpoint(hand, "power", grip=0.05)`` gives the joint
 names, positions (rad) and feed-forward efforts (N·m) of one trajectory point, in the
-hand's joint order (DESIGN.md). ``hand grasp`` and ``hand teleop`` publish them on
+hand's fixed joint order (hand_description). ``hand grasp`` and ``hand teleop`` publish them on
 ``/hand/joint_targets``; the controller tracks the positions and adds the efforts.
 
 Postures are per joint kind (``abd mcp pip dip``) per finger; wrist and forearm stay at 0.

@@ -11,7 +11,7 @@ from hand_description import HandModel
 
 
 class HandDynamics:
-    """M, bias and passive forces and tip Jacobians at (q, q'), in DESIGN.md joint order.
+    """M, bias and passive forces and tip Jacobians at (q, q'), in the fixed joint order (hand_description).
 
     The copy has contacts and constraints off (the controller wants the free-motion
     model) and no tendon springs (tendon tension is what the controller decides)."""

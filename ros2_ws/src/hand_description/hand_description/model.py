@@ -58,7 +58,7 @@ def tendon_jacobian(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 
 
 class HandModel:
-    """One hand: names in DESIGN.md order, limits, generated files and tendon geometry.
+    """One hand: names in the fixed joint order, limits, generated files and tendon geometry.
 
     Geometry (tip positions, delta_h, P, alpha) is evaluated with MuJoCo on a private
     MjData, so it is exactly what the simulator sees. Not thread-safe (one MjData).
@@ -292,7 +292,7 @@ class HandModel:
         a, b = a - axis * (a @ axis), b - axis * (b @ axis)
         return float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
 
-    # -- series spring (DESIGN.md eq. (3) notes) ------------------------------------------
+    # -- series spring (seed 003 eq. (3)) --------------------------------------------------
     def tendon_tension(self, drum_angle: np.ndarray, q: np.ndarray) -> np.ndarray:
         """f = k * max(0, r_w * theta - delta_h(q)), N, per tendon: the spring only pulls."""
         r, k = self._per_tendon_spring()

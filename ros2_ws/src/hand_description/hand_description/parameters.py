@@ -119,7 +119,7 @@ class HandParameters:
 
     @property
     def joint_names(self) -> list[str]:
-        """DESIGN.md order: finger joints thumb..little, then the wrist joints."""
+        """The fixed joint order: finger joints thumb..little, then the wrist joints."""
         return [j.name for f in self.fingers for j in f.joints] + [w.name for w in self.wrist]
 
     @property

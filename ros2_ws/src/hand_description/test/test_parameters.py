@@ -1,4 +1,4 @@
-"""Presets load, have the DESIGN.md names and the seed lengths; bad files fail clearly."""
+"""Presets load, have the fixed joint names and the seed lengths; bad files fail clearly."""
 
 from pathlib import Path
 

@@ -9,7 +9,7 @@ Per cycle and segment, in this order on the line: the goal long packet (address 
 entry per powered servo), a torque long packet when something must change (enable after
 goal = present, estop off/brake), then one status read (memory 42-59) per servo due.
 
-Estimation (DESIGN.md eq. (3), seed 003_9124894946db046b): the servo current gives the drum
+Estimation (seed 003_9124894946db046b eq. (3)): the servo current gives the drum
 torque tau = K_t I, so the tension f = tau / r_w; the series spring f = k (r_w theta -
 delta_h(q)) then gives the tendon excursion delta_h = r_w theta - f / k, and each finger's
 joint angles solve delta_h(q) = excursion by Gauss-Newton on hand_description's delta_h

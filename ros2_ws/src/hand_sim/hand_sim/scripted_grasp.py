@@ -34,7 +34,7 @@ SPREAD_TENSION = 0.5  # N on the side-swing tendons of index..little: just taut
 
 
 def grasp_posture(hand: HandModel) -> np.ndarray:
-    """Joint angles (DESIGN.md order) the grasp aims for; wrist and forearm at 0."""
+    """Joint angles (the fixed joint order) the grasp aims for; wrist and forearm at 0."""
     q = np.zeros(hand.n_joints)
     for i, name in enumerate(hand.joint_names):
         finger, _, key = name.partition("_")

@@ -3,7 +3,7 @@
 No middleware here: `sim_node` wires this class to topics. Names and orders come from
 `hand_description.HandModel`, so any MJCF hand it can describe can be simulated.
 
-Physics (DESIGN.md, seed 003_9124894946db046b):
+Physics (seed 003_9124894946db046b):
 - rigid bodies, eq. (1): MuJoCo;
 - tendons, eq. (2)-(3): each tendon is a MuJoCo spatial tendon with a deadband spring
   (`springlength="0 L"`), so tension is k * max(0, length - L): only when taut;

@@ -142,7 +142,7 @@ tendons:
   # seed 003: "the winding drum ... enables the radial force of 89 N" from 0.89 N*m
   rated_tension: 89.0
   # chosen: 10 mm lever. Seed 003 says "diameter of 10 mm", but its own 89 N figure is
-  # 0.89 N*m over 10 mm (DESIGN.md); a 10 mm radius keeps stall torque = rated tension and
+  # 0.89 N*m over 10 mm (the S3305 stall torque, seed 003); a 10 mm radius keeps stall torque = rated tension and
   # its 300 deg of servo travel (52 mm of cable) covers a full fist (26 mm of excursion)
   # plus the spring stretch at 30 N (9 mm). A 5 mm drum is a one-line change here.
   drum_radius: 0.010
