@@ -21,3 +21,17 @@ def test_demo_grasps_the_sphere_and_writes_its_csv(tmp_path):
     assert rows[0][1] == "thumb_abd" and len(rows) > 1000  # 250 Hz for > 4 s
     assert "[launch] hand_sim exited with code 0" in result.stdout + result.stderr
     assert (tmp_path / "grasp.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_demo_refuses_to_join_a_hand_already_on_the_domain(tmp_path):
+    # A sim left running (as the README's examples start one) would be commanded by the
+    # demo and its topics mixed with the demo's own: the demo must refuse, not mislead.
+    from hand_runtime.testing import NodeProcess, wait_for
+
+    with NodeProcess.module("hand_sim.sim_node") as sim:
+        assert wait_for(lambda: "simulating" in sim.output, 60), sim.output[-2000:]
+        result = subprocess.run([sys.executable, "-m", "hand_bringup.demo", "--out",
+                                 str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert "/hand/hand_sim is already running" in result.stderr
+    assert "[launch]" not in result.stdout + result.stderr  # nothing was started

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import signal
 import subprocess
 import sys
@@ -77,6 +78,14 @@ def main(argv: list[str] | None = None) -> int:
                         "needs 3 s after the first fingertip contact)")
     args = parser.parse_args(argv)
     hand = load_hand("pupin")
+    clash = hand_already_running()
+    if clash:
+        domain = os.environ.get("ROS_DOMAIN_ID", "0")
+        print(f"demo: error: {clash} is already running on ROS_DOMAIN_ID={domain}; the demo "
+              f"would command it and mix its topics with its own. Stop it, or run the demo "
+              f"on a domain of its own: ROS_DOMAIN_ID=<0-101, not {domain}> make demo",
+              file=sys.stderr)
+        return 2
     print("demo: starting the simulated hand (hand launch hand_bringup demo.launch.yaml)")
     launch = subprocess.Popen([sys.executable, "-m", "hand_bringup", "launch", "hand_bringup",
                                "demo.launch.yaml"])
@@ -85,6 +94,21 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         launch.send_signal(signal.SIGINT)
         launch.wait(timeout=30)
+
+
+def hand_already_running(discovery_s: float = 2.0) -> str | None:
+    """The full name of a hand node (sim, controller, bridge) already on this domain."""
+    rt.init(args=[])
+    node = rt.Node("demo_probe")
+    try:
+        spin_until(node, lambda: False, discovery_s)  # let discovery settle
+        for name, ns in node.get_node_names_and_namespaces():
+            if ns == "/hand" and name in ("hand_sim", "hand_control", "hand_servo_bridge"):
+                return f"{ns}/{name}"
+        return None
+    finally:
+        node.destroy_node()
+        rt.shutdown()
 
 
 def run(hand, args) -> int:
