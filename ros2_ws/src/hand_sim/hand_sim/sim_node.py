@@ -141,12 +141,14 @@ class SimNode(rt.Node):
         self.stamp_order.reset()
         self.steps = 0
         self._sync_clock()
+        self._restart_stats()  # sim time jumped back: the achieved factor starts over
         response.success, response.message = True, "simulation reset to its initial state"
         return response
 
     def _on_pause(self, request: Any, response: Any) -> Any:
         self.paused = bool(request.data)
         self._sync_clock()
+        self._restart_stats()
         response.success = True
         response.message = "paused" if self.paused else "running"
         return response
@@ -155,6 +157,9 @@ class SimNode(rt.Node):
     def _sync_clock(self) -> None:
         """Anchor sim time to wall time (start, resume, reset, or after falling behind)."""
         self._wall0, self._sim0 = time.monotonic(), self.sim.time
+
+    def _restart_stats(self) -> None:
+        self._stats.update(wall=time.monotonic(), sim=self.sim.time)
 
     def _steps_due(self) -> int:
         rtf = self.p["real_time_factor"]

@@ -149,3 +149,22 @@ def test_real_time_factor_changes_at_run_time(probe):
         assert set_param("real_time_factor", 1.0).successful
     refused = set_param("scene", "box")
     assert not refused.successful and "restart" in refused.reason
+
+
+def test_achieved_real_time_factor_stays_sane_across_a_reset(probe, rt_node):
+    # Reset jumps sim time back to 0: the factor on /diagnostics must start over, not
+    # report sim time run backwards (it once said -184 and warned "cannot keep up").
+    factors = []
+
+    def keep(msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if "real_time_factor" in values:
+                factors.append(float(values["real_time_factor"]))
+    rt_node.create_subscription(rt.msg_type("diagnostic_msgs/msg/DiagnosticArray"),
+                                "/diagnostics", keep, 10)
+    probe.wait(1.6)  # > one diagnostics period of sim time to run back from
+    factors.clear()
+    assert probe.reset.call(rt.srv_type("std_srvs/srv/Trigger").Request(), 10).success
+    assert spin_until(rt_node, lambda: len(factors) >= 2, 10)
+    assert min(factors) >= 0.0, factors
