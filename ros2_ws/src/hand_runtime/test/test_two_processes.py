@@ -4,6 +4,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import hand_runtime as rt
 from hand_runtime.testing import NodeProcess, spin_until
@@ -84,3 +85,18 @@ def test_bad_ros_args_exit_2_with_one_line(tmp_path):
         assert proc.proc.returncode == 2, proc.output
         lines = proc.output.strip().splitlines()
         assert len(lines) == 1 and expected in lines[0], proc.output
+
+
+@pytest.mark.parametrize("value, says", [("bogus", "HAND_RMW must be 'rclpy' or 'dds'"),
+                                         ("rclpy", "rclpy cannot be imported")])
+def test_unusable_backend_is_one_line_and_exit_2(value, says):
+    import importlib.util
+    import os
+    import subprocess
+
+    if value == "rclpy" and importlib.util.find_spec("rclpy") is not None:
+        pytest.skip("rclpy is importable here, so HAND_RMW=rclpy is usable")
+    done = subprocess.run([sys.executable, "-c", "import hand_runtime"], capture_output=True,
+                          text=True, timeout=60, env={**os.environ, "HAND_RMW": value})
+    assert done.returncode == 2 and says in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr and len(done.stderr.strip().splitlines()) == 1
