@@ -110,6 +110,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130  # Ctrl-C in a command without its own handling: quiet, like a shell
+    except Exception as exc:
+        # rclpy turns SIGTERM into a shutdown that ends spin() with this exception: a
+        # stop asked for from outside, to be obeyed quietly as the dds backend does
+        if type(exc).__name__ == "ExternalShutdownException":
+            return 143
+        raise
     except BrokenPipeError:
         # `hand ... | head`: the reader left; nothing more to say. Point stdout at
         # devnull so the interpreter's final flush does not raise again.
