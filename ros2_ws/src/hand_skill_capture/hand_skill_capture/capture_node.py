@@ -12,7 +12,9 @@ capture/debug_image (rgb8, detections drawn) and, when retarget is true, joint_t
 
 Calibration of the subject: with subject_file empty the node first asks for a flat, still
 hand (calibration_flat_frames), then for slow finger motion (calibration_motion_frames),
-fits the skeleton and holds it; `subject_save` writes it for the next session.
+fits the skeleton and holds it; `subject_save` writes it for the next session. While the
+flat frames do not show all 22 markers (a grasp, a turned hand) the node keeps waiting and
+says so, at most every few seconds; nothing is published before the subject is calibrated.
 Bad input (wrong encoding or size, missing camera info, all-zero depth) is logged, at most
 every few seconds, and nothing is published from it.
 """
@@ -145,10 +147,22 @@ class CaptureNode(rt.Node):
         stamp = rgb_msg.header.stamp.sec + 1e-9 * rgb_msg.header.stamp.nanosec
         blobs = self.detector.detect(rgb, depth, k, dist)
         points, conf = self.labeller.label(blobs, self.capture.predicted_points(stamp))
-        out = self.capture.process(stamp, points, conf)
+        dropped = False
+        try:
+            out = self.capture.process(stamp, points, conf)
+        except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
+            # the core refuses its input; never let one frame take the node down
+            self._warn("process", f"frame dropped, nothing published: {exc}")
+            out, dropped = None, True
         if not self.capture.calibrated:
-            self._warn("calibrating", f"calibrating the subject: "
-                       f"{100 * self.capture.calibration_progress:.0f} %")
+            problem = self.capture.calibration_problem
+            if problem:
+                self._warn("calibration_problem", f"{problem}; still waiting, nothing "
+                           "published (or give subject_file:=<a skeleton saved with "
+                           "subject_save>)")
+            else:
+                self._warn("calibrating", f"calibrating the subject: "
+                           f"{100 * self.capture.calibration_progress:.0f} %")
         elif not self._announced_calibration:
             self._announced_calibration = True
             lengths = self.capture.skeleton.fingers["index"].lengths
@@ -159,7 +173,7 @@ class CaptureNode(rt.Node):
                 self.get_logger().info(f"subject written to {self.p['subject_save']}")
         if out is not None:
             self._publish(rgb_msg.header, out)
-        elif self.capture.calibrated:
+        elif self.capture.calibrated and not dropped:
             self._warn("lost", "hand not found: fewer than 3 palm markers seen")
         if self.p["debug_image"]:
             self._publish_debug(rgb_msg.header, rgb, blobs, out, k)

@@ -4,6 +4,11 @@ Calibration phase first (seed 003 section 5 measures the subject's segment lengt
 subject holds the hand flat for `n_flat` frames, then opens and closes it for `n_motion`
 frames; the skeleton is fitted to those frames once and held fixed. After that every
 frame is a skeleton fit (warm-started from the prediction) and the joint filter.
+
+Calibration never fails on input: while the flat frames collected so far do not show all
+22 markers (a grasp, an occluded or turned hand), the oldest flat frame is dropped and
+collection goes on; a failed fit restarts the calibration. `calibration_problem` says why
+the calibration is waiting (None when it is not), for the caller to report.
 """
 
 from __future__ import annotations
@@ -54,6 +59,9 @@ class HandCapture:
         self._flat: list[tuple[np.ndarray, np.ndarray]] = []
         self._motion: list[tuple[np.ndarray, np.ndarray]] = []
         self._seen = 0
+        self.calibration_problem: str | None = None  # why calibration is waiting, if it is
+        self.flat_markers_seen = 0  # of the 22, in the current flat frames
+        self.calibration_restarts = 0
         self._cutoff = (min_cutoff, beta)
         self._state: np.ndarray | None = None
         self._tracking: sk.HandSkeleton | None = None
@@ -79,10 +87,27 @@ class HandCapture:
         (its predictions label the moving markers), then one bundle adjustment."""
         if len(self._flat) < self.n_flat:
             self._flat.append((np.nan_to_num(points), conf))
-            if len(self._flat) == self.n_flat:
-                fp, fc = map(np.array, zip(*self._flat))
+            fc = np.array([c for _, c in self._flat])
+            seen = (fc > 0).any(axis=0)
+            self.flat_markers_seen = int(np.count_nonzero(seen))
+            if len(self._flat) < self.n_flat:
+                return
+            if not seen.all():  # not a flat, open hand (yet): slide the window, wait
+                missing = [sk.MARKERS[i] for i in np.flatnonzero(~seen)]
+                self.calibration_problem = (
+                    "calibration needs a flat, open hand facing the camera: "
+                    f"{self.flat_markers_seen} of {sk.N_MARKERS} markers seen in the last "
+                    f"{self.n_flat} frames (missing: {', '.join(missing)})")
+                del self._flat[0]
+                return
+            fp = np.array([p for p, _ in self._flat])
+            try:
                 self._preliminary = sk.calibrate(fp, np.zeros((0, sk.N_MARKERS, 3)), fc)
-                self._track_with(self._preliminary)
+            except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
+                self._restart(f"calibration of the flat pose failed ({exc})")
+                return
+            self.calibration_problem = None
+            self._track_with(self._preliminary)
             return
         self._seen += 1
         fit = self._track(stamp, points, conf)
@@ -91,9 +116,25 @@ class HandCapture:
         if len(self._motion) >= self.n_motion:
             fp, fc = map(np.array, zip(*self._flat))
             mp, mc, ms = map(np.array, zip(*self._motion))
-            self.skeleton = sk.calibrate(fp, mp, fc, mc, motion_states=ms)
+            try:
+                skeleton = sk.calibrate(fp, mp, fc, mc, motion_states=ms)
+            except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
+                self._restart(f"calibration over the finger motion failed ({exc})")
+                return
+            self.skeleton = skeleton
+            self.calibration_problem = None
             self._track_with(self.skeleton)
             self.fitter = sk.SkeletonFitter(self.skeleton)
+
+    def _restart(self, reason: str) -> None:
+        """Drop every calibration frame and start again from the flat pose."""
+        self.calibration_restarts += 1
+        self.calibration_problem = (f"{reason}; calibration restarted: hold a flat, open "
+                                    "hand facing the camera, then move the fingers slowly")
+        self._flat, self._motion, self._seen = [], [], 0
+        self.flat_markers_seen = 0
+        self._tracking = self._tracker_fitter = None
+        self._state = None
 
     def _track_with(self, skeleton: sk.HandSkeleton) -> None:
         self._tracking = skeleton
@@ -134,7 +175,10 @@ class HandCapture:
         predicted = self.filter.predict(stamp)
         clean = np.nan_to_num(points)
         if self._state is None:
-            x0 = fitter.initial_state(clean, conf)
+            try:
+                x0 = fitter.initial_state(clean, conf)
+            except ValueError:  # fewer than 3 of the palm markers it anchors on
+                return None
             prior = x0
         else:
             x0 = self._state.copy()
