@@ -162,13 +162,14 @@ def grip_efforts(hand: HandModel, grasp: Grasp, q: np.ndarray,
         if grip > 0:
             raise GraspError(f"grasp '{grasp.name}' squeezes nothing: leave out the grip")
         return np.zeros(hand.n_joints), np.zeros(hand.n_tendons)
-    tension = grip / peak
     limit = float(hand.max_tendon_tension)
-    if tension > limit:
+    tension = grip / peak
+    if tension > limit * (1 + 1e-9):  # max_grip() itself must pass despite round-off
         raise GraspError(
             f"grip {grip:g} N·m needs {tension:.1f} N per tendon, above the "
             f"{limit:g} N tendon limit: grasp '{grasp.name}' squeezes at most "
             f"{peak * limit:.3f} N·m")
+    tension = min(tension, limit)
     tau = tau_unit * tension
     tau[np.abs(tau) < 1e-12] = 0.0  # round-off where no tendon reaches (the wrist)
     return tau, f * tension
