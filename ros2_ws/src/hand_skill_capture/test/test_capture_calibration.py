@@ -1,0 +1,90 @@
+"""Calibration with markers that the flat pose never shows (a user ran the capture on the
+demonstrator's cylindrical grasp, which never holds a flat hand): no exception, a clear
+warning, the calibration keeps waiting, nothing is published from an uncalibrated skeleton."""
+
+import sys
+
+import numpy as np
+import synthetic_hand as sh
+
+import hand_runtime as rt
+from hand_runtime.testing import NodeProcess, spin_until
+from hand_skill_capture import skeleton as sk
+from hand_skill_capture.capture_pipeline import HandCapture
+
+HIDDEN = [sk.MARKERS.index(m) for m in ("marker_thumb_tip", "marker_little_tip",
+                                        "marker_little_mcp")]
+
+
+def frame(q, rng, hide=()):
+    pts = sh.markers(q) + rng.normal(0, 0.0005, (22, 3))
+    conf = np.ones(22)
+    conf[list(hide)] = 0.0
+    pts[list(hide)] = np.nan
+    return pts, conf
+
+
+def test_core_waits_while_flat_pose_misses_markers_then_recovers():
+    rng = np.random.default_rng(3)
+    cap = HandCapture(n_flat=6, n_motion=8, motion_stride=1)
+    t = 0.0
+    for _ in range(30):  # far more than n_flat frames, always missing three markers
+        out = cap.process(t, *frame(np.zeros(22), rng, HIDDEN))
+        t += 1 / 30
+        assert out is None
+    assert not cap.calibrated and cap.skeleton is None
+    problem = cap.calibration_problem
+    assert problem and "flat, open hand" in problem and "19 of 22" in problem, problem
+    assert all(sk.MARKERS[i] in problem for i in HIDDEN)
+    assert cap.predicted_points(t) is None  # no skeleton to label with either
+    # the subject opens the hand: calibration goes on from the frames now seen in full
+    for _ in range(6):
+        assert cap.process(t, *frame(np.zeros(22), rng)) is None
+        t += 1 / 30
+    assert cap.calibration_problem is None
+    for _ in range(40):
+        if cap.calibrated:
+            break
+        assert cap.process(t, *frame(sh.random_pose(rng, scale=0.5, wrist=0.1), rng)) is None
+        t += 1 / 30
+    assert cap.calibrated
+    assert cap.process(t, *frame(np.zeros(22), rng)) is not None
+
+
+def test_core_restarts_when_the_fit_fails(monkeypatch):
+    rng = np.random.default_rng(4)
+    cap = HandCapture(n_flat=3, n_motion=4, motion_stride=1)
+
+    def broken(*args, **kwargs):
+        raise ValueError("singular flat pose")
+    monkeypatch.setattr(sk, "calibrate", broken)
+    for i in range(3):
+        assert cap.process(i / 30, *frame(np.zeros(22), rng)) is None
+    assert not cap.calibrated and cap.calibration_restarts == 1
+    assert "restarted" in cap.calibration_problem and cap.calibration_progress == 0.0
+
+
+def test_node_on_cylindrical_grasp_warns_and_publishes_nothing(rt_node):
+    published = []
+    for topic, type_name in [("/hand/capture/human_joint_states", "sensor_msgs/msg/JointState"),
+                             ("/hand/joint_targets", "trajectory_msgs/msg/JointTrajectory"),
+                             ("/hand/capture/markers", "visualization_msgs/msg/MarkerArray")]:
+        rt_node.create_subscription(rt.msg_type(type_name), topic, published.append, 10)
+    seen = []
+    rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
+                                "/hand/demonstrator/joint_states", seen.append, 10)
+    demo = NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node", "--ros-args",
+                        "-p", "grasp:=cylindrical", "-p", "rate:=15.0"])
+    cap = NodeProcess([sys.executable, "-m", "hand_skill_capture.capture_node", "--ros-args",
+                       "-p", "retarget:=true", "-p", "calibration_flat_frames:=5"])
+    with demo, cap:
+        ok = spin_until(rt_node, lambda: "markers seen" in cap.output, 60)
+        assert ok, (cap.output[-3000:], demo.output[-2000:])
+        n = len(seen)
+        spin_until(rt_node, lambda: len(seen) >= n + 30, 10)  # two more seconds of frames
+        assert cap.proc.poll() is None, cap.output[-3000:]
+    assert "Traceback" not in cap.output and "failed" not in cap.output, cap.output[-3000:]
+    assert "calibration needs a flat, open hand facing the camera" in cap.output
+    assert cap.output.count("markers seen") <= 2  # rate limited
+    assert cap.proc.returncode == 0, cap.output[-3000:]
+    assert published == []
