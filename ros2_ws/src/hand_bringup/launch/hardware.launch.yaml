@@ -93,6 +93,7 @@ launch:
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/controller.yaml
+        - from: $(find-pkg-share hand_bringup)/config/controller_hardware.yaml
         - name: preset
           value: $(var preset)
         - name: use_sim_time
