@@ -69,9 +69,15 @@ def _nearest(messages, stamp):
 # through f / k (k = 3236 N/m) that is up to 27 mm of false tendon excursion, the estimated
 # joint angles jump (index_mcp read 0.0 while true 0.1-0.6 rad), the controller answers with
 # new drum goals and so on: in computed_torque at 8, 20 and 80 rad/s and in pd alike.
+# With the emulator's current made the tendon torque alone (an experiment, not committed),
+# the step settled within 0.05 rad in 0.45-1.06 s (4 runs) and index_mcp agreed with the
+# truth within 0.006 rad, but the test still failed: one DIP estimate (index, middle or
+# little) ran to its 1.22 rad limit against a true 0.36 rad, or index_mcp's true speed was
+# >= 0.05 rad/s at the end: a second defect, in the estimator or the loop, behind the first.
 # strict: the day the estimator copes, this XPASSes and must be unmarked.
-@pytest.mark.xfail(strict=True, reason="bridge tension estimate from servo current includes "
-                   "drum-motion torque: closed loop through the bridge does not settle")
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="bridge tension estimate from servo current includes drum-motion "
+                   "torque: closed loop through the bridge does not settle")
 def test_index_step_settles_through_the_bridge_on_the_emulators_truth(hardware, probe):
     time.sleep(1.0)  # the controller holds the start posture
     start = probe.messages("/hand/joint_states")[-1]
@@ -117,7 +123,11 @@ def test_index_step_settles_through_the_bridge_on_the_emulators_truth(hardware, 
     err = np.abs(np.array(est.position) - np.array(truth.position))
     print(f"|estimate - truth|: max {err.max():.4f} rad ({MODEL.joint_names[err.argmax()]}), "
           f"index_mcp {err[MCP]:.4f} rad")
-    assert err.max() < TRUTH_TOL, dict(zip(MODEL.joint_names, err.round(3)))
+    worst = MODEL.joint_names[err.argmax()]
+    assert err.max() < TRUTH_TOL, (f"{worst}: estimate {est.position[err.argmax()]:.3f}, true "
+                                   f"{truth.position[err.argmax()]:.3f} rad", {
+                                       n: e for n, e in zip(MODEL.joint_names, err.round(3))
+                                       if e > 0.01})
 
     est_f = probe.messages("/hand/tendon_forces")[-1]
     true_f = _nearest(probe.messages("/hand/emulator/tendon_forces"), _t(est_f))
