@@ -7,7 +7,8 @@ the end-to-end latency from image stamp to published joint target.
    For comparison in the same run: the skeleton fit alone, and the colour segmentation
    alone.
 2. Over DDS (loopback): demonstrator_node -> capture_node (retarget:=true) -> this probe;
-   latency = arrival of /hand/joint_targets - its header stamp (= the image stamp).
+   latency = arrival of /hand/joint_targets - the image stamp (carried by the human
+   joint states the node publishes just before it).
 
     python bench/capture_rate.py [--frames 60] [--grasp cylindrical] [--no-dds]
 """
@@ -92,11 +93,19 @@ def latency(skel: sk.HandSkeleton, seconds: float) -> list[float]:
         rt.init(args=[])
         node = rt.Node("capture_bench")
         arrivals: list[float] = []
+        image_stamp: list[float] = []  # of the latest human joint states
+
+        def on_human(msg: object) -> None:
+            image_stamp[:] = [msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec]
 
         def on_target(msg: object) -> None:
-            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-            arrivals.append(time.time() - stamp)
+            if image_stamp:
+                arrivals.append(time.time() - image_stamp[0])
 
+        # the node publishes each frame's human joint states (the image stamp) just before
+        # its joint target (stamped 0: start on arrival); one reliable writer each, in order
+        node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
+                                 "/hand/capture/human_joint_states", on_human, 50)
         node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
                                  "/hand/joint_targets", on_target, 50)
         demo = NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node", "--ros-args",

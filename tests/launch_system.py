@@ -8,9 +8,12 @@ import sys
 import threading
 import time
 from collections import defaultdict
+from pathlib import Path
 from typing import Any
 
 import hand_runtime as rt
+
+ROOT = Path(__file__).resolve().parents[1]
 
 HAND = os.path.join(os.path.dirname(sys.executable), "hand")  # the console script
 
@@ -72,3 +75,19 @@ def started_pid(output: str, label: str) -> int | None:
     """The pid `hand launch` reported for a node (``[launch] <label> started with pid N``)."""
     match = re.search(rf"\[launch\] {re.escape(label)} started with pid (\d+)", output)
     return int(match.group(1)) if match else None
+
+
+def demonstrator_subject(path: Path) -> Path:
+    """The demonstrator's subject skeleton, calibrated from its true marker points (flat,
+    then the calibration motion), written to ``path``: the demonstrator never holds the
+    flat pose that capture_node's calibration at start needs (as hand_skill_capture's own
+    node test builds it)."""
+    sys.path.insert(0, str(ROOT / "ros2_ws/src/hand_skill_capture/test"))
+    import demonstrator_capture as dc
+    import numpy as np
+
+    from hand_skill_capture import skeleton as sk
+    with dc.Demonstrator("open_close") as demo:
+        truth = np.array([dc.render_pose(demo, q)[2] for q in dc.calibration_sequence()])
+    sk.calibrate(truth[:6], truth[6:]).to_yaml(path)
+    return path

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from hand_runtime.testing import NodeProcess, require_ros2, wait_for
-from launch_system import Probe
+from launch_system import Probe, demonstrator_subject
 
 ROOT = Path(__file__).resolve().parents[1]
 JS = "sensor_msgs/msg/JointState"
@@ -113,19 +113,7 @@ def test_hardware_launch_under_ros2_launch_drives_the_emulator(ros2_env, probe, 
 
 @pytest.fixture(scope="module")
 def subject_file(tmp_path_factory):
-    """The demonstrator's subject calibrated from its true marker points (as
-    hand_skill_capture's own node test does): the demonstrator never holds the flat pose
-    that capture_node's calibration at start needs."""
-    sys.path.insert(0, str(ROOT / "ros2_ws/src/hand_skill_capture/test"))
-    import demonstrator_capture as dc
-    import numpy as np
-
-    from hand_skill_capture import skeleton as sk
-    with dc.Demonstrator("open_close") as demo:
-        truth = np.array([dc.render_pose(demo, q)[2] for q in dc.calibration_sequence()])
-    path = tmp_path_factory.mktemp("subject") / "subject.yaml"
-    sk.calibrate(truth[:6], truth[6:]).to_yaml(path)
-    return path
+    return demonstrator_subject(tmp_path_factory.mktemp("subject") / "subject.yaml")
 
 
 def test_capture_launch_under_ros2_launch_retargets_the_demonstrator(ros2_env, probe,

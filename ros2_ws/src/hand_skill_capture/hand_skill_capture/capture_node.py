@@ -203,7 +203,10 @@ class CaptureNode(rt.Node):
             return
         result = self.retargeter(out.angles)
         traj = rt.msg_type("trajectory_msgs/msg/JointTrajectory")()
-        traj.header.stamp = header.stamp
+        # header.stamp stays 0, "start on arrival": a trajectory's stamp is its start time
+        # on the receiver's clock, and the image's (camera wall time) is not the robot's
+        # when the controller follows the simulator's /clock (capture.launch.yaml): the
+        # controller would wait decades to start. The image stamp is on the joint states.
         traj.joint_names = list(self.retargeter.joint_names)
         point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")()
         point.positions = result.positions.tolist()

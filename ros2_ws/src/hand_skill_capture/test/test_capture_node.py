@@ -57,6 +57,8 @@ def test_demonstrator_to_capture_to_joint_targets(subject_file, rt_node):
     lo, hi = PUPIN.joint_limits.T
     for t in got["targets"]:
         assert list(t.joint_names) == PUPIN.joint_names and len(t.points) == 1
+        # start on arrival: the camera's wall-clock stamp would hold a sim-time controller
+        assert (t.header.stamp.sec, t.header.stamp.nanosec) == (0, 0)
         q = np.array(t.points[0].positions)
         assert np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9)
     assert len(got["markers"][-1].markers) == 22

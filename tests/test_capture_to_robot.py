@@ -1,0 +1,193 @@
+"""End to end over DDS (issue 11): the demonstrator's cylindrical grasp, seen by the
+capture node in its camera images, retargeted to /hand/joint_targets, tracked by the
+controller on the simulated hand: `hand launch hand_bringup capture.launch.yaml`, every
+node in its own process, observed from a probe in this one.
+
+The oracle is independent of the images: the demonstrator's ground truth
+(/hand/demonstrator/joint_states) run through the retargeting core here. What the
+capture node published is not used."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from hand_runtime.testing import NodeProcess, wait_for
+from hand_skill_capture.capture_pipeline import JOINT_NAMES as HUMAN_JOINTS
+from hand_skill_capture.retarget import Retargeter
+from launch_system import HAND, Probe, demonstrator_subject
+
+JS = "sensor_msgs/msg/JointState"
+FINGERS = ("thumb", "index", "middle", "ring", "little")
+PERIOD_S = 5.0  # one demonstrator grasp cycle at speed 1 (hand_sim.grasp_trajectories)
+# Onset: a finger's flexion has covered this fraction of its way from the preshape to the
+# closed posture (early enough to be the start of the closing, late enough to clear noise).
+ONSET_FRACTION = 0.25
+# The camera sees the hand 30 times a second: fingers whose true onsets lie closer than
+# one frame period cannot be ordered from its images.
+FRAME_S = 1.0 / 30.0
+# Final posture tolerance per robot flexion joint, rad: the capture's joint error (its
+# tests hold the cylindrical grasp under 5 deg RMS against the same ground truth) plus the
+# controller's steady tracking error (hand_control's closed-loop test: a step settles to
+# under 0.02 rad).
+POSTURE_TOL = np.deg2rad(5.0) + 0.02
+# Known failure (measured, loaded 2-core machine): the capture loses the closing fingers.
+# In the closed cylindrical grasp the bottle and the curled fingers hide the distal
+# markers; the capture holds the joints it cannot see (never jump) at values 10-30 deg
+# short of the truth (index_dip 14 vs 38 deg, little_pip 13 vs 41 deg), and its mean
+# joint confidence falls under min_confidence (0.28, 0.16), so it stops publishing
+# targets and the controller holds the last, half-closed one. The capture tests' 5 deg
+# RMS counts seen joint-frames only, so they do not show it. strict: remove when fixed.
+CAPTURE_LOSES_CLOSED_FINGERS = pytest.mark.xfail(
+    strict=True, raises=AssertionError, reason="issue 11: capture loses the occluded closing fingers of the "
+    "cylindrical grasp (held short of the truth, then no targets below min_confidence)")
+CLOSES_RAD = 0.3  # a finger whose summed flexion changes less than this does not close
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """One launched capture system; returns what the probe saw over a bit more than one
+    grasp cycle once the robot was being driven."""
+    subject = demonstrator_subject(tmp_path_factory.mktemp("subject") / "subject.yaml")
+    probe = Probe("capture_to_robot_probe")
+    probe.watch("/hand/demonstrator/joint_states", JS, keep=True)
+    probe.watch("/hand/joint_states", JS, keep=True)
+    probe.watch("/hand/joint_targets", "trajectory_msgs/msg/JointTrajectory")
+    probe.start()
+    try:
+        with NodeProcess([HAND, "launch", "hand_bringup", "capture.launch.yaml",
+                          "grasp:=cylindrical", "record:=false",
+                          f"subject:={subject}"]) as launch:
+            ok = wait_for(lambda: len(probe.times("/hand/joint_targets")) > 10
+                          and len(probe.times("/hand/joint_states")) > 50
+                          or launch.proc.poll() is not None, 60)
+            assert ok and launch.proc.poll() is None, launch.output[-4000:]
+            since = time.monotonic()
+            time.sleep(PERIOD_S + 2.5)  # a whole cycle, wherever it starts, plus the lag
+            until = time.monotonic()
+            out = {"truth": _series(probe, "/hand/demonstrator/joint_states", since, until),
+                   "robot": _series(probe, "/hand/joint_states", since, until),
+                   "targets": len(probe.times("/hand/joint_targets", since)) / (until - since)}
+            launch.stop(timeout=20)
+        assert "Traceback" not in launch.output, launch.output[-4000:]
+    finally:
+        probe.close()
+    return out
+
+
+def _series(probe: Probe, topic: str, since: float, until: float):
+    """(arrival times, {joint name: positions}) of a JointState topic in [since, until]."""
+    pairs = [(t, m) for t, m in zip(probe.times(topic), probe.messages(topic))
+             if since <= t <= until]
+    assert len(pairs) > 20, (topic, len(pairs))
+    names = list(pairs[0][1].name)
+    q = np.array([m.position for _, m in pairs])
+    return np.array([t for t, _ in pairs]), dict(zip(names, q.T))
+
+
+def _retargeted_truth(truth):
+    """The demonstrator's true human joints through the retargeting core (the config the
+    launched capture node reads): robot joint targets over time."""
+    times, joints = truth
+    human = np.stack([joints[n] for n in HUMAN_JOINTS], axis=1)
+    retarget = Retargeter.from_yaml()
+    robot = np.array([retarget(h).positions for h in human])
+    return times, dict(zip(retarget.joint_names, robot.T))
+
+
+def _flexion(joints: dict, finger: str) -> np.ndarray:
+    return sum(v for n, v in joints.items()
+               if n.startswith(f"{finger}_") and n.rsplit("_", 1)[1] in ("mcp", "pip", "dip"))
+
+
+def _closing(times: np.ndarray, joints: dict) -> dict:
+    """The first full closing of the truth in the window: per finger its preshape and
+    closed flexion levels and its onset time; plus the hold interval (all fingers closed)."""
+    flex = {f: _flexion(joints, f) for f in FINGERS}
+    levels = {f: (v.min(), v.max()) for f, v in flex.items()}
+    # the fingers that close (the bottle stops the demonstrator's thumb almost at once)
+    levels = {f: (lo, hi) for f, (lo, hi) in levels.items() if hi - lo > CLOSES_RAD}
+    assert {"index", "middle", "ring", "little"} <= set(levels), levels
+    closed = np.all([flex[f] > hi - 1e-6 for f, (lo, hi) in levels.items()], axis=0)
+    # hold: a run of all-closed samples that starts after an open one and ends inside the
+    # window, with every finger's onset before it inside the window too
+    for start in (i for i in range(1, len(closed)) if closed[i] and not closed[i - 1]):
+        end = next((i for i in range(start, len(closed)) if not closed[i]), None)
+        if end is None:
+            break
+        onset = {}
+        for f, (lo, hi) in levels.items():
+            level = lo + ONSET_FRACTION * (hi - lo)
+            above = flex[f][:start] > level
+            i = next((k for k in range(start - 1, 0, -1) if above[k] and not above[k - 1]),
+                     None)
+            if i is not None:
+                onset[f] = _crossing(times, flex[f], i, level)
+        if len(onset) == len(levels):
+            return {"levels": levels, "onset": onset, "hold": (times[start], times[end - 1])}
+    raise AssertionError("no whole closing and hold in the recorded window")
+
+
+def _crossing(times: np.ndarray, values: np.ndarray, i: int, level: float) -> float:
+    """Time at which values rise through level between samples i-1 and i (linear)."""
+    v0, v1 = values[i - 1], values[i]
+    return float(times[i - 1] + (level - v0) / (v1 - v0) * (times[i] - times[i - 1]))
+
+
+def _onset_after(times: np.ndarray, values: np.ndarray, level: float,
+                 after: float) -> float | None:
+    """When values first rise through level after ``after``; None if they never do."""
+    above = values > level
+    i = next((k for k in range(1, len(values))
+              if times[k] >= after and above[k] and not above[k - 1]), None)
+    return None if i is None else _crossing(times, values, i, level)
+
+
+@CAPTURE_LOSES_CLOSED_FINGERS
+def test_robot_fingers_close_in_the_demonstrators_order(recorded):
+    truth = _closing(*_retargeted_truth(recorded["truth"]))
+    robot_t, robot_q = recorded["robot"]
+    robot_onset = {}
+    for f, (lo, hi) in truth["levels"].items():
+        level = lo + ONSET_FRACTION * (hi - lo)
+        robot_onset[f] = _onset_after(robot_t, _flexion(robot_q, f), level,
+                                      truth["onset"][f] - 0.3)
+    closing = list(truth["levels"])
+    index0 = truth["onset"]["index"]
+    print("onset, ms after the index's true onset (truth / robot; None: never):",
+          {f: (round(1e3 * (truth["onset"][f] - index0)),
+               None if robot_onset[f] is None else round(1e3 * (robot_onset[f] - index0)))
+           for f in closing}, f"targets at {recorded['targets']:.1f} Hz")
+    # the robot follows the demonstrator, it does not anticipate or wander off: each finger
+    # starts closing after its true onset and within half a second of it
+    lag = {f: None if robot_onset[f] is None else robot_onset[f] - truth["onset"][f]
+           for f in closing}
+    assert all(v is not None and 0.0 < v < 0.5 for v in lag.values()), lag
+    # closing order: every pair of fingers the camera can tell apart closes in the true order
+    for a in closing:
+        for b in closing:
+            if truth["onset"][b] - truth["onset"][a] > FRAME_S:
+                assert robot_onset[a] < robot_onset[b], (a, b, truth["onset"], robot_onset)
+
+
+@CAPTURE_LOSES_CLOSED_FINGERS
+def test_robot_final_posture_matches_the_retargeted_grasp(recorded):
+    times, target = _retargeted_truth(recorded["truth"])
+    hold = _closing(times, target)["hold"]
+    assert hold[1] - hold[0] > 0.9, hold  # the hold lasts 1.2 s
+    # the last half of the hold: the robot has had 0.6 s to settle, and still holds (the
+    # release it follows comes later than the truth's)
+    robot_t, robot_q = recorded["robot"]
+    in_hold = (robot_t >= hold[1] - 0.5) & (robot_t <= hold[1])
+    truth_in_hold = (times >= hold[1] - 0.5) & (times <= hold[1])
+    assert in_hold.sum() > 10
+    errors = {}
+    for name in target:
+        if name.split("_", 1)[0] in FINGERS and name.rsplit("_", 1)[1] in ("mcp", "pip", "dip"):
+            errors[name] = float(np.mean(robot_q[name][in_hold])
+                                 - np.mean(target[name][truth_in_hold]))
+    print("final posture error, deg:", {n: round(np.rad2deg(e), 1) for n, e in errors.items()})
+    bad = {n: round(np.rad2deg(e), 1) for n, e in errors.items() if abs(e) > POSTURE_TOL}
+    assert not bad, (f"beyond {np.rad2deg(POSTURE_TOL):.1f} deg", bad)
