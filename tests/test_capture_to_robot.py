@@ -5,7 +5,8 @@ node in its own process, observed from a probe in this one.
 
 The oracle is independent of the images: the demonstrator's ground truth
 (/hand/demonstrator/joint_states) run through the retargeting core here. What the
-capture node published is not used."""
+capture node published is not used. Both tests are a known, strict xfail for now: the
+capture does not see the closed fingers of this grasp (CAPTURE_LOSES_CLOSED_FINGERS)."""
 
 from __future__ import annotations
 
@@ -34,12 +35,14 @@ FRAME_S = 1.0 / 30.0
 # under 0.02 rad).
 POSTURE_TOL = np.deg2rad(5.0) + 0.02
 # Known failure (measured, loaded 2-core machine): the capture loses the closing fingers.
-# In the closed cylindrical grasp the bottle and the curled fingers hide the distal
-# markers; the capture holds the joints it cannot see (never jump) at values 10-30 deg
-# short of the truth (index_dip 14 vs 38 deg, little_pip 13 vs 41 deg), and its mean
-# joint confidence falls under min_confidence (0.28, 0.16), so it stops publishing
-# targets and the controller holds the last, half-closed one. The capture tests' 5 deg
-# RMS counts seen joint-frames only, so they do not show it. strict: remove when fixed.
+# In the closed cylindrical grasp the camera does not see the index, ring and little
+# joints (their joint confidence is 0.00-0.06 over the hold, offline at the full 30 Hz as
+# well); the capture holds what it cannot see (never jump) 10-25 deg short of the truth
+# (index_dip 14 vs 38 deg, little_pip 15 vs 41 deg), and its mean joint confidence falls
+# under min_confidence (0.07-0.28), so it stops publishing targets and the controller
+# holds the last, half-closed one: the little finger never covers a quarter of its
+# closing. The capture tests' 5 deg RMS counts seen joint-frames only (49 % of them in
+# this grasp), so they do not show it. strict: this marker goes when the capture is fixed.
 CAPTURE_LOSES_CLOSED_FINGERS = pytest.mark.xfail(
     strict=True, raises=AssertionError, reason="issue 11: capture loses the occluded closing fingers of the "
     "cylindrical grasp (held short of the truth, then no targets below min_confidence)")
