@@ -56,7 +56,9 @@ class GraspPlayerNode(rt.Node):
             t %= self.grasp.duration + 1.0 / self.p["rate"]
         q = np.clip(self.grasp.robot_at(t), self.lower, self.upper)
         msg = rt.msg_type("trajectory_msgs/msg/JointTrajectory")()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        # header.stamp stays 0, "start on arrival", as the capture node's targets: a stamp is
+        # a trajectory's start time, and this node's clock need not be the controller's
+        # (wall time against a controller on the simulator's /clock would wait decades)
         msg.joint_names = list(self.grasp.robot_joints)
         point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")()
         point.positions = q.tolist()

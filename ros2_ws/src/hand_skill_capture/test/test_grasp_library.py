@@ -97,6 +97,9 @@ def test_player_plays_the_grasp_on_joint_targets(tmp_path, rt_node):
         assert spin_until(rt_node, lambda: len(got) >= 45, 40), player.output[-2000:]
     q = np.array([m.points[0].positions for m in got])
     assert list(got[0].joint_names) == PUPIN.joint_names
+    # "start on arrival": a controller on the simulator's /clock must not wait for a
+    # wall-clock stamp (it would wait decades)
+    assert all(m.header.stamp.sec == 0 and m.header.stamp.nanosec == 0 for m in got)
     assert np.all(np.diff(q[:, MCP]) >= -1e-9) and q[-1, MCP] == pytest.approx(1.2)
     lo, hi = PUPIN.joint_limits.T
     assert np.all(q <= hi + 1e-9) and np.all(q >= lo - 1e-9)
