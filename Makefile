@@ -12,6 +12,7 @@ export HAND_ROS2_JAZZY := $(ROS2_JAZZY)
 JAZZY_STAMP := $(VENV)/.jazzy-installed
 endif
 PYTEST_ARGS ?=
+ARGS ?=  # make demo ARGS="--grasp lateral"; make demo ARGS=--help
 
 .PHONY: setup test demo colcon-check bench clean
 
@@ -32,7 +33,7 @@ test: setup
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 demo: setup
-	$(BIN)/python -m hand_bringup.demo
+	$(BIN)/python -m hand_bringup.demo $(ARGS)
 
 colcon-check: setup
 	bash .ci/colcon_check.sh

@@ -1,83 +1,88 @@
-"""`make demo`: the simulated hand grasps the sphere of seed 004, end to end over DDS.
+"""`make demo`: skill capture into the simulated Pupin hand, end to end over DDS.
 
-`hand launch` starts the MuJoCo node and the computed-torque controller
-(demo.launch.yaml); this process sends the power grasp of the sphere as one
-/hand/joint_targets point (targets inside the sphere plus a feed-forward squeeze), watches
-/hand/joint_states, /hand/tendon_forces, the fingertip wrenches and /tf, then prints a
-summary (how far the sphere moved after first contact, which fingertips touch it) and
-writes a CSV and a plot. Capture and bag recording join it as they are built.
+For each grasp (default: cylindrical, then precision on the 2.75 cm sphere of seed
+004_e10886e0809e0078) the demo launches demo.launch.yaml: the simulated demonstrator
+(a human hand in front of a simulated Kinect v1), the capture node (coloured markers ->
+human joint angles -> robot /hand/joint_targets), the simulated hand with the grasp's
+object in its palm, its controller and an MCAP recorder; every node in its own process.
+The robot follows what the capture sees for --phase-time seconds of sim time, then the
+launch stops and the next grasp starts in a fresh simulator (a scene is fixed when the
+simulator starts, and the two grasps need different objects in the palm).
+
+Afterwards it reads each phase's bag back and prints a summary table: capture error
+against the demonstrator's ground truth (joints and markers), joint tracking RMS (robot
+joint states against the targets the controller received), peak tendon tension against
+the 89 N rating, and whether the object was held (hand_sim's grasp evaluation over /tf and
+the fingertip wrenches, and MuJoCo's contacts in the recorded state). It writes, under
+--out: one bag per phase (bags/NN_<grasp>), a plot per phase (joints vs targets, tendon
+tensions), hold.png (the robot hand at the end of the sphere grasp, rendered offscreen
+with MuJoCo on EGL from the recorded state), summary.txt and each launch's log (logs/).
+
+Examples:
+  make demo                                  cylindrical, then precision (the default)
+  make demo ARGS="--grasp lateral"           one lateral grasp of the box
+  make demo ARGS="--grasp prehensile --phase-time 12"
+  python -m hand_bringup.demo --help
+
+Grasps and the object the robot finds in its palm: cylindrical -> cylinder, top and
+lateral -> box, prehensile and precision -> sphere, pinch and open_close -> none.
+The demo refuses to run while another hand is on this ROS_DOMAIN_ID.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
-import numpy as np
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering, before mujoco is imported
 
-import hand_runtime as rt
-from hand_runtime import convert, messages
-from hand_description import load_hand
-from hand_runtime.testing import spin_until
-from hand_control.grasps import SPHERE_CLOSE_TIME, sphere_power_grasp
-from hand_sim.grasp_evaluation import evaluate_messages
+import numpy as np  # noqa: E402
+
+import hand_runtime as rt  # noqa: E402
+from hand_description import load_hand  # noqa: E402
+from hand_runtime.testing import spin_until  # noqa: E402
+
+# The object the robot finds in its palm for each demonstrated grasp (hand_sim scenes).
+GRASP_SCENES = {"cylindrical": "cylinder", "top": "box", "lateral": "box",
+                "prehensile": "sphere", "precision": "sphere", "pinch": "empty",
+                "open_close": "empty"}
+DEFAULT_GRASPS = ("cylindrical", "precision")
+TIME_LIMIT_S = 180.0  # issue 14: the demo ends by itself in under 3 minutes
+PROGRESS_S = 3.0  # wall seconds between progress lines
 
 
-class Watcher:
-    """Keeps the latest of each state topic and a row per joint-state message."""
-
-    def __init__(self, node: rt.Node, hand) -> None:
-        self.hand, self.rows, self.latest, self.history = hand, [], {}, {}
-        js = rt.msg_type("sensor_msgs/msg/JointState")
-        node.create_subscription(js, "/hand/joint_states", self._joints, 100)
-        node.create_subscription(js, "/hand/tendon_forces", self._keep("tendons"), 100)
-        node.create_subscription(rt.msg_type("tf2_msgs/msg/TFMessage"), "/tf",
-                                 self._keep("tf"), 10)
-        for finger in hand.finger_names:
-            node.create_subscription(rt.msg_type("geometry_msgs/msg/WrenchStamped"),
-                                     f"/hand/{finger}/tip_wrench", self._keep(finger), 10)
-
-    def _keep(self, key):
-        def keep(msg) -> None:
-            self.latest[key] = msg
-            if key != "tendons":  # /tf and the tip wrenches, for the grasp evaluation
-                self.history.setdefault(key, []).append(msg)
-        return keep
-
-    def _joints(self, msg) -> None:
-        self.latest["joints"] = msg
-        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        tension = self.latest["tendons"].effort if "tendons" in self.latest else []
-        self.rows.append([t, *msg.position, float(np.max(tension, initial=0.0))])
-
-    def sim_time(self) -> float:
-        """Stamp of the latest joint state, s (sim time)."""
-        js = self.latest.get("joints")
-        return 0.0 if js is None else js.header.stamp.sec + 1e-9 * js.header.stamp.nanosec
-
-    def tip_forces(self) -> dict[str, float]:
-        out = {}
-        for f in self.hand.finger_names:
-            if f in self.latest:
-                v = self.latest[f].wrench.force
-                out[f] = float(np.linalg.norm([v.x, v.y, v.z]))
-        return out
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m hand_bringup.demo", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--grasp", action="append", choices=sorted(GRASP_SCENES),
+                        help="a grasp for the demonstrator to show, repeat for several "
+                        f"(default: {' then '.join(DEFAULT_GRASPS)})")
+    parser.add_argument("--out", type=Path, default=Path("out/demo"),
+                        help="output folder (default out/demo; its bags/ and logs/ are "
+                        "replaced)")
+    parser.add_argument("--phase-time", type=float, default=9.0,
+                        help="seconds of SIM time each grasp runs (default 9: the "
+                        "demonstrator closes within 2.4 s and the grasp evaluation needs "
+                        "3 s after the first fingertip contact)")
+    parser.add_argument("--max-wall", type=float, default=45.0,
+                        help="wall seconds a grasp may take at most, whatever the sim "
+                        "reached (default 45)")
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
-    parser.add_argument("--hold", type=float, default=3.0,
-                        help="seconds of sim time to watch the held grasp (the evaluation "
-                        "needs 3 s after the first fingertip contact)")
-    args = parser.parse_args(argv)
-    hand = load_hand("pupin")
+    args = _parser().parse_args(argv)
+    grasps = args.grasp or list(DEFAULT_GRASPS)
+    if args.phase_time <= 0 or args.max_wall <= 0:
+        print("demo: error: --phase-time and --max-wall must be > 0", file=sys.stderr)
+        return 2
+    started = time.monotonic()
     clash = hand_already_running()
     if clash:
         domain = os.environ.get("ROS_DOMAIN_ID", "0")
@@ -86,14 +91,29 @@ def main(argv: list[str] | None = None) -> int:
               f"on a domain of its own: ROS_DOMAIN_ID=<0-101, not {domain}> make demo",
               file=sys.stderr)
         return 2
-    print("demo: starting the simulated hand (hand launch hand_bringup demo.launch.yaml)")
-    launch = subprocess.Popen([sys.executable, "-m", "hand_bringup", "launch", "hand_bringup",
-                               "demo.launch.yaml"])
-    try:
-        return run(hand, args)
-    finally:
-        launch.send_signal(signal.SIGINT)
-        launch.wait(timeout=30)
+    hand = load_hand("pupin")
+    out = args.out
+    for sub in ("bags", "logs"):
+        shutil.rmtree(out / sub, ignore_errors=True)
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    steps = len(grasps) + 2
+    print(f"demo [1/{steps}]: fitting the demonstrator's subject skeleton for the capture "
+          "node (from its true markers: it never holds the flat calibration pose)", flush=True)
+    from hand_bringup.demo_subject import write_demonstrator_subject
+    subject = write_demonstrator_subject(out / "subject.yaml")
+    bags = []
+    for i, grasp in enumerate(grasps, 1):
+        bag = out / "bags" / f"{i:02d}_{grasp}"
+        print(f"demo [{i + 1}/{steps}]: '{grasp}' grasp, scene '{GRASP_SCENES[grasp]}': "
+              f"demonstrator, capture, sim, controller, recorder (hand launch hand_bringup "
+              f"demo.launch.yaml grasp:={grasp} scene:={GRASP_SCENES[grasp]})", flush=True)
+        ok = run_phase(grasp, bag, subject, out / "logs" / f"{i:02d}_{grasp}.log", args)
+        if not ok:
+            return 1
+        bags.append((grasp, bag))
+    print(f"demo [{steps}/{steps}]: reading the bags back, plotting, rendering", flush=True)
+    from hand_bringup.demo_report import report
+    return report(hand, bags, out, started, TIME_LIMIT_S)
 
 
 def hand_already_running(discovery_s: float = 2.0) -> str | None:
@@ -103,7 +123,8 @@ def hand_already_running(discovery_s: float = 2.0) -> str | None:
     try:
         spin_until(node, lambda: False, discovery_s)  # let discovery settle
         for name, ns in node.get_node_names_and_namespaces():
-            if ns == "/hand" and name in ("hand_sim", "hand_control", "hand_servo_bridge"):
+            if ns == "/hand" and name in ("hand_sim", "hand_control", "hand_servo_bridge",
+                                          "demonstrator", "hand_capture"):
                 return f"{ns}/{name}"
         return None
     finally:
@@ -111,109 +132,87 @@ def hand_already_running(discovery_s: float = 2.0) -> str | None:
         rt.shutdown()
 
 
-def run(hand, args) -> int:
-    rt.init(args=[])
-    node = rt.Node("demo_teleop")
-    try:
-        watch = Watcher(node, hand)
-        if not spin_until(node, lambda: "joints" in watch.latest, 60):
-            print("demo: no /hand/joint_states after 60 s", file=sys.stderr)
-            return 1
-        reset = node.create_client(rt.srv_type("std_srvs/srv/Trigger"), "/hand/sim/reset")
-        reset.wait_for_service(10)
-        convert.call(node, reset, messages.srv_type("std_srvs/srv/Trigger").Request(), 10)
-        targets = node.create_publisher(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
-                                        "/hand/joint_targets", 10)
-        controller_up = node.create_subscription(
-            rt.msg_type("sensor_msgs/msg/JointState"), "/hand/controller/state",
-            watch._keep("controller"), 10)
-        if not spin_until(node, lambda: "controller" in watch.latest, 60):
-            print("demo: no /hand/controller/state after 60 s", file=sys.stderr)
-            return 1
-        del controller_up
-        print("demo: the controller closes the hand on the 2.75 cm sphere (seed 004)")
-        targets.publish(grasp_message(hand))
-        watch.rows.clear()
-        watch.history.clear()
-        # watch for the close plus the hold window in SIM time (the simulator may run
-        # slower than the wall clock on a loaded machine; the grasp is judged on sim time)
-        sent = watch.sim_time()
-        span = SPHERE_CLOSE_TIME + 0.5 + args.hold
-        if not spin_until(node, lambda: watch.sim_time() - sent >= span, 30 + 10 * span):
-            print("demo: the simulator fell behind; judging the grasp on what came in",
-                  file=sys.stderr)
-        summary(hand, watch)
-        write_csv(args.out / "grasp.csv", hand, watch.rows)
-        write_plot(args.out / "grasp.png", hand, watch.rows)
-    finally:
-        node.destroy_node()
-        rt.shutdown()
-    return 0
+class PhaseWatch:
+    """Live counts for the progress lines (the summary is computed from the bag)."""
+
+    def __init__(self, node: rt.Node) -> None:
+        self.sim_time, self.targets, self.captured, self.peak = None, 0, 0, 0.0
+        js = rt.msg_type("sensor_msgs/msg/JointState")
+        node.create_subscription(js, "/hand/joint_states", self._joints, 10)
+        node.create_subscription(js, "/hand/tendon_forces", self._tendons, 10)
+        node.create_subscription(js, "/hand/capture/human_joint_states", self._captured, 10)
+        node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
+                                 "/hand/joint_targets", self._target, 10)
+
+    def _joints(self, msg) -> None:
+        self.sim_time = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+    def _tendons(self, msg) -> None:
+        self.peak = max(self.peak, float(np.max(msg.effort, initial=0.0)))
+
+    def _captured(self, msg) -> None:
+        self.captured += 1
+
+    def _target(self, msg) -> None:
+        self.targets += 1
+
+    def line(self, grasp: str, until: float) -> str:
+        t = 0.0 if self.sim_time is None else self.sim_time
+        return (f"  {grasp}: sim {t:4.1f}/{until:.0f} s | capture {self.captured} frames, "
+                f"{self.targets} joint targets | peak tendon tension {self.peak:.1f} N")
 
 
-def grasp_message(hand):
-    """One JointTrajectory point: the sphere power grasp, reached in SPHERE_CLOSE_TIME."""
-    names, positions, efforts = sphere_power_grasp(hand)
-    point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")(
-        positions=positions, effort=efforts)
-    point.time_from_start.sec, point.time_from_start.nanosec = divmod(
-        round(SPHERE_CLOSE_TIME * 1e9), 1_000_000_000)
-    return rt.msg_type("trajectory_msgs/msg/JointTrajectory")(joint_names=names,
-                                                               points=[point])
-
-
-def summary(hand, watch: Watcher) -> None:
-    joints = dict(zip(watch.latest["joints"].name, watch.latest["joints"].position))
-    forces = watch.tip_forces()
-    print("\ndemo summary")
-    print(f"  joint-state messages: {len(watch.rows)}")
-    print("  flexion (rad): " + ", ".join(f"{f} {joints[f + '_mcp']:.2f}/{joints[f + '_pip']:.2f}"
-                                          f"/{joints[f + '_dip']:.2f}" for f in hand.finger_names))
-    print("  fingertip contact force (N): " + ", ".join(f"{f} {v:.1f}" for f, v in forces.items()))
-    print(f"  max tendon tension: {max(r[-1] for r in watch.rows):.1f} N "
-          f"(rated {hand.rated_tension:.0f} N)")
-    grasp = evaluate_messages(watch.history.get("tf", []),
-                              {f: watch.history.get(f, []) for f in hand.finger_names},
-                              hand.finger_names)
-    for line in grasp.lines():
-        print(f"  {line}")
-    print("  note: capture and bag recording are not part of the demo yet")
-
-
-def write_csv(path: Path, hand, rows: list) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(["t", *hand.joint_names, "max_tendon_tension"])
-        writer.writerows(rows)
-    print(f"  wrote {path} ({len(rows)} rows)")
-
-
-def write_plot(path: Path, hand, rows: list) -> None:
-    """Flexion of each finger's joints and the largest tendon tension over the grasp."""
-    import matplotlib
-
-    matplotlib.use("Agg")  # files only: no display needed
-    import matplotlib.pyplot as plt
-
-    data = np.asarray(rows)
-    t = data[:, 0] - data[0, 0]
-    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
-    for finger in hand.finger_names:
-        columns = [1 + hand.joint_names.index(f"{finger}_{j}") for j in ("mcp", "pip", "dip")]
-        top.plot(t, data[:, columns].sum(axis=1), label=finger)
-    top.set_ylabel("mcp + pip + dip flexion (rad)")
-    top.legend(loc="lower right")
-    top.set_title("Pupin hand closing on the 2.75 cm sphere (seed 004)")
-    bottom.plot(t, data[:, -1], color="black")
-    bottom.axhline(hand.rated_tension, linestyle="--", color="red", label="rated tension")
-    bottom.set_ylabel("max tendon tension (N)")
-    bottom.set_xlabel("sim time (s)")
-    bottom.legend(loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    print(f"  wrote {path}")
+def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args) -> bool:
+    """One launch of demo.launch.yaml for --phase-time s of sim time; True if it ran and
+    left a finished bag."""
+    cmd = [sys.executable, "-m", "hand_bringup", "launch", "hand_bringup", "demo.launch.yaml",
+           f"grasp:={grasp}", f"scene:={GRASP_SCENES[grasp]}", f"subject:={subject}",
+           f"bag:={bag}", "loop:=false"]
+    with log.open("w") as log_file:
+        launch = subprocess.Popen(cmd, stdout=log_file, stderr=subprocess.STDOUT)
+        rt.init(args=[])
+        node = rt.Node("demo_watch")
+        watch = PhaseWatch(node)
+        begun = time.monotonic()
+        try:
+            if not spin_until(node, lambda: watch.sim_time is not None
+                              or launch.poll() is not None, 60):
+                print(f"demo: error: no /hand/joint_states within 60 s (log: {log})",
+                      file=sys.stderr)
+                return False
+            next_line = time.monotonic()
+            while launch.poll() is None:
+                if (watch.sim_time or 0.0) >= args.phase_time:
+                    break
+                if time.monotonic() - begun > args.max_wall:
+                    print(f"  {grasp}: stopped after {args.max_wall:.0f} s of wall time, the "
+                          f"simulator reached {watch.sim_time:.1f} s of sim time (this "
+                          "machine is slower than real time)", flush=True)
+                    break
+                if time.monotonic() >= next_line:
+                    print(watch.line(grasp, args.phase_time), flush=True)
+                    next_line += PROGRESS_S
+                rt.spin_once(node, timeout_sec=0.05)
+            print(watch.line(grasp, args.phase_time), flush=True)
+        finally:
+            node.destroy_node()
+            rt.shutdown()
+            if launch.poll() is None:
+                launch.send_signal(signal.SIGINT)
+            try:
+                launch.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                launch.kill()
+                launch.wait()
+    if launch.returncode not in (0, -signal.SIGINT, 130):
+        print(f"demo: error: the launch ended with code {launch.returncode}; last lines of "
+              f"{log}:\n" + "\n".join(log.read_text().splitlines()[-15:]), file=sys.stderr)
+        return False
+    if not (bag / "metadata.yaml").is_file():
+        print(f"demo: error: the recorder left no finished bag in {bag} (log: {log})",
+              file=sys.stderr)
+        return False
+    return True
 
 
 if __name__ == "__main__":

@@ -1,23 +1,68 @@
-# The simulated hand with the 2.75 cm sphere of seed 004 in its palm (used by make demo).
-#   hand launch hand_bringup demo.launch.yaml
+# One phase of `make demo`: the demonstrator does a grasp in front of its simulated Kinect,
+# the capture node retargets what it sees onto /hand/joint_targets (capture.launch.yaml),
+# the simulated hand with the object in its palm follows (sim.launch.yaml), and a recorder
+# writes every topic but the images to an MCAP bag. The demo runs it once per grasp.
+#   hand launch hand_bringup demo.launch.yaml grasp:=precision scene:=sphere subject:=subject.yaml bag:=/tmp/demo_bag
+# (subject: `python -m hand_bringup.demo --subject-only out/demo/subject.yaml` writes one)
 launch:
+  - arg:
+      name: grasp
+      default: precision
+      description: what the demonstrator does (cylindrical, top, lateral, prehensile, precision, pinch, open_close)
   - arg:
       name: scene
       default: sphere
-      description: what lies in the palm (empty, sphere, cylinder, box or a YAML file)
+      description: what lies in the robot's palm (empty, sphere, cylinder, box or a YAML file)
+  - arg:
+      name: subject
+      default: ""
+      description: the demonstrator's skeleton YAML for the capture node (empty - calibrate at start, which the demonstrator does not support)
+  - arg:
+      name: loop
+      default: "false"
+      description: the demonstrator repeats the grasp (false - grasps once and holds)
+  - arg:
+      name: record
+      default: "true"
+      description: record every topic but the images to an MCAP bag
+  - arg:
+      name: bag
+      default: ""
+      description: bag directory to record to (empty - rosbag2_YYYY_MM_DD-HH_MM_SS here)
+  - arg:
+      name: log_level
+      default: info
+      description: log level of every node (debug, info, warn, error, fatal)
+  # The demo's own recorder: as sim.launch.yaml's, but also without the capture's debug
+  # image (~20 MB/s of rgb8 otherwise; the camera topics are left out already). First:
+  # includes share launch configurations (as in ros2 launch), and sim.launch.yaml's
+  # record:=false below would switch this one off too.
   - node:
-      pkg: hand_sim
-      exec: sim_node
-      name: hand_sim
+      if: $(var record)
+      pkg: hand_bag
+      exec: recorder_node
+      name: hand_bag_recorder
       output: screen
       param:
-        - from: $(find-pkg-share hand_bringup)/config/sim.yaml
-        - name: scene
-          value: $(var scene)
-  - node:
-      pkg: hand_control
-      exec: controller_node
-      name: hand_control
-      output: screen
-      param:
-        - from: $(find-pkg-share hand_bringup)/config/controller.yaml
+        - from: $(find-pkg-share hand_bringup)/config/recorder.yaml
+        - name: output
+          value: $(var bag)
+        - name: exclude
+          value: "'^/camera/|/capture/debug_image$'"
+        - name: use_sim_time
+          value: true
+      ros_args: --log-level $(var log_level)
+  - include:
+      file: $(find-pkg-share hand_bringup)/launch/capture.launch.yaml
+      arg:
+        - {name: grasp, value: $(var grasp)}
+        - {name: subject, value: $(var subject)}
+        - {name: loop, value: $(var loop)}
+        - {name: sim, value: "false"}
+        - {name: log_level, value: $(var log_level)}
+  - include:
+      file: $(find-pkg-share hand_bringup)/launch/sim.launch.yaml
+      arg:
+        - {name: scene, value: $(var scene)}
+        - {name: record, value: "false"}
+        - {name: log_level, value: $(var log_level)}

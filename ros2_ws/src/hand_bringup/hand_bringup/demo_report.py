@@ -1,0 +1,113 @@
+"""The demo's summary: every phase's bag read back, tabulated, plotted and rendered."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+from hand_bringup.demo_analysis import PhaseReport, analyse
+
+OBJECT_FRAMES = {"sphere": "sphere", "cylinder": "cylinder", "box": "box"}  # hand_sim scenes
+# The capture stops sending targets below its min_confidence; when it sends fewer than this
+# share of its frames the robot mostly holds an old target, and the demo says so.
+TARGET_SHARE_NOTE = 0.5
+
+
+def _fmt(value: float | None, spec: str, missing: str = "n/a") -> str:
+    return missing if value is None else format(value, spec)
+
+
+def table(reports: list[PhaseReport]) -> list[str]:
+    head = (f"{'grasp':<12} {'scene':<9} {'capture joints':>15} {'capture markers':>16} "
+            f"{'targets':>8} {'tracking RMS':>13} {'peak tension':>19} {'held':>5}")
+    units = (f"{'':<12} {'':<9} {'RMS, deg':>15} {'mean error, mm':>16} {'(msgs)':>8} "
+             f"{'rad':>13} {'N (rated)':>19} {'':>5}")
+    lines = [head, units, "-" * len(head)]
+    for r in reports:
+        held = "n/a" if r.grasp_result is None else ("YES" if r.grasp_result.holds else "no")
+        tension = ("n/a" if r.peak_tension is None else
+                   f"{r.peak_tension:.1f} ({r.rated_tension:.0f})")
+        lines.append(f"{r.grasp:<12} {r.scene:<9} {_fmt(r.capture_joint_rms_deg, '.1f'):>15} "
+                     f"{_fmt(r.capture_marker_mm, '.1f'):>16} {r.targets:>8} "
+                     f"{_fmt(r.tracking_rms_rad, '.3f'):>13} {tension:>19} {held:>5}")
+    return lines
+
+
+def details(r: PhaseReport, contacts: dict[str, float] | None) -> list[str]:
+    out = [f"{r.grasp} ({r.bag}):",
+           f"  capture: {r.capture_frames} of {r.truth_frames} demonstrator frames estimated; "
+           f"{r.targets} joint targets sent to the controller"]
+    if r.tracking_worst:
+        out.append(f"  tracking: worst joint {r.tracking_worst[0]} "
+                   f"{r.tracking_worst[1]:.3f} rad RMS")
+    if r.peak_tension is not None:
+        out.append(f"  peak tendon tension {r.peak_tension:.1f} N on {r.peak_tendon}: "
+                   f"{100 * r.peak_tension / r.rated_tension:.0f} % of the "
+                   f"{r.rated_tension:.0f} N rating")
+    if r.grasp_result is not None:
+        out += [f"  {line}" for line in r.grasp_result.lines()]
+    if contacts is not None and r.hold is not None:
+        touching = ", ".join(f"{b} {f:.1f} N" for b, f in sorted(contacts.items())) or "none"
+        out.append(f"  MuJoCo contacts with the {r.scene} in the recorded state at sim "
+                   f"t = {r.hold.time:.2f} s: {touching}")
+    return out
+
+
+def missing(reports: list[PhaseReport]) -> list[str]:
+    """What did not work in this run, in words, from the numbers."""
+    out = []
+    for r in reports:
+        out += [f"{r.grasp}: {n}" for n in r.notes]
+        if r.capture_frames and r.targets < TARGET_SHARE_NOTE * r.capture_frames:
+            out.append(f"{r.grasp}: the capture sent joint targets for only {r.targets} of its "
+                       f"{r.capture_frames} frames (it withholds them while it sees the hand "
+                       "too poorly): the robot held the last target it got")
+        if r.grasp_result is not None and not r.grasp_result.holds:
+            out.append(f"{r.grasp}: the robot did not hold the {r.scene}")
+    return out
+
+
+def report(hand: Any, bags: list[tuple[str, Path]], out: Path, started: float,
+           limit_s: float) -> int:
+    from hand_bag.bag_plot import plot
+
+    from hand_bringup.demo import GRASP_SCENES
+    from hand_bringup.demo_render import RecordedScene
+
+    reports, plots = [], []
+    for grasp, bag in bags:
+        scene = GRASP_SCENES[grasp]
+        reports.append(analyse(bag, grasp, scene, OBJECT_FRAMES.get(scene), hand))
+        png = out / f"{bag.name}_plot.png"
+        plot(bag, png)
+        plots.append(png)
+    # The render and MuJoCo's contact check: the last phase with the sphere (else the last
+    # phase with any object), in its recorded state at the end of the hold window.
+    with_object = [r for r in reports if r.scene != "empty" and r.hold is not None]
+    pick = ([r for r in with_object if r.scene == "sphere"] or with_object or [None])[-1]
+    contacts, picture = {}, None
+    for r in reports:
+        if r is pick:
+            posed = RecordedScene(hand, r.scene, r.hold)
+            contacts[r.grasp] = posed.contacts()
+            picture = posed.render(out / "hold.png")
+    lines = ["", "demo summary (every number measured in this run, from its bags)", ""]
+    lines += table(reports) + [""]
+    for r in reports:
+        lines += details(r, contacts.get(r.grasp)) + [""]
+    lines += ["bags:"] + [f"  {r.bag}" for r in reports]
+    lines += ["plots (joints vs targets, tendon tensions):"] + [f"  {p}" for p in plots]
+    if picture is not None:
+        lines.append(f"rendered: {picture} (the robot hand and the {pick.scene} at sim t = "
+                     f"{pick.hold.time:.2f} s of the '{pick.grasp}' grasp)")
+    gaps = missing(reports)
+    if gaps:
+        lines += ["", "not working yet in this run:"] + [f"  - {g}" for g in gaps]
+    elapsed = time.monotonic() - started
+    lines += ["", f"demo wall time: {elapsed:.0f} s ({'within' if elapsed < limit_s else 'OVER'}"
+              f" the {limit_s:.0f} s limit)"]
+    text = "\n".join(lines)
+    print(text, flush=True)
+    (out / "summary.txt").write_text(text.lstrip("\n") + "\n")
+    return 0
