@@ -12,7 +12,8 @@ export HAND_ROS2_JAZZY := $(ROS2_JAZZY)
 JAZZY_STAMP := $(VENV)/.jazzy-installed
 endif
 PYTEST_ARGS ?=
-ARGS ?=  # make demo ARGS="--grasp lateral"; make demo ARGS=--help
+# make demo ARGS="--grasp lateral" picks the grasps; make demo ARGS=--help says more
+ARGS ?=
 
 .PHONY: setup test demo colcon-check bench clean
 
