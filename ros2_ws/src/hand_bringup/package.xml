@@ -11,11 +11,16 @@
   <exec_depend>hand_description</exec_depend>
   <exec_depend>hand_sim</exec_depend>
   <exec_depend>hand_control</exec_depend>
+  <exec_depend>hand_bag</exec_depend>
+  <exec_depend>hand_skill_capture</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>launch_yaml</exec_depend>
   <!-- hand grasp / hand teleop -->
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
