@@ -136,16 +136,23 @@ class PhaseWatch:
     """Live counts for the progress lines (the summary is computed from the bag)."""
 
     def __init__(self, node: rt.Node) -> None:
-        self.sim_time, self.targets, self.captured, self.peak = None, 0, 0, 0.0
+        self.sim_time: float | None = None
+        self.demo_start: float | None = None  # sim time of the first ground-truth frame
+        self.targets, self.captured, self.peak = 0, 0, 0.0
         js = rt.msg_type("sensor_msgs/msg/JointState")
         node.create_subscription(js, "/hand/joint_states", self._joints, 10)
         node.create_subscription(js, "/hand/tendon_forces", self._tendons, 10)
         node.create_subscription(js, "/hand/capture/human_joint_states", self._captured, 10)
+        node.create_subscription(js, "/hand/demonstrator/joint_states", self._truth, 10)
         node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
                                  "/hand/joint_targets", self._target, 10)
 
     def _joints(self, msg) -> None:
         self.sim_time = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+    def _truth(self, msg) -> None:
+        if self.demo_start is None and self.sim_time is not None:
+            self.demo_start = self.sim_time
 
     def _tendons(self, msg) -> None:
         self.peak = max(self.peak, float(np.max(msg.effort, initial=0.0)))
@@ -156,38 +163,65 @@ class PhaseWatch:
     def _target(self, msg) -> None:
         self.targets += 1
 
+    def demonstrated(self) -> float:
+        """Sim seconds since the demonstrator's first frame (0 before it)."""
+        if self.demo_start is None or self.sim_time is None:
+            return 0.0
+        return self.sim_time - self.demo_start
+
     def line(self, grasp: str, until: float) -> str:
-        t = 0.0 if self.sim_time is None else self.sim_time
-        return (f"  {grasp}: sim {t:4.1f}/{until:.0f} s | capture {self.captured} frames, "
-                f"{self.targets} joint targets | peak tendon tension {self.peak:.1f} N")
+        return (f"  {grasp}: sim {self.demonstrated():4.1f}/{until:.0f} s since the "
+                f"demonstrator began | capture {self.captured} frames, {self.targets} joint "
+                f"targets | peak tendon tension {self.peak:.1f} N")
+
+
+# The recorder logs "recording <topic> [<type>]" once it has subscribed to a topic.
+RECORDING = ("recording /hand/joint_states ", "recording /hand/joint_targets ",
+             "recording /hand/capture/human_joint_states ")
 
 
 def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args) -> bool:
-    """One launch of demo.launch.yaml for --phase-time s of sim time; True if it ran and
-    left a finished bag."""
+    """One phase: demo.launch.yaml without the demonstrator; once the recorder records the
+    robot's and the capture's topics, the demonstrator (so that the bag has the whole
+    grasp); --phase-time s of sim time after its first frame. True if it ran and left a
+    finished bag."""
+    from hand_bringup.executables import package_share_directory
+
     cmd = [sys.executable, "-m", "hand_bringup", "launch", "hand_bringup", "demo.launch.yaml",
            f"grasp:={grasp}", f"scene:={GRASP_SCENES[grasp]}", f"subject:={subject}",
-           f"bag:={bag}", "loop:=false"]
-    with log.open("w") as log_file:
+           f"bag:={bag}", "demonstrator:=false"]
+    params = package_share_directory("hand_bringup") / "config" / "demonstrator.yaml"
+    demo_cmd = [sys.executable, "-m", "hand_bringup", "run", "hand_sim", "demonstrator_node",
+                "--ros-args", "-r", "__node:=demonstrator", "--params-file", str(params),
+                "-p", f"grasp:={grasp}", "-p", "loop:=false"]
+    demo_log = log.with_name(log.stem + "_demonstrator.log")
+    procs: list[subprocess.Popen] = []
+    with log.open("w") as log_file, demo_log.open("w") as demo_file:
         launch = subprocess.Popen(cmd, stdout=log_file, stderr=subprocess.STDOUT)
+        procs.append(launch)
         rt.init(args=[])
         node = rt.Node("demo_watch")
         watch = PhaseWatch(node)
-        begun = time.monotonic()
         try:
-            if not spin_until(node, lambda: watch.sim_time is not None
+            if not spin_until(node, lambda: all(r in log.read_text() for r in RECORDING)
                               or launch.poll() is not None, 60):
-                print(f"demo: error: no /hand/joint_states within 60 s (log: {log})",
-                      file=sys.stderr)
+                print(f"demo: error: the recorder did not start recording the hand within "
+                      f"60 s (log: {log})", file=sys.stderr)
                 return False
+            if launch.poll() is None:
+                procs.insert(0, subprocess.Popen(demo_cmd, stdout=demo_file,
+                                                 stderr=subprocess.STDOUT))
+            begun = time.monotonic()
+            spin_until(node, lambda: watch.demo_start is not None
+                       or any(p.poll() is not None for p in procs), 60)
             next_line = time.monotonic()
-            while launch.poll() is None:
-                if (watch.sim_time or 0.0) >= args.phase_time:
+            while all(p.poll() is None for p in procs):
+                if watch.demonstrated() >= args.phase_time:
                     break
                 if time.monotonic() - begun > args.max_wall:
-                    print(f"  {grasp}: stopped after {args.max_wall:.0f} s of wall time, the "
-                          f"simulator reached {watch.sim_time:.1f} s of sim time (this "
-                          "machine is slower than real time)", flush=True)
+                    print(f"  {grasp}: stopped after {args.max_wall:.0f} s of wall time, at "
+                          f"{watch.demonstrated():.1f} s of sim time (this machine is "
+                          "slower than real time)", flush=True)
                     break
                 if time.monotonic() >= next_line:
                     print(watch.line(grasp, args.phase_time), flush=True)
@@ -197,17 +231,20 @@ def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args) -> bool:
         finally:
             node.destroy_node()
             rt.shutdown()
-            if launch.poll() is None:
-                launch.send_signal(signal.SIGINT)
-            try:
-                launch.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                launch.kill()
-                launch.wait()
-    if launch.returncode not in (0, -signal.SIGINT, 130):
-        print(f"demo: error: the launch ended with code {launch.returncode}; last lines of "
-              f"{log}:\n" + "\n".join(log.read_text().splitlines()[-15:]), file=sys.stderr)
-        return False
+            for proc in procs:  # the demonstrator first, then the launch
+                if proc.poll() is None:
+                    proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+    for proc, name in ((launch, log), (procs[0], demo_log)):
+        if proc.returncode not in (0, -signal.SIGINT, 130):
+            print(f"demo: error: {proc.args[3:6]} ended with code {proc.returncode}; last "
+                  f"lines of {name}:\n" + "\n".join(name.read_text().splitlines()[-15:]),
+                  file=sys.stderr)
+            return False
     if not (bag / "metadata.yaml").is_file():
         print(f"demo: error: the recorder left no finished bag in {bag} (log: {log})",
               file=sys.stderr)

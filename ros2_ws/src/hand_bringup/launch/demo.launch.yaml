@@ -18,6 +18,10 @@ launch:
       default: ""
       description: the demonstrator's skeleton YAML for the capture node (empty - calibrate at start, which the demonstrator does not support)
   - arg:
+      name: demonstrator
+      default: "true"
+      description: start the demonstrator here (make demo starts it itself, once the recorder records)
+  - arg:
       name: loop
       default: "false"
       description: the demonstrator repeats the grasp (false - grasps once and holds)
@@ -57,6 +61,7 @@ launch:
       arg:
         - {name: grasp, value: $(var grasp)}
         - {name: subject, value: $(var subject)}
+        - {name: demonstrator, value: $(var demonstrator)}
         - {name: loop, value: $(var loop)}
         - {name: sim, value: "false"}
         - {name: log_level, value: $(var log_level)}
