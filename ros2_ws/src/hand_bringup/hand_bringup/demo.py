@@ -107,7 +107,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"demo [{i + 1}/{steps}]: '{grasp}' grasp, scene '{GRASP_SCENES[grasp]}': "
               f"demonstrator, capture, sim, controller, recorder (hand launch hand_bringup "
               f"demo.launch.yaml grasp:={grasp} scene:={GRASP_SCENES[grasp]})", flush=True)
-        ok = run_phase(grasp, bag, subject, out / "logs" / f"{i:02d}_{grasp}.log", args)
+        try:
+            ok = run_phase(grasp, bag, subject, out / "logs" / f"{i:02d}_{grasp}.log", args)
+        except KeyboardInterrupt:  # run_phase has stopped its nodes
+            print("demo: interrupted", file=sys.stderr)
+            return 130
         if not ok:
             return 1
         bags.append((grasp, bag))

@@ -83,9 +83,11 @@ def report(hand: Any, bags: list[tuple[str, Path]], out: Path, started: float,
         plot(bag, png)
         plots.append(png)
     # The render and MuJoCo's contact check: the last phase with the sphere (else the last
-    # phase with any object), in its recorded state at the end of the hold window.
-    with_object = [r for r in reports if r.scene != "empty" and r.hold is not None]
-    pick = ([r for r in with_object if r.scene == "sphere"] or with_object or [None])[-1]
+    # with any object, else the last), in its recorded state at the end of the hold window.
+    recorded = [r for r in reports if r.hold is not None]
+    with_object = [r for r in recorded if r.scene != "empty"]
+    pick = ([r for r in with_object if r.scene == "sphere"] or with_object or recorded
+            or [None])[-1]
     contacts, picture = {}, None
     for r in reports:
         if r is pick:
@@ -99,8 +101,8 @@ def report(hand: Any, bags: list[tuple[str, Path]], out: Path, started: float,
     lines += ["bags:"] + [f"  {r.bag}" for r in reports]
     lines += ["plots (joints vs targets, tendon tensions):"] + [f"  {p}" for p in plots]
     if picture is not None:
-        lines.append(f"rendered: {picture} (the robot hand and the {pick.scene} at sim t = "
-                     f"{pick.hold.time:.2f} s of the '{pick.grasp}' grasp)")
+        lines.append(f"rendered: {picture} (the robot hand, scene '{pick.scene}', at sim "
+                     f"t = {pick.hold.time:.2f} s of the '{pick.grasp}' grasp)")
     gaps = missing(reports)
     if gaps:
         lines += ["", "not working yet in this run:"] + [f"  - {g}" for g in gaps]
