@@ -47,7 +47,7 @@ def details(r: PhaseReport, contacts: dict[str, float] | None) -> list[str]:
                    f"{r.rated_tension:.0f} N rating")
     if r.grasp_result is not None:
         out += [f"  {line}" for line in r.grasp_result.lines()]
-    if contacts is not None and r.hold is not None:
+    if contacts is not None and r.hold is not None and r.scene != "empty":
         touching = ", ".join(f"{b} {f:.1f} N" for b, f in sorted(contacts.items())) or "none"
         out.append(f"  MuJoCo contacts with the {r.scene} in the recorded state at sim "
                    f"t = {r.hold.time:.2f} s: {touching}")
