@@ -100,6 +100,7 @@ def _assert_picture(path: Path) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(DEMO_LIMIT_S + 120)  # the demo itself runs in whichever test is first
 def test_demo_sphere_verdict_agrees_with_mujoco_contacts_in_the_recorded_state(demo):
     """Independent of the demo's evaluation (tip wrench topics over a window): pose the
     sim's model at the last recorded state of the sphere grasp and ask MuJoCo which
@@ -133,7 +134,7 @@ def _quat(rot: np.ndarray) -> tuple[float, float, float, float]:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(150)
+@pytest.mark.timeout(DEMO_LIMIT_S + 180)
 def test_demo_bag_replays_through_replay_launch_and_reproduces_its_joint_targets(demo):
     """Issue 14: the demo's bag, played by replay.launch.yaml into a fresh sim, puts the
     same joint targets on /hand/joint_targets, in order."""
