@@ -47,8 +47,10 @@ import numpy as np  # noqa: E402
 import hand_runtime as rt  # noqa: E402
 from hand_description import load_hand  # noqa: E402
 from hand_runtime.testing import spin_until  # noqa: E402
+from hand_sim.grasp_trajectories import GRASPS  # noqa: E402  (the demonstrator's grasps)
 
-# The object the robot finds in its palm for each demonstrated grasp (hand_sim scenes).
+# The object the robot finds in its palm for each demonstrated grasp (hand_sim scenes);
+# a grasp the demonstrator gains later runs on the empty scene until it is listed here.
 GRASP_SCENES = {"cylindrical": "cylinder", "top": "box", "lateral": "box",
                 "prehensile": "sphere", "precision": "sphere", "pinch": "empty",
                 "open_close": "empty"}
@@ -57,10 +59,15 @@ TIME_LIMIT_S = 180.0  # issue 14: the demo ends by itself in under 3 minutes
 PROGRESS_S = 3.0  # wall seconds between progress lines
 
 
+def scene_for(grasp: str) -> str:
+    """The hand_sim scene of the robot for a demonstrated grasp."""
+    return GRASP_SCENES.get(grasp, "empty")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m hand_bringup.demo", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--grasp", action="append", choices=sorted(GRASP_SCENES),
+    parser.add_argument("--grasp", action="append", choices=sorted(GRASPS),
                         help="a grasp for the demonstrator to show, repeat for several "
                         f"(default: {' then '.join(DEFAULT_GRASPS)})")
     parser.add_argument("--out", type=Path, default=Path("out/demo"),
@@ -104,9 +111,9 @@ def main(argv: list[str] | None = None) -> int:
     bags = []
     for i, grasp in enumerate(grasps, 1):
         bag = out / "bags" / f"{i:02d}_{grasp}"
-        print(f"demo [{i + 1}/{steps}]: '{grasp}' grasp, scene '{GRASP_SCENES[grasp]}': "
+        print(f"demo [{i + 1}/{steps}]: '{grasp}' grasp, scene '{scene_for(grasp)}': "
               f"demonstrator, capture, sim, controller, recorder (hand launch hand_bringup "
-              f"demo.launch.yaml grasp:={grasp} scene:={GRASP_SCENES[grasp]})", flush=True)
+              f"demo.launch.yaml grasp:={grasp} scene:={scene_for(grasp)})", flush=True)
         try:
             ok = run_phase(grasp, bag, subject, out / "logs" / f"{i:02d}_{grasp}.log", args)
         except KeyboardInterrupt:  # run_phase has stopped its nodes
@@ -192,7 +199,7 @@ def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args) -> bool:
     from hand_bringup.executables import package_share_directory
 
     cmd = [sys.executable, "-m", "hand_bringup", "launch", "hand_bringup", "demo.launch.yaml",
-           f"grasp:={grasp}", f"scene:={GRASP_SCENES[grasp]}", f"subject:={subject}",
+           f"grasp:={grasp}", f"scene:={scene_for(grasp)}", f"subject:={subject}",
            f"bag:={bag}", "demonstrator:=false"]
     params = package_share_directory("hand_bringup") / "config" / "demonstrator.yaml"
     demo_cmd = [sys.executable, "-m", "hand_bringup", "run", "hand_sim", "demonstrator_node",

@@ -72,12 +72,12 @@ def report(hand: Any, bags: list[tuple[str, Path]], out: Path, started: float,
            limit_s: float) -> int:
     from hand_bag.bag_plot import plot
 
-    from hand_bringup.demo import GRASP_SCENES
+    from hand_bringup.demo import scene_for
     from hand_bringup.demo_render import RecordedScene
 
     reports, plots = [], []
     for grasp, bag in bags:
-        scene = GRASP_SCENES[grasp]
+        scene = scene_for(grasp)
         reports.append(analyse(bag, grasp, scene, OBJECT_FRAMES.get(scene), hand))
         png = out / f"{bag.name}_plot.png"
         plot(bag, png)
