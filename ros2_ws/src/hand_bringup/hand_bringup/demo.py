@@ -108,14 +108,15 @@ def main(argv: list[str] | None = None) -> int:
           "node (from its true markers: it never holds the flat calibration pose)", flush=True)
     from hand_bringup.demo_subject import write_demonstrator_subject
     subject = write_demonstrator_subject(out / "subject.yaml")
-    bags = []
+    bags, notes = [], []
     for i, grasp in enumerate(grasps, 1):
         bag = out / "bags" / f"{i:02d}_{grasp}"
         print(f"demo [{i + 1}/{steps}]: '{grasp}' grasp, scene '{scene_for(grasp)}': "
               f"demonstrator, capture, sim, controller, recorder (hand launch hand_bringup "
               f"demo.launch.yaml grasp:={grasp} scene:={scene_for(grasp)})", flush=True)
         try:
-            ok = run_phase(grasp, bag, subject, out / "logs" / f"{i:02d}_{grasp}.log", args)
+            ok = run_phase(grasp, bag, subject, out / "logs" / f"{i:02d}_{grasp}.log", args,
+                           notes)
         except KeyboardInterrupt:  # run_phase has stopped its nodes
             print("demo: interrupted", file=sys.stderr)
             return 130
@@ -124,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         bags.append((grasp, bag))
     print(f"demo [{steps}/{steps}]: reading the bags back, plotting, rendering", flush=True)
     from hand_bringup.demo_report import report
-    return report(hand, bags, out, started, TIME_LIMIT_S)
+    return report(hand, bags, out, started, TIME_LIMIT_S, notes)
 
 
 def hand_already_running(discovery_s: float = 2.0) -> str | None:
@@ -149,7 +150,7 @@ class PhaseWatch:
     def __init__(self, node: rt.Node) -> None:
         self.sim_time: float | None = None
         self.demo_start: float | None = None  # sim time of the first ground-truth frame
-        self.targets, self.captured, self.peak = 0, 0, 0.0
+        self.targets, self.captured, self.truth_frames, self.peak = 0, 0, 0, 0.0
         js = rt.msg_type("sensor_msgs/msg/JointState")
         node.create_subscription(js, "/hand/joint_states", self._joints, 10)
         node.create_subscription(js, "/hand/tendon_forces", self._tendons, 10)
@@ -158,11 +159,12 @@ class PhaseWatch:
         node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
                                  "/hand/joint_targets", self._target, 10)
 
+    def _truth(self, msg) -> None:
+        self.truth_frames += 1
+
     def _joints(self, msg) -> None:
         self.sim_time = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-
-    def _truth(self, msg) -> None:
-        if self.demo_start is None and self.sim_time is not None:
+        if self.demo_start is None and self.truth_frames:  # the first step after resuming
             self.demo_start = self.sim_time
 
     def _tendons(self, msg) -> None:
@@ -189,76 +191,126 @@ class PhaseWatch:
 # The recorder logs "recording <topic> [<type>]" once it has subscribed to a topic.
 RECORDING = ("recording /hand/joint_states ", "recording /hand/joint_targets ",
              "recording /hand/capture/human_joint_states ")
+# The demo's recorder: as sim.launch.yaml's (config/recorder.yaml), but also without the
+# capture's debug image (~20 MB/s of rgb8; the camera topics are left out already).
+RECORDER_EXCLUDE = "^/camera/|/capture/debug_image$"
 
 
-def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args) -> bool:
-    """One phase: demo.launch.yaml without the demonstrator; once the recorder records the
-    robot's and the capture's topics, the demonstrator (so that the bag has the whole
-    grasp); --phase-time s of sim time after its first frame. True if it ran and left a
-    finished bag."""
+def _call(node: rt.Node, type_name: str, name: str, **fields) -> bool:
+    """Call a service of the simulator; True when it answered with success."""
+    from hand_runtime import convert, messages
+
+    client = node.create_client(rt.srv_type(type_name), name)
+    if not client.wait_for_service(timeout_sec=30):
+        return False
+    reply = convert.call(node, client, messages.srv_type(type_name).Request(**fields), 10)
+    return bool(reply is not None and reply.success)
+
+
+def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args,
+              notes: list[str]) -> bool:
+    """One phase. The object lies loose on the open hand and rolls off it within a couple
+    of seconds of sim time, so the robot's world waits for the demonstration: the sim,
+    controller and capture start (demo.launch.yaml without the demonstrator and its
+    recorder); the sim is paused and reset (object back on the palm, sim time 0); the
+    recorder starts and, once it records the hand's and the capture's topics, the
+    demonstrator; the sim runs on from its first frame, for --phase-time s of sim time.
+    True if it ran and left a bag; what went wrong on the way goes into ``notes``."""
     from hand_bringup.executables import package_share_directory
 
-    cmd = [sys.executable, "-m", "hand_bringup", "launch", "hand_bringup", "demo.launch.yaml",
-           f"grasp:={grasp}", f"scene:={scene_for(grasp)}", f"subject:={subject}",
-           f"bag:={bag}", "demonstrator:=false"]
-    params = package_share_directory("hand_bringup") / "config" / "demonstrator.yaml"
-    demo_cmd = [sys.executable, "-m", "hand_bringup", "run", "hand_sim", "demonstrator_node",
-                "--ros-args", "-r", "__node:=demonstrator", "--params-file", str(params),
-                "-p", f"grasp:={grasp}", "-p", "loop:=false"]
-    demo_log = log.with_name(log.stem + "_demonstrator.log")
-    procs: list[subprocess.Popen] = []
-    with log.open("w") as log_file, demo_log.open("w") as demo_file:
-        launch = subprocess.Popen(cmd, stdout=log_file, stderr=subprocess.STDOUT)
-        procs.append(launch)
-        rt.init(args=[])
-        node = rt.Node("demo_watch")
-        watch = PhaseWatch(node)
-        try:
-            if not spin_until(node, lambda: all(r in log.read_text() for r in RECORDING)
-                              or launch.poll() is not None, 60):
-                print(f"demo: error: the recorder did not start recording the hand within "
-                      f"60 s (log: {log})", file=sys.stderr)
-                return False
-            if launch.poll() is None:
-                procs.insert(0, subprocess.Popen(demo_cmd, stdout=demo_file,
-                                                 stderr=subprocess.STDOUT))
-            begun = time.monotonic()
-            spin_until(node, lambda: watch.demo_start is not None
-                       or any(p.poll() is not None for p in procs), 60)
-            next_line = time.monotonic()
-            while all(p.poll() is None for p in procs):
-                if watch.demonstrated() >= args.phase_time:
-                    break
-                if time.monotonic() - begun > args.max_wall:
-                    print(f"  {grasp}: stopped after {args.max_wall:.0f} s of wall time, at "
-                          f"{watch.demonstrated():.1f} s of sim time (this machine is "
-                          "slower than real time)", flush=True)
-                    break
-                if time.monotonic() >= next_line:
-                    print(watch.line(grasp, args.phase_time), flush=True)
-                    next_line += PROGRESS_S
-                rt.spin_once(node, timeout_sec=0.05)
-            print(watch.line(grasp, args.phase_time), flush=True)
-        finally:
-            node.destroy_node()
-            rt.shutdown()
-            for proc in procs:  # the demonstrator first, then the launch
-                if proc.poll() is None:
-                    proc.send_signal(signal.SIGINT)
+    config = package_share_directory("hand_bringup") / "config"
+    here = [sys.executable, "-m", "hand_bringup"]
+    launch_cmd = here + ["launch", "hand_bringup", "demo.launch.yaml", f"grasp:={grasp}",
+                         f"scene:={scene_for(grasp)}", f"subject:={subject}",
+                         "demonstrator:=false", "record:=false"]
+    recorder_cmd = here + ["run", "hand_bag", "recorder_node", "--ros-args", "-r",
+                           "__node:=hand_bag_recorder", "--params-file",
+                           str(config / "recorder.yaml"), "-p", f"output:={bag}",
+                           "-p", f"exclude:='{RECORDER_EXCLUDE}'", "-p", "use_sim_time:=true"]
+    demo_cmd = here + ["run", "hand_sim", "demonstrator_node", "--ros-args", "-r",
+                       "__node:=demonstrator", "--params-file", str(config / "demonstrator.yaml"),
+                       "-p", f"grasp:={grasp}", "-p", "loop:=false"]
+    logs = {name: log.with_name(f"{log.stem}_{name}.log")
+            for name in ("launch", "recorder", "demonstrator")}
+    files = {name: path.open("w") for name, path in logs.items()}
+    procs: dict[str, subprocess.Popen] = {}
+
+    def start(name: str, cmd: list[str]) -> None:
+        procs[name] = subprocess.Popen(cmd, stdout=files[name], stderr=subprocess.STDOUT)
+
+    def alive() -> bool:
+        return all(p.poll() is None for p in procs.values())
+
+    start("launch", launch_cmd)
+    rt.init(args=[])
+    node = rt.Node("demo_watch")
+    watch = PhaseWatch(node)
+    try:
+        if not (spin_until(node, lambda: watch.sim_time is not None or not alive(), 60)
+                and alive() and _call(node, "std_srvs/srv/SetBool", "/hand/sim/pause", data=True)
+                and _call(node, "std_srvs/srv/Trigger", "/hand/sim/reset")):
+            print(f"demo: error: the simulator did not come up, pause and reset within "
+                  f"60 s (log: {logs['launch']})", file=sys.stderr)
+            return False
+        watch.sim_time = None  # sim time starts over
+        start("recorder", recorder_cmd)
+        if not spin_until(node, lambda: all(r in logs["recorder"].read_text()
+                                            for r in RECORDING) or not alive(), 60):
+            print(f"demo: error: the recorder did not record the hand within 60 s (log: "
+                  f"{logs['recorder']})", file=sys.stderr)
+            return False
+        start("demonstrator", demo_cmd)
+        spin_until(node, lambda: watch.truth_frames > 0 or not alive(), 60)
+        if not _call(node, "std_srvs/srv/SetBool", "/hand/sim/pause", data=False):
+            print("demo: error: the simulator did not resume", file=sys.stderr)
+            return False
+        begun = next_line = time.monotonic()
+        while alive():
+            if watch.demonstrated() >= args.phase_time:
+                break
+            if time.monotonic() - begun > args.max_wall:
+                print(f"  {grasp}: stopped after {args.max_wall:.0f} s of wall time, at "
+                      f"{watch.demonstrated():.1f} s of sim time (this machine is "
+                      "slower than real time)", flush=True)
+                break
+            if time.monotonic() >= next_line:
+                print(watch.line(grasp, args.phase_time), flush=True)
+                next_line += PROGRESS_S
+            rt.spin_once(node, timeout_sec=0.05)
+        print(watch.line(grasp, args.phase_time), flush=True)
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+        for name in ("demonstrator", "recorder", "launch"):  # the recorder finishes its bag
+            proc = procs.get(name)
+            if proc is not None and proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
                 try:
                     proc.wait(timeout=30)
                 except subprocess.TimeoutExpired:
                     proc.kill()
                     proc.wait()
-    for proc, name in ((launch, log), (procs[0], demo_log)):
+        for f in files.values():
+            f.close()
+    for name, proc in procs.items():
+        if (name == "recorder" and proc.returncode not in (0, -signal.SIGINT, 130)
+                and list(bag.glob("*.mcap"))):
+            # it died on the way out (seen: SIGSEGV at shutdown on a loaded machine): what it
+            # flushed is on disk; hand_bag's reindex writes the summaries it did not
+            from hand_bag.bag_repair import reindex
+            reindex(bag)
+            notes.append(f"the recorder ended with code {proc.returncode} (log: "
+                         f"{logs['recorder']}); its bag was reindexed (hand bag reindex), the "
+                         "last second of messages may be missing")
+            continue
         if proc.returncode not in (0, -signal.SIGINT, 130):
-            print(f"demo: error: {proc.args[3:6]} ended with code {proc.returncode}; last "
-                  f"lines of {name}:\n" + "\n".join(name.read_text().splitlines()[-15:]),
+            print(f"demo: error: the {name} ended with code {proc.returncode}; last lines of "
+                  f"{logs[name]}:\n" + "\n".join(logs[name].read_text().splitlines()[-15:]),
                   file=sys.stderr)
             return False
     if not (bag / "metadata.yaml").is_file():
-        print(f"demo: error: the recorder left no finished bag in {bag} (log: {log})",
-              file=sys.stderr)
+        print(f"demo: error: the recorder left no finished bag in {bag} (log: "
+              f"{logs['recorder']})", file=sys.stderr)
         return False
     return True
 

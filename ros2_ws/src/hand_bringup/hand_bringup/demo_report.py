@@ -69,7 +69,7 @@ def missing(reports: list[PhaseReport]) -> list[str]:
 
 
 def report(hand: Any, bags: list[tuple[str, Path]], out: Path, started: float,
-           limit_s: float) -> int:
+           limit_s: float, notes: list[str] = ()) -> int:
     from hand_bag.bag_plot import plot
 
     from hand_bringup.demo import scene_for
@@ -103,7 +103,7 @@ def report(hand: Any, bags: list[tuple[str, Path]], out: Path, started: float,
     if picture is not None:
         lines.append(f"rendered: {picture} (the robot hand, scene '{pick.scene}', at sim "
                      f"t = {pick.hold.time:.2f} s of the '{pick.grasp}' grasp)")
-    gaps = missing(reports)
+    gaps = list(notes) + missing(reports)
     if gaps:
         lines += ["", "not working yet in this run:"] + [f"  - {g}" for g in gaps]
     elapsed = time.monotonic() - started
