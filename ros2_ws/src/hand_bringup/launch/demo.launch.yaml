@@ -1,9 +1,11 @@
 # One phase of `make demo`: the demonstrator does a grasp in front of its simulated Kinect,
 # the capture node retargets what it sees onto /hand/joint_targets (capture.launch.yaml),
 # the simulated hand with the object in its palm follows (sim.launch.yaml), and a recorder
-# writes every topic but the images to an MCAP bag. The demo runs it once per grasp.
-#   hand launch hand_bringup demo.launch.yaml grasp:=precision scene:=sphere subject:=subject.yaml bag:=/tmp/demo_bag
-# (subject: `python -m hand_bringup.demo --subject-only out/demo/subject.yaml` writes one)
+# writes every topic but the images to an MCAP bag. make demo runs it once per grasp with
+# demonstrator:=false record:=false and starts those two itself, after pausing and
+# resetting the sim (the object rolls off the open hand in about a second).
+#   hand launch hand_bringup demo.launch.yaml grasp:=precision scene:=sphere subject:=out/demo/subject.yaml bag:=/tmp/demo_bag
+# (out/demo/subject.yaml: the demonstrator's skeleton, written by make demo)
 launch:
   - arg:
       name: grasp
