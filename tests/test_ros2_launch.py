@@ -127,3 +127,27 @@ def test_capture_launch_under_ros2_launch_retargets_the_demonstrator(ros2_env, p
                                     "/hand/capture/human_joint_states", "/hand/joint_targets",
                                     "/hand/joint_states", "/hand/controller/state"], since)
         _stop(launch)
+
+
+def test_demo_launch_under_ros2_launch_records_without_images(ros2_env, probe, subject_file,
+                                                             tmp_path):
+    """make demo's per-grasp launch file: the includes with ros2 launch's (unscoped) launch
+    configurations still leave its recorder on, and its exclude keeps images out."""
+    import time
+
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / "bag"
+    since = time.monotonic()
+    with _ros2_launch(ros2_env, "demo.launch.yaml", f"subject:={subject_file}",
+                      f"bag:={bag}") as launch:
+        _publishing(probe, launch, ["/hand/demonstrator/joint_states",
+                                    "/hand/capture/human_joint_states", "/hand/joint_states"],
+                    since)
+        time.sleep(2.0)  # some seconds of bag
+        _stop(launch)
+    with Reader(bag) as reader:
+        topics = {c.topic: c.msgcount for c in reader.connections}
+    assert topics.get("/hand/joint_states", 0) > 50, topics
+    assert topics.get("/hand/capture/human_joint_states", 0) > 5, topics
+    assert not [t for t in topics if t.startswith("/camera/") or t.endswith("debug_image")]

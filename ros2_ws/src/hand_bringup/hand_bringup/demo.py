@@ -191,9 +191,6 @@ class PhaseWatch:
 # The recorder logs "recording <topic> [<type>]" once it has subscribed to a topic.
 RECORDING = ("recording /hand/joint_states ", "recording /hand/joint_targets ",
              "recording /hand/capture/human_joint_states ")
-# The demo's recorder: as sim.launch.yaml's (config/recorder.yaml), but also without the
-# capture's debug image (~20 MB/s of rgb8; the camera topics are left out already).
-RECORDER_EXCLUDE = "^/camera/|/capture/debug_image$"
 
 
 def _call(node: rt.Node, type_name: str, name: str, **fields) -> bool:
@@ -225,8 +222,8 @@ def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args,
                          "demonstrator:=false", "record:=false"]
     recorder_cmd = here + ["run", "hand_bag", "recorder_node", "--ros-args", "-r",
                            "__node:=hand_bag_recorder", "--params-file",
-                           str(config / "recorder.yaml"), "-p", f"output:={bag}",
-                           "-p", f"exclude:='{RECORDER_EXCLUDE}'", "-p", "use_sim_time:=true"]
+                           str(config / "recorder.yaml"), "--params-file",
+                           str(config / "demo_recorder.yaml"), "-p", f"output:={bag}"]
     demo_cmd = here + ["run", "hand_sim", "demonstrator_node", "--ros-args", "-r",
                        "__node:=demonstrator", "--params-file", str(config / "demonstrator.yaml"),
                        "-p", f"grasp:={grasp}", "-p", "loop:=false"]

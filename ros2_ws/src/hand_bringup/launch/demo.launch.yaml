@@ -40,7 +40,7 @@ launch:
       default: info
       description: log level of every node (debug, info, warn, error, fatal)
   # The demo's own recorder: as sim.launch.yaml's, but also without the capture's debug
-  # image (~20 MB/s of rgb8 otherwise; the camera topics are left out already). First:
+  # image (config/demo_recorder.yaml; ~20 MB/s of rgb8 otherwise). First:
   # includes share launch configurations (as in ros2 launch), and sim.launch.yaml's
   # record:=false below would switch this one off too.
   - node:
@@ -51,12 +51,9 @@ launch:
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/recorder.yaml
+        - from: $(find-pkg-share hand_bringup)/config/demo_recorder.yaml
         - name: output
           value: $(var bag)
-        - name: exclude
-          value: "'^/camera/|/capture/debug_image$'"
-        - name: use_sim_time
-          value: true
       ros_args: --log-level $(var log_level)
   - include:
       file: $(find-pkg-share hand_bringup)/launch/capture.launch.yaml
