@@ -65,19 +65,22 @@ def _nearest(messages, stamp):
 # Known defect, measured (issue 13): the loop through the bridge does not settle. The bridge
 # estimates tension from the servo's current, and the emulated servo's current is its whole
 # drum torque (MuJoCo position actuator effort: tendon tension plus the torque that moves the
-# drum), so each change of a drum goal reads as a tension spike of up to the 89 N stall;
-# through f / k (k = 3236 N/m) that is up to 27 mm of false tendon excursion, the estimated
-# joint angles jump (index_mcp read 0.0 while true 0.1-0.6 rad), the controller answers with
-# new drum goals and so on: in computed_torque at 8, 20 and 80 rad/s and in pd alike.
-# With the emulator's current made the tendon torque alone (an experiment, not committed),
-# the step settled within 0.05 rad in 0.45-1.06 s (4 runs) and index_mcp agreed with the
-# truth within 0.006 rad, but the test still failed: one DIP estimate (index, middle or
-# little) ran to its 1.22 rad limit against a true 0.36 rad, or index_mcp's true speed was
-# >= 0.05 rad/s at the end: a second defect, in the estimator or the loop, behind the first.
+# drum). Taken as tension alone, each change of a drum goal read as a spike of up to the
+# 89 N stall (27 mm of false excursion through f / k = 89 / 3236 N/m) and the estimates ran
+# to their limits. The bridge now subtracts the drum's own torque (J theta'' + b theta',
+# constants in servo_bridge.yaml), picks the current's sign from the cable's pull and the
+# goal's direction, and leans on the series spring's prediction while the drum moves fast:
+# the spikes are gone (tension error 2-3 N rms instead of 5-8 N during a drum sweep,
+# test_tension_estimate_subtracts_the_drums_own_torque_while_it_moves), but with 15 ms polls
+# theta'' lags and 1-2 N of tension error remains while a drum moves; on the DIP's 3.5 mm
+# moment arm that is 0.1-0.3 rad, so the estimates jitter by 0.1-0.3 rad, the controller
+# answers, the drums keep moving and the step does not settle within 0.05 rad (measured
+# at frequency 80 and 20 rad/s). What is left: a quasi-static finger model as the prior
+# while drums move (the joint angle where the spring tensions balance the return springs).
 # strict: the day the estimator copes, this XPASSes and must be unmarked.
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="bridge tension estimate from servo current includes drum-motion "
-                   "torque: closed loop through the bridge does not settle")
+                   reason="bridge tension estimate while a drum moves (1-2 N, 0.1-0.3 rad on a "
+                   "DIP): closed loop through the bridge does not settle")
 def test_index_step_settles_through_the_bridge_on_the_emulators_truth(hardware, probe):
     time.sleep(1.0)  # the controller holds the start posture
     start = probe.messages("/hand/joint_states")[-1]

@@ -10,6 +10,9 @@
     can_bitrate: 0              # 0: leave the adapter as the system set it up
     rate: 0.0                   # 0: as fast as the bus allows
     torque_per_amp: 0.74        # N*m/A, calibrate per servo type (package README)
+    drum_inertia: 0.005         # kg*m^2 rotor+gearbox+drum at the drum (pupin servo)
+    drum_damping: 0.178         # N*m*s/rad drum drag: 0.89 N*m / 5 rad/s (seed 003)
+    drum_friction: 0.0          # N*m Coulomb drag of the gearbox
     estop_mode: "off"           # off (limp) or brake
     watchdog: 0.5               # s
     watchdog_mode: hold         # hold or brake

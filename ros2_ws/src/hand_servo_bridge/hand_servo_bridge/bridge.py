@@ -32,6 +32,9 @@ from hand_servo_bridge.servo_map import SERVO_RANGE, ServoMap
 
 
 PRIOR_WEIGHT = 0.003  # m/rad: a slack tendon's joint leans to its rest, 3 mm per rad
+DRUM_MODEL_ERROR = 0.5     # relative uncertainty of the drum's own torque (J theta'' + ...)
+TENSION_RESOLUTION = 0.3   # N: current resolution (1 mA) and calibration, at rest
+TENSION_PRIOR_SIGMA = 2.0  # N: how far a tension may be from the spring's prediction
 
 
 class Level(IntEnum):  # diagnostic_msgs/DiagnosticStatus levels
@@ -44,6 +47,13 @@ class Level(IntEnum):  # diagnostic_msgs/DiagnosticStatus levels
 @dataclass
 class BridgeConfig:
     torque_per_amp: float = 0.74        # N*m/A, calibrated per servo type (see README)
+    # The drum's own dynamics, which the motor current also pays for (calibrated per servo
+    # type with no tendon on the drum, see README). Defaults: hand_description's pupin servo,
+    # rotor inertia 0.005 kg*m^2 at the output and its torque-speed line 0.89 N*m / 5 rad/s
+    # (seed 003_9124894946db046b Table 1) as the drum's viscous drag.
+    drum_inertia: float = 0.005         # kg*m^2 (N*m*s^2/rad) at the drum
+    drum_damping: float = 0.178         # N*m*s/rad
+    drum_friction: float = 0.0          # N*m Coulomb drag of the gearbox
     estop_mode: str = "off"             # "off" (limp) or "brake"
     watchdog_s: float = 0.5             # commands older than this are stale
     watchdog_mode: str = "hold"         # "hold" present position, or "brake"
@@ -63,12 +73,15 @@ class BridgeConfig:
             raise ValueError("estop_mode must be off|brake, watchdog_mode hold|brake")
         if self.torque_per_amp <= 0 or self.watchdog_s <= 0:
             raise ValueError("torque_per_amp and watchdog_s must be > 0")
+        if min(self.drum_inertia, self.drum_damping, self.drum_friction) < 0:
+            raise ValueError("drum_inertia, drum_damping and drum_friction must be >= 0")
 
 
 @dataclass
 class ServoState:
     angle: float = float("nan")       # REP 103 servo angle, rad
     speed: float = 0.0
+    accel: float = 0.0                # from the last two speed readings, rad/s^2
     current: float = 0.0
     temperature: float = float("nan")
     voltage: float = float("nan")
@@ -118,6 +131,7 @@ class BridgeCore:
         self.links_lost = 0
         self.last_cycle_s = 0.0
         self._held = np.full(n, np.nan)
+        self._goal_sent = np.full(n, np.nan)  # output angle of each servo's last goal
         self._inflight: tuple[object, dict[int, list[int | None]], int] | None = None
         self._setup_estimator()
 
@@ -238,6 +252,8 @@ class BridgeCore:
                 for i in members:
                     if i not in powered:
                         self._held[i] = np.nan  # re-taken from a reading once powered
+                for i in powered:
+                    self._goal_sent[i] = goal[i]
                 entries = [(self.map.servos[i].servo_id, p.encode_field(
                     "goal_position", self.map.servos[i].to_servo(goal[i]))) for i in powered]
                 # goal = present position before torque on: no jump on enable
@@ -316,7 +332,11 @@ class BridgeCore:
         st.in_error, st.error_reason = False, ""
         if was_error:
             st.torque = None  # it may have power-cycled: run the enable sequence again
-        st.angle, st.speed = angle, values["present_speed"]
+        speed = values["present_speed"]
+        dt = now - st.read_at
+        # the drum's acceleration over the last poll interval (the motor pays for it)
+        st.accel = (speed - st.speed) / dt if st.read_at >= 0 and 1e-4 < dt < 0.1 else 0.0
+        st.angle, st.speed = angle, speed
         st.current, st.temperature = values["present_current"], values["present_temperature"]
         st.voltage, st.flags, st.read_at = values["present_voltage"], result.reply.flags, now
         st.read_cycle = cycle
@@ -364,6 +384,28 @@ class BridgeCore:
         """|tau| = K_t I, N*m (the current says nothing of its sign): pulling on a drum."""
         return np.array([s.current for s in self.states]) * self.config.torque_per_amp
 
+    def tendon_torques(self) -> tuple[np.ndarray, np.ndarray]:
+        """The torque the tendon puts on each servo's drum, N*m >= 0, and its uncertainty:
+        the motor torque less what moves the drum itself. The motor turns rotor, gearbox
+        and drum as well as pulling the cable: tau_m = J theta'' + b theta' + c sign(theta')
+        + r_w f. The current is unsigned, so tau_m = +-K_t I. A cable only pulls
+        (r_w f >= 0), which picks the sign; where both signs give a pull (the drum paying
+        out fast), the servo drives toward its goal: braking when the goal is behind it.
+        theta'' comes from two polls one cycle apart, so the model of the drum's own torque
+        is trusted to DRUM_MODEL_ERROR of itself."""
+        cfg = self.config
+        magnitude = self.servo_torques()
+        speed = self.output_speeds()
+        accel = np.array([m.sign * s.accel for m, s in zip(self.map.servos, self.states)])
+        moving = cfg.drum_inertia * accel + cfg.drum_damping * speed \
+            + cfg.drum_friction * np.sign(speed)
+        spread = DRUM_MODEL_ERROR * (cfg.drum_inertia * np.abs(accel)
+                                     + cfg.drum_damping * np.abs(speed) + cfg.drum_friction)
+        pull, brake = magnitude - moving, -magnitude - moving
+        paying_out = self._goal_sent < self.output_angles()  # nan compares False: pull
+        use_brake = (brake >= -spread) & ((pull < -spread) | paying_out)
+        return np.clip(np.where(use_brake, brake, pull), 0.0, None), spread
+
     def _estimate(self) -> None:
         hand = self.hand
         theta = self.output_angles()
@@ -371,24 +413,37 @@ class BridgeCore:
         if not known.any():
             return
         d = self.drum_servos
-        torque = self.servo_torques()
-        self.tensions = np.where(known[d], torque[d] / self.radius[d], self.tensions)
-        excursion = self.radius[d] * theta[d] - self.tensions / hand.spring_stiffness
+        k, r = hand.spring_stiffness, self.radius[d]
+        torque, spread = self.tendon_torques()
+        measured = torque[d] / r
+        measured_sigma = TENSION_RESOLUTION + spread[d] / r
+        # The series spring at the last posture predicts the tension from the drum angle
+        # alone, f = k (r_w theta - delta_h(q)): while the drum moves fast and its own
+        # torque swamps the current, that prediction carries the estimate (no tendon can
+        # jump to the stall tension and back between two polls); at rest the current does.
+        predicted = np.clip(k * (r * theta[d] - self.excursion_at_q), 0.0, hand.rated_tension)
+        gain = TENSION_PRIOR_SIGMA ** 2 / (TENSION_PRIOR_SIGMA ** 2 + measured_sigma ** 2)
+        fused = np.clip(predicted + gain * (measured - predicted), 0.0, hand.rated_tension)
+        self.tensions = np.where(known[d], fused, self.tensions)
+        excursion = r * theta[d] - self.tensions / k
         self.excursions = np.where(known[d], excursion, self.excursions)
         self.excursion_rates = np.where(known[d], self.radius[d] * self.output_speeds()[d], 0.0)
         q = self.q.copy()
         dj = self.direct_joints
         q[dj] = np.where(known[self.direct_servos], theta[self.direct_servos], q[dj])
         # A taut tendon pins its joints through delta_h(q) = excursion. A slack one pulls
-        # nothing, so its joint rests where its return spring puts it: a weak prior there.
+        # nothing, so its joint rests where its return spring balances the torque of the
+        # other tendons that cross it (tau = P f, friction aside): a weak prior there.
         taut = known[d] & (self.tensions > self.config.slack_tension)
         cols = self.tendon_joint
         lo, hi = hand.joint_limits[cols].T
-        rest = hand.joint_springref[cols]
-        prior = np.where(taut, 0.0, PRIOR_WEIGHT)
+        P = hand.P(q)
         # The Jacobian is evaluated once per cycle (a chord method): warm-started from the
         # last cycle, q moves little between cycles, and P costs more than delta_h.
-        jac = hand.P(q)[cols].T * taut[:, None]  # d delta_h / dq, taut rows only
+        jac = P[cols].T * taut[:, None]  # d delta_h / dq, taut rows only
+        stiffness = np.maximum(hand.joint_stiffness[cols], 1e-6)
+        rest = np.clip(hand.joint_springref[cols] + (P @ self.tensions)[cols] / stiffness, lo, hi)
+        prior = np.where(taut, 0.0, PRIOR_WEIGHT)
         normal = jac.T @ jac + np.diag(prior ** 2 + 1e-9)
         for _ in range(self.config.estimator_iterations):
             residual = np.where(taut, self.excursions - self._delta_h(q), 0.0)

@@ -74,6 +74,11 @@ class BridgeNode(rt.Node):
                          "allows)"),
         rt.ParameterSpec("torque_per_amp", 0.74, "calibrated servo torque constant, N*m/A "
                          "(tension = K_t * current / drum radius)"),
+        rt.ParameterSpec("drum_inertia", 0.005, "rotor, gearbox and drum inertia at the "
+                         "drum, kg*m^2: its share of the current is not tendon tension"),
+        rt.ParameterSpec("drum_damping", 0.178, "viscous drag of the drum, N*m*s/rad "
+                         "(calibrated free-running: current vs speed, no tendon)"),
+        rt.ParameterSpec("drum_friction", 0.0, "Coulomb drag of the gearbox, N*m"),
         rt.ParameterSpec("estop_mode", "off", "what estop does: off (limp) or brake"),
         rt.ParameterSpec("watchdog", 0.5, "s without actuator_commands before they are stale"),
         rt.ParameterSpec("watchdog_mode", "hold", "stale commands: hold (present position) "
@@ -92,7 +97,9 @@ class BridgeNode(rt.Node):
         self.hand = load_hand(self.p["preset"])
         self.map = load_servo_map(self.p["servo_map"] or None)
         config = BridgeConfig(
-            torque_per_amp=float(self.p["torque_per_amp"]), estop_mode=self.p["estop_mode"],
+            torque_per_amp=float(self.p["torque_per_amp"]),
+            drum_inertia=float(self.p["drum_inertia"]), drum_damping=float(self.p["drum_damping"]),
+            drum_friction=float(self.p["drum_friction"]), estop_mode=self.p["estop_mode"],
             watchdog_s=float(self.p["watchdog"]), watchdog_mode=self.p["watchdog_mode"],
             link_timeout_s=float(self.p["link_timeout"]),
             max_consecutive_failures=int(self.p["max_consecutive_failures"]),

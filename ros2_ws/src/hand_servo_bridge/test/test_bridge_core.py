@@ -229,3 +229,51 @@ def test_bus_off_reopens_the_bus(rig):
             time.sleep(0.02)
     assert r.core.bus_state == "open" and r.core.bus_reopens > reopens
     assert all(lv == Level.OK for lv in levels(r.core))
+
+
+def test_tension_estimate_subtracts_the_drums_own_torque_while_it_moves():
+    """The emulated servo's current pays for the drum's inertia and drag as well as the
+    tendon (MuJoCo actuator force), as a real motor's does. Polled every 15 ms of plant
+    time through the emulated servos' own replies (no wall clock, deterministic) while the
+    index drums sweep at up to ~1.6 rad/s, the tension estimate stays near the emulator's
+    MuJoCo spring tension; taking the current for tension alone is off by 5-8 N rms here
+    (measured), and at rest both agree within 0.1 N."""
+    from hand_servo_bridge.bridge import BridgeCore
+    from hand_servo_bridge.bus import Outcome, Result
+    from hand_servo_bridge.emulator import HandEmulator
+    from hand_servo_bridge.servo_map import load_servo_map
+
+    servo_map = load_servo_map()
+    emu = HandEmulator(HAND, servo_map, real_time=False)
+    core = BridgeCore(HAND, servo_map, None)
+    for servo in emu.servos:
+        servo.write(0x24, bytes([p.TorqueMode.ON]))
+    drums = [HAND.servo_names.index(f"index_{j}_servo") for j in ("mcp", "pip", "dip")]
+    tendons = [HAND.tendon_names.index(f"index_{j}_tendon") for j in ("mcp", "pip", "dip")]
+    goals = pretensioned(0.3)
+    goals[HAND.servo_names.index("index_abd_servo")] = 0.35
+    moving, resting = [], []
+    for k in range(400):
+        t = 0.015 * k
+        phase = np.pi * t + np.array([0.0, 1.0, 2.0])
+        goals[drums] = np.array([0.9, 0.8, 0.7]) + np.array([0.5, 0.4, 0.3]) * np.sin(phase)
+        if t > 4.5:
+            goals[drums] = [1.0, 0.9, 0.8]
+        with emu.lock:
+            for i, servo in enumerate(emu.servos):
+                servo.write(0x1E, p.encode_field("goal_position", servo.mount.to_servo(goals[i])))
+        emu.advance(0.015)
+        for i, servo in enumerate(emu.servos):
+            command = p.decode_command(p.read_packet(servo.servo_id, p.ReplyRequest.MEMORY_42_59))
+            reply = p.decode_reply(servo.handle(command, None))
+            core._record(i, Result(command, Outcome.OK, reply), t, k)
+        core._goal_sent[:] = goals  # what the bridge's cycle records of the goals it sent
+        core._estimate()
+        error = core.tensions[tendons] - emu.truth()["tensions"][tendons]
+        if 0.5 < t < 4.5:
+            moving.append(error)
+        elif t > 5.5:
+            resting.append(error)
+    rms = np.sqrt(np.mean(np.square(moving), axis=0))
+    assert rms.max() < 4.0, rms
+    assert np.abs(resting).max() < 0.1, np.abs(resting).max(axis=0)
