@@ -8,6 +8,7 @@
     rate: 100.0               # Hz: above the bus rate, so each fresh state is acted on
                               # without extra updates on the same old state in between
     joint_state_timeout: 0.25 # s: a few missed bus cycles are not yet a stale hand
+    frequency: 20.0
     min_tension: 1.0          # N: above the bridge's slack_tension (0.3 N), so every
                               # tendon stays taut and its excursion tells the bridge q
     # frequency (80 rad/s in controller.yaml) is not retuned for the bus yet: the loop

@@ -23,6 +23,7 @@ import time
 from dataclasses import dataclass, field
 from enum import IntEnum
 
+import mujoco
 import numpy as np
 
 from hand_description import HandModel
@@ -31,10 +32,14 @@ from hand_servo_bridge.bus import BusUnavailable, Outcome, Result, ServoBus
 from hand_servo_bridge.servo_map import SERVO_RANGE, ServoMap
 
 
-PRIOR_WEIGHT = 0.003  # m/rad: a slack tendon's joint leans to its rest, 3 mm per rad
-DRUM_MODEL_ERROR = 0.5     # relative uncertainty of the drum's own torque (J theta'' + ...)
-TENSION_RESOLUTION = 0.3   # N: current resolution (1 mA) and calibration, at rest
-TENSION_PRIOR_SIGMA = 2.0  # N: how far a tension may be from the spring's prediction
+# Estimator scales (chosen, measured against the emulator's MuJoCo truth; see README):
+DRUM_MODEL_ERROR = 0.5      # relative uncertainty of the drum's own torque (J theta'' + ...)
+SPEED_RESOLUTION = np.radians(1.0)  # rad/s: one step of present speed (2Eh)
+TENSION_RESOLUTION = 0.3    # N: current (1 mA = 0.07 N) and calibration, drum at rest
+PROCESS_SIGMA = 0.015       # rad: how far a joint may drift in a cycle with its drums still
+SPRING_TENSION_SIGMA = 0.3  # N: the spring's tension at the estimated posture (~0.02 rad
+                            # of posture on a 5 mm arm through k = 3236 N/m)
+BALANCE_SIGMA = 0.008       # N*m: a finger joint's torque balance, 4x its 2 mN*m friction
 
 
 class Level(IntEnum):  # diagnostic_msgs/DiagnosticStatus levels
@@ -82,6 +87,7 @@ class ServoState:
     angle: float = float("nan")       # REP 103 servo angle, rad
     speed: float = 0.0
     accel: float = 0.0                # from the last two speed readings, rad/s^2
+    accel_resolution: float = 0.0     # rad/s^2, what one speed step is worth in accel
     current: float = 0.0
     temperature: float = float("nan")
     voltage: float = float("nan")
@@ -303,7 +309,7 @@ class BridgeCore:
                 if index is None or k >= len(got):
                     continue
                 self._record(index, got[k], now, cycle)
-        self._estimate()
+        self._estimate(now)
 
     def _record(self, i: int, result: Result, now: float, cycle: int) -> None:
         st, cfg = self.states[i], self.config
@@ -335,7 +341,10 @@ class BridgeCore:
         speed = values["present_speed"]
         dt = now - st.read_at
         # the drum's acceleration over the last poll interval (the motor pays for it)
-        st.accel = (speed - st.speed) / dt if st.read_at >= 0 and 1e-4 < dt < 0.1 else 0.0
+        paired = st.read_at >= 0 and 1e-4 < dt < 0.1
+        st.accel = (speed - st.speed) / dt if paired else 0.0
+        # one speed step (1 deg/s) over the interval: how little that difference knows
+        st.accel_resolution = SPEED_RESOLUTION / dt if paired and (st.accel or speed) else 0.0
         st.angle, st.speed = angle, speed
         st.current, st.temperature = values["present_current"], values["present_temperature"]
         st.voltage, st.flags, st.read_at = values["present_voltage"], result.reply.flags, now
@@ -367,7 +376,19 @@ class BridgeCore:
         self.excursions = np.zeros(hand.n_tendons)
         self.excursion_rates = np.zeros(hand.n_tendons)
         self.joint_efforts = np.zeros(n)
-        self._q_time: float | None = None
+        fingers = sorted({t.split("_")[0] for t in hand.tendon_names})
+        self._tendon_finger = np.array([fingers.index(t.split("_")[0])
+                                        for t in hand.tendon_names])
+        self._finger_tendons = [np.flatnonzero(self._tendon_finger == f)
+                                for f in range(len(fingers))]
+        arms = np.abs(np.diag(hand.P(np.zeros(n))[self.tendon_joint]))
+        self._finger_arm = np.array([arms[self._finger_tendons[f]].min()
+                                     for f in self._tendon_finger])
+        self._pulled_before = np.full(hand.n_tendons, np.nan)
+        self._estimated_at = 0.0
+        self._mj_model = hand.make_model()
+        self._mj_data = mujoco.MjData(self._mj_model)
+        self._gravity = np.zeros(self._mj_model.nv)
 
     def _delta_h(self, q: np.ndarray) -> np.ndarray:
         """hand_description's delta_h(q) with the q = 0 lengths computed once."""
@@ -399,14 +420,43 @@ class BridgeCore:
         accel = np.array([m.sign * s.accel for m, s in zip(self.map.servos, self.states)])
         moving = cfg.drum_inertia * accel + cfg.drum_damping * speed \
             + cfg.drum_friction * np.sign(speed)
+        resolution = np.array([s.accel_resolution for s in self.states])
         spread = DRUM_MODEL_ERROR * (cfg.drum_inertia * np.abs(accel)
-                                     + cfg.drum_damping * np.abs(speed) + cfg.drum_friction)
+                                     + cfg.drum_damping * np.abs(speed) + cfg.drum_friction) \
+            + cfg.drum_inertia * resolution + cfg.drum_damping * SPEED_RESOLUTION * (speed != 0)
         pull, brake = magnitude - moving, -magnitude - moving
         paying_out = self._goal_sent < self.output_angles()  # nan compares False: pull
         use_brake = (brake >= -spread) & ((pull < -spread) | paying_out)
         return np.clip(np.where(use_brake, brake, pull), 0.0, None), spread
 
-    def _estimate(self) -> None:
+    def _passive_torques(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """What a finger joint's tendons must hold at q, N*m: its return spring and damping
+        and gravity, K (q - q_ref) + D q' + G(q), from hand_description's MuJoCo model."""
+        data, hand = self._mj_data, self.hand
+        data.qpos[hand.qpos_index] = q
+        mujoco.mj_kinematics(self._mj_model, data)
+        mujoco.mj_comPos(self._mj_model, data)
+        data.qvel[:] = 0.0
+        mujoco.mj_rne(self._mj_model, data, 0, self._gravity)
+        gravity = self._gravity[hand.dof_index]
+        return hand.joint_stiffness * (q - hand.joint_springref) + hand.joint_damping * qd \
+            + gravity
+
+    def _estimate(self, now: float | None = None) -> None:
+        """Each finger's joint angles (and its tendons' tensions) from its drum angles and
+        currents, by Gauss-Newton on two kinds of residual:
+
+        - measurement, per tendon: the tension from the current against the series
+          spring's tension at q, f_s(q) = k (r_w theta - delta_h(q)), scaled by how far
+          the current is to be trusted (0.3 N at rest, plus half the drum's own torque
+          while it moves: then the current mostly pays for the drum);
+        - balance, per joint: a finger is light, so its tendons' pull P f_s(q) holds its
+          return spring, damping and gravity (quasi-static; joint friction, 2 mN*m, is the
+          scale), which pins q from the drum angles alone while the drums move. A joint
+          held by its limit (or by a contact) is where this does not hold: at a limit the
+          row is dropped; a grasp's contact torque shows as a balance residual that the
+          measurement rows outweigh at rest.
+        """
         hand = self.hand
         theta = self.output_angles()
         known = ~np.isnan(theta)
@@ -415,46 +465,75 @@ class BridgeCore:
         d = self.drum_servos
         k, r = hand.spring_stiffness, self.radius[d]
         torque, spread = self.tendon_torques()
-        measured = torque[d] / r
+        measured = np.clip(torque[d] / r, 0.0, hand.rated_tension)
         measured_sigma = TENSION_RESOLUTION + spread[d] / r
-        # The series spring at the last posture predicts the tension from the drum angle
-        # alone, f = k (r_w theta - delta_h(q)): while the drum moves fast and its own
-        # torque swamps the current, that prediction carries the estimate (no tendon can
-        # jump to the stall tension and back between two polls); at rest the current does.
-        predicted = np.clip(k * (r * theta[d] - self.excursion_at_q), 0.0, hand.rated_tension)
-        gain = TENSION_PRIOR_SIGMA ** 2 / (TENSION_PRIOR_SIGMA ** 2 + measured_sigma ** 2)
-        fused = np.clip(predicted + gain * (measured - predicted), 0.0, hand.rated_tension)
-        self.tensions = np.where(known[d], fused, self.tensions)
-        excursion = r * theta[d] - self.tensions / k
-        self.excursions = np.where(known[d], excursion, self.excursions)
+        pulled = r * theta[d]
         self.excursion_rates = np.where(known[d], self.radius[d] * self.output_speeds()[d], 0.0)
         q = self.q.copy()
         dj = self.direct_joints
         q[dj] = np.where(known[self.direct_servos], theta[self.direct_servos], q[dj])
-        # A taut tendon pins its joints through delta_h(q) = excursion. A slack one pulls
-        # nothing, so its joint rests where its return spring balances the torque of the
-        # other tendons that cross it (tau = P f, friction aside): a weak prior there.
-        taut = known[d] & (self.tensions > self.config.slack_tension)
         cols = self.tendon_joint
         lo, hi = hand.joint_limits[cols].T
-        P = hand.P(q)
-        # The Jacobian is evaluated once per cycle (a chord method): warm-started from the
-        # last cycle, q moves little between cycles, and P costs more than delta_h.
-        jac = P[cols].T * taut[:, None]  # d delta_h / dq, taut rows only
-        stiffness = np.maximum(hand.joint_stiffness[cols], 1e-6)
-        rest = np.clip(hand.joint_springref[cols] + (P @ self.tensions)[cols] / stiffness, lo, hi)
-        prior = np.where(taut, 0.0, PRIOR_WEIGHT)
-        normal = jac.T @ jac + np.diag(prior ** 2 + 1e-9)
+        rows = known[d]  # tendons whose drum has been read
+        w_meas = np.where(rows, 1.0 / measured_sigma, 0.0)
+        w_bal = 1.0 / BALANCE_SIGMA
+        stiffness = np.diag(hand.joint_stiffness[cols])
+        # The last posture as a prior, as tight as the drums were still: a joint cannot
+        # move further than its finger's drums pulled cable over its shortest moment arm.
+        moved = np.where(known[d] & ~np.isnan(self._pulled_before),
+                         np.abs(pulled - self._pulled_before), np.inf)
+        finger_moved = np.array([moved[f].max() for f in self._finger_tendons])
+        sigma_q = PROCESS_SIGMA + finger_moved[self._tendon_finger] / self._finger_arm
+        w_prior = np.where(np.isfinite(sigma_q), 1.0 / sigma_q, 0.0)
+        # moving on at the last rate (the finger's own motion between polls)
+        now = time.monotonic() if now is None else now
+        dt = float(np.clip(now - self._estimated_at, 0.0, 0.1)) if self._estimated_at else 0.0
+        self._estimated_at = now
+        q_before = np.clip(q[cols] + self.qd[cols] * dt, lo, hi)
+        self._pulled_before = np.where(known[d], pulled, self._pulled_before)
         for _ in range(self.config.estimator_iterations):
-            residual = np.where(taut, self.excursions - self._delta_h(q), 0.0)
-            step = np.linalg.solve(normal, jac.T @ residual + prior ** 2 * (rest - q[cols]))
+            P = hand.P(q)[cols]                      # (joints, tendons): tau = P f
+            spring = k * (pulled - self._delta_h(q))
+            taut = spring > 0.0
+            f_s = np.where(taut, spring, 0.0)
+            balance = P @ f_s - self._passive_torques(q, np.clip(self.qd, -5.0, 5.0))[cols]
+            # d f_s / dq = -k P^T on taut tendons (the measurement rows also where the
+            # current says taut, so a posture estimated slack can be pulled back)
+            df = -k * P.T
+            r_meas = w_meas * (measured - f_s)
+            j_meas = -(w_meas * (taut | (measured > self.config.slack_tension)))[:, None] * df
+            j_bal = w_bal * (P @ (df * taut[:, None]) - stiffness)
+            r_bal = w_bal * balance
+            # a joint on a limit that the balance pushes into: the limit holds it
+            at_lo = (q[cols] <= lo + 1e-9) & (balance < 0)
+            at_hi = (q[cols] >= hi - 1e-9) & (balance > 0)
+            free = ~(at_lo | at_hi)
+            r_bal, j_bal = r_bal * free, j_bal * free[:, None]
+            jac = np.vstack([j_meas, j_bal, np.diag(w_prior)])[:, free]
+            res = np.concatenate([r_meas, r_bal, w_prior * (q[cols] - q_before)])
+            normal = jac.T @ jac + 1e-6 * np.eye(int(free.sum()))
+            step = np.zeros(len(cols))
+            step[free] = -np.linalg.solve(normal, jac.T @ res)
             q[cols] = np.clip(q[cols] + step, lo, hi)
+        # Published tension: the spring's at the estimated posture and the current's,
+        # weighted by their uncertainties (at rest mostly the current, moving the spring).
+        spring = np.clip(k * (pulled - self._delta_h(q)), 0.0, hand.rated_tension)
+        w_spring, w_current = 1.0 / SPRING_TENSION_SIGMA ** 2, 1.0 / measured_sigma ** 2
+        fused = (w_spring * spring + w_current * measured) / (w_spring + w_current)
+        self.tensions = np.where(known[d], fused, self.tensions)
+        self.excursions = np.where(known[d], pulled - self.tensions / k, self.excursions)
         self.excursion_at_q = self._delta_h(q)
-        now = time.monotonic()
-        if self._q_time is not None and now > self._q_time:
-            rate = (q - self.q) / (now - self._q_time)
-            self.qd = 0.7 * self.qd + 0.3 * rate  # light low-pass of the finite difference
-        self._q_time = now
+        # Joint rates from the drums' measured speeds through the same least squares
+        # (dq = -(J^T J)^-1 J^T d res / d(r theta) r dtheta): no differencing of estimates,
+        # and exactly 0 while every drum is still.
+        d_res = np.vstack([np.diag(-w_meas * k * taut),
+                           w_bal * free[:, None] * P * (k * taut)[None, :],
+                           np.zeros((len(cols), len(cols)))])
+        rate = np.where(known[d], self.excursion_rates, 0.0)
+        qd = np.zeros(hand.n_joints)
+        qd[cols[free]] = -np.linalg.solve(normal, jac.T @ (d_res @ rate))
+        qd[dj] = np.where(known[self.direct_servos], self.output_speeds()[self.direct_servos], 0.0)
+        self.qd = qd
         self.q = q
         self.joint_efforts = hand.P(q) @ self.tensions
 
