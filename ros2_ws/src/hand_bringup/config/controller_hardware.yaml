@@ -8,8 +8,7 @@
     rate: 100.0               # Hz: above the bus rate, so each fresh state is acted on
                               # without extra updates on the same old state in between
     joint_state_timeout: 0.25 # s: a few missed bus cycles are not yet a stale hand
-    frequency: 20.0
+    frequency: 25.0           # rad/s: the bus's 30-50 Hz states, 1-2 cycles old, carry
+                              # 25 (80 in controller.yaml oscillates through the bus)
     min_tension: 1.0          # N: above the bridge's slack_tension (0.3 N), so every
                               # tendon stays taut and its excursion tells the bridge q
-    # frequency (80 rad/s in controller.yaml) is not retuned for the bus yet: the loop
-    # through the bridge does not settle at 8, 20 or 80 rad/s (tests/test_hardware_loop.py).

@@ -9,11 +9,12 @@ Per cycle and segment, in this order on the line: the goal long packet (address 
 entry per powered servo), a torque long packet when something must change (enable after
 goal = present, estop off/brake), then one status read (memory 42-59) per servo due.
 
-Estimation (seed 003_9124894946db046b eq. (3)): the servo current gives the drum
-torque tau = K_t I, so the tension f = tau / r_w; the series spring f = k (r_w theta -
-delta_h(q)) then gives the tendon excursion delta_h = r_w theta - f / k, and each finger's
-joint angles solve delta_h(q) = excursion by Gauss-Newton on hand_description's delta_h
-with its Jacobian d delta_h / dq = P(q)^T.
+Estimation (seed 003_9124894946db046b eq. (3)): the servo current gives the motor torque
+K_t I; less what turns the drum itself (J theta'' + b theta') it is the tendon's pull
+r_w f. The series spring f = k (r_w theta - delta_h(q)), each finger joint's torque
+balance (tendons against return spring, damping and gravity) and the last posture then
+give the joint angles by Gauss-Newton on hand_description's delta_h with its Jacobian
+d delta_h / dq = P(q)^T (see `_estimate`).
 """
 
 from __future__ import annotations

@@ -231,13 +231,14 @@ def test_bus_off_reopens_the_bus(rig):
     assert all(lv == Level.OK for lv in levels(r.core))
 
 
-def test_tension_estimate_subtracts_the_drums_own_torque_while_it_moves():
+def test_estimates_follow_the_emulators_truth_while_the_drums_move():
     """The emulated servo's current pays for the drum's inertia and drag as well as the
     tendon (MuJoCo actuator force), as a real motor's does. Polled every 15 ms of plant
     time through the emulated servos' own replies (no wall clock, deterministic) while the
-    index drums sweep at up to ~1.6 rad/s, the tension estimate stays near the emulator's
-    MuJoCo spring tension; taking the current for tension alone is off by 5-8 N rms here
-    (measured), and at rest both agree within 0.1 N."""
+    index drums sweep at up to ~1.6 rad/s, tensions and joint angles stay near the
+    emulator's MuJoCo truth. Measured: 0.5-0.8 N and 0.04-0.06 rad rms; taking the current
+    for tension was 5-8 N and 0.3-0.6 rad (a DIP at its limit), subtracting only the drum's
+    own torque 2-3 N and 0.15-0.27 rad. At rest both agree within 0.1 N and 0.01 rad."""
     from hand_servo_bridge.bridge import BridgeCore
     from hand_servo_bridge.bus import Outcome, Result
     from hand_servo_bridge.emulator import HandEmulator
@@ -250,6 +251,7 @@ def test_tension_estimate_subtracts_the_drums_own_torque_while_it_moves():
         servo.write(0x24, bytes([p.TorqueMode.ON]))
     drums = [HAND.servo_names.index(f"index_{j}_servo") for j in ("mcp", "pip", "dip")]
     tendons = [HAND.tendon_names.index(f"index_{j}_tendon") for j in ("mcp", "pip", "dip")]
+    joints = [HAND.joint_names.index(f"index_{j}") for j in ("mcp", "pip", "dip")]
     goals = pretensioned(0.3)
     goals[HAND.servo_names.index("index_abd_servo")] = 0.35
     moving, resting = [], []
@@ -268,12 +270,15 @@ def test_tension_estimate_subtracts_the_drums_own_torque_while_it_moves():
             reply = p.decode_reply(servo.handle(command, None))
             core._record(i, Result(command, Outcome.OK, reply), t, k)
         core._goal_sent[:] = goals  # what the bridge's cycle records of the goals it sent
-        core._estimate()
-        error = core.tensions[tendons] - emu.truth()["tensions"][tendons]
+        core._estimate(t)
+        truth = emu.truth()
+        error = np.concatenate([core.tensions[tendons] - truth["tensions"][tendons],
+                                core.q[joints] - truth["joints"][joints]])
         if 0.5 < t < 4.5:
             moving.append(error)
         elif t > 5.5:
             resting.append(error)
     rms = np.sqrt(np.mean(np.square(moving), axis=0))
-    assert rms.max() < 4.0, rms
-    assert np.abs(resting).max() < 0.1, np.abs(resting).max(axis=0)
+    assert rms[:3].max() < 1.5 and rms[3:].max() < 0.1, rms.round(3)
+    rest = np.abs(resting).max(axis=0)
+    assert rest[:3].max() < 0.1 and rest[3:].max() < 0.01, rest.round(3)
