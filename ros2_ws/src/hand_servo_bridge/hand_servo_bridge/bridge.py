@@ -67,6 +67,8 @@ class BridgeConfig:
     max_consecutive_failures: int = 3   # then the servo is in error (reported, polled slowly)
     error_poll_every: int = 10          # cycles between polls of a servo in error
     link_timeout_s: float = 0.1         # wait for a segment's answer to one batch
+    link_lost_after_s: float = 0.5      # a segment silent this long has lost its link (a
+                                        # batch answered late, e.g. on a loaded host, has not)
     reopen_period_s: float = 0.5        # between attempts to reopen a failed bus
     slack_tension: float = 0.3          # N: below it a tendon tells nothing about q
     temperature_resume: float = 60.0    # degC: re-enable a cut-off servo below this
@@ -77,8 +79,8 @@ class BridgeConfig:
     def __post_init__(self) -> None:
         if self.estop_mode not in ("off", "brake") or self.watchdog_mode not in ("hold", "brake"):
             raise ValueError("estop_mode must be off|brake, watchdog_mode hold|brake")
-        if self.torque_per_amp <= 0 or self.watchdog_s <= 0:
-            raise ValueError("torque_per_amp and watchdog_s must be > 0")
+        if self.torque_per_amp <= 0 or self.watchdog_s <= 0 or self.link_lost_after_s <= 0:
+            raise ValueError("torque_per_amp, watchdog_s and link_lost_after_s must be > 0")
         if min(self.drum_inertia, self.drum_damping, self.drum_friction) < 0:
             raise ValueError("drum_inertia, drum_damping and drum_friction must be >= 0")
 
@@ -105,6 +107,17 @@ class ServoState:
     link_lost: int = 0
     in_error: bool = False
     error_reason: str = ""
+    error_since: float = 0.0          # monotonic time of the first failure of this spell
+
+
+@dataclass
+class SegmentLink:
+    """Whether the gateway answers on one segment. A batch whose answer misses
+    link_timeout_s is only late while anything is heard from the segment; silence for
+    link_lost_after_s is a lost link (counted once, logged once when it comes back)."""
+    last_answer: float | None = None  # monotonic time the segment last answered
+    lost: bool = False
+    lost_since: float = 0.0
 
 
 class BridgeCore:
@@ -135,7 +148,10 @@ class BridgeCore:
             self.bus_state, self.bus_error = "down", bus.open_error
         self.bus_reopens = 0
         self._next_reopen = 0.0
-        self.links_lost = 0
+        self.links_lost = 0               # outages: segments silent for link_lost_after_s
+        self.links = {s: SegmentLink() for s in self.segments}
+        self.events: list[tuple[str, str]] = []  # (level, message) for the shell to log
+        self._down_since: float | None = None
         self.last_cycle_s = 0.0
         self._held = np.full(n, np.nan)
         self._goal_sent = np.full(n, np.nan)  # output angle of each servo's last goal
@@ -178,6 +194,8 @@ class BridgeCore:
                             self.cycles)
         except BusUnavailable as exc:
             self._inflight = None
+            if self._down_since is None:
+                self._down_since = now
             self.bus_state, self.bus_error = "down", str(exc)
             self._next_reopen = now + self.config.reopen_period_s
             for state in self.states:
@@ -196,6 +214,10 @@ class BridgeCore:
             self.bus_error = str(exc)
             self._next_reopen = now + self.config.reopen_period_s
             return False
+        if self._down_since is not None:
+            self.events.append(("info", f"servo bus back after {now - self._down_since:.1f} s "
+                                        f"down ({self.bus_error}): reopened"))
+            self._down_since = None
         self.bus_state, self.bus_error = "open", ""
         self.bus_reopens += 1
         return True
@@ -302,10 +324,31 @@ class BridgeCore:
                now: float, cycle: int) -> None:
         for segment, who in plan.items():
             got = results.get(segment, [])
-            if got and all(r.outcome == Outcome.LINK_LOST for r in got):
-                self.links_lost += 1
+            if not got:
+                continue
+            link = self.links[segment]
+            if all(r.outcome == Outcome.LINK_LOST for r in got):
                 for i in self.segments[segment]:
-                    self.states[i].torque = None  # writes may not have arrived
+                    if self.states[i].enabled_cycle == cycle:
+                        self.states[i].torque = None  # the enable may not have arrived
+                heard = max(link.last_answer if link.last_answer is not None else now,
+                            self.bus.last_heard(segment) if self.bus is not None else -np.inf)
+                if link.last_answer is None:
+                    link.last_answer = now  # silent from the start: count from here
+                if not link.lost and now - heard >= self.config.link_lost_after_s:
+                    link.lost, link.lost_since = True, heard
+                    self.links_lost += 1
+                    for i in self.segments[segment]:
+                        self.states[i].torque = None  # an adapter back may find them reset
+                    self.events.append(("warn", f"segment {segment}: no answer from the "
+                                                f"gateway for {now - heard:.1f} s: link lost"))
+                if not link.lost:
+                    continue  # late, not lost: no reading this cycle, no failure either
+            else:
+                if link.lost:
+                    self.events.append(("info", f"segment {segment}: the gateway answers again "
+                                                f"after {now - link.lost_since:.1f} s silent"))
+                link.lost, link.last_answer = False, now
             for k, index in enumerate(who):
                 if index is None or k >= len(got):
                     continue
@@ -324,6 +367,8 @@ class BridgeCore:
                 st.link_lost += 1
             else:
                 st.corrupt += 1
+            if st.consecutive_failures == 1:
+                st.error_since = now
             if st.consecutive_failures >= cfg.max_consecutive_failures and not st.in_error:
                 st.in_error, st.error_reason = True, f"{st.consecutive_failures} polls failed " \
                     f"in a row (last: {result.outcome.value})"
@@ -334,11 +379,14 @@ class BridgeCore:
             st.corrupt += 1  # passed XOR but not physics: the checksum's blind spot
             st.outcomes[-1] = False
             return
-        was_error = st.in_error
+        was_error, reason = st.in_error, st.error_reason
         st.consecutive_failures = 0
         st.in_error, st.error_reason = False, ""
         if was_error:
             st.torque = None  # it may have power-cycled: run the enable sequence again
+        if was_error and "link lost" not in reason:  # a lost link is logged per segment
+            self.events.append(("info", f"{self.map.servos[i].name}: answering again after "
+                                        f"{now - st.error_since:.1f} s ({reason})"))
         speed = values["present_speed"]
         dt = now - st.read_at
         # the drum's acceleration over the last poll interval (the motor pays for it)
@@ -543,6 +591,10 @@ class BridgeCore:
         st = self.states[i]
         if self.bus_state != "open":
             return Level.ERROR, f"bus down: {self.bus_error}"
+        link = self.links[self.map.servos[i].segment]
+        if link.lost:
+            return Level.ERROR, f"segment {self.map.servos[i].segment}: no answer from the " \
+                f"gateway for {now - link.lost_since:.1f} s"
         if st.in_error:
             return Level.ERROR, st.error_reason
         if st.flags & p.ReplyFlag.TEMPERATURE_ERROR:

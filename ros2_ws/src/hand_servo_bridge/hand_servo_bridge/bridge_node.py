@@ -84,6 +84,8 @@ class BridgeNode(rt.Node):
         rt.ParameterSpec("watchdog_mode", "hold", "stale commands: hold (present position) "
                          "or brake"),
         rt.ParameterSpec("link_timeout", 0.1, "s to wait for a segment's answer per cycle"),
+        rt.ParameterSpec("link_lost_after", 0.5, "s without any answer from a segment before "
+                         "its link counts as lost (a late answer is not a lost link)"),
         rt.ParameterSpec("max_consecutive_failures", 3, "failed polls in a row before a "
                          "servo is reported in error"),
         rt.ParameterSpec("error_window", 20, "polls per servo remembered for diagnostics"),
@@ -102,6 +104,7 @@ class BridgeNode(rt.Node):
             drum_friction=float(self.p["drum_friction"]), estop_mode=self.p["estop_mode"],
             watchdog_s=float(self.p["watchdog"]), watchdog_mode=self.p["watchdog_mode"],
             link_timeout_s=float(self.p["link_timeout"]),
+            link_lost_after_s=float(self.p["link_lost_after"]),
             max_consecutive_failures=int(self.p["max_consecutive_failures"]),
             error_window=int(self.p["error_window"]),
             enable_on_start=bool(self.p["enable_on_start"]))
@@ -165,6 +168,9 @@ class BridgeNode(rt.Node):
         while not self._stop.is_set():
             with self.lock:
                 ok = self.core.cycle()
+                events, self.core.events = self.core.events, []
+            for level, message in events:  # once each: a link lost, a recovery
+                (self.get_logger().warning if level == "warn" else self.get_logger().info)(message)
             if not rt.ok():  # the context is shutting down (SIGINT): publish nothing more
                 return
             try:

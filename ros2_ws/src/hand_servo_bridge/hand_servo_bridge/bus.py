@@ -83,6 +83,11 @@ class ServoBus(abc.ABC):
     def collect(self, token: object, timeout: float) -> dict[int, list[Result]]:
         return self.transact(token, timeout)  # type: ignore[arg-type]
 
+    def last_heard(self, segment: int) -> float:
+        """Monotonic time anything last came back from a segment, late answers included
+        (-inf: never, or a transport that cannot tell)."""
+        return float("-inf")
+
     @abc.abstractmethod
     def reopen(self) -> None:
         """Close whatever is open and open the adapter again (raises BusUnavailable)."""

@@ -33,6 +33,7 @@ class CanServoBus(ServoBus):
         self.link: IsoTpLink | None = None
         self.stale_responses = 0
         self._answers: dict[tuple[int, int], bytes] = {}
+        self._heard: dict[int, float] = {}
         self.open_error = ""
         try:
             self.reopen()
@@ -121,6 +122,9 @@ class CanServoBus(ServoBus):
             self.stale_responses += 1
         return results
 
+    def last_heard(self, segment: int) -> float:
+        return self._heard.get(segment, float("-inf"))
+
     @staticmethod
     def _check_bus_off(link: IsoTpLink) -> None:
         """Interfaces that know their controller state (pcan, kvaser, socketcan with
@@ -136,6 +140,7 @@ class CanServoBus(ServoBus):
         for segment in self.segments:
             payload = link.recv(segment)
             while payload is not None:
+                self._heard[segment] = time.monotonic()
                 if payload:
                     self._answers[(segment, payload[0])] = payload
                 payload = link.recv(segment)

@@ -57,11 +57,12 @@ class Faults:
     corrupt_rate: float = 0.0       # probability one byte of a reply is changed
     mute: set[str] = field(default_factory=set)  # servos that never answer
     gateway_down: bool = False      # the gateway answers nothing on CAN
+    answer_delay: float = 0.0       # s each gateway answer is late (a starved gateway)
     echo: bool = False              # single-wire TTL: the host's bytes come back too
     noise: bool = False             # a few random bytes before each reply
 
     def clear(self) -> None:
-        self.drop_rate = self.corrupt_rate = 0.0
+        self.drop_rate = self.corrupt_rate = self.answer_delay = 0.0
         self.mute.clear()
         self.gateway_down = self.echo = self.noise = False
 

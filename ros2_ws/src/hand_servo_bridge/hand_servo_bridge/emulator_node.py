@@ -12,8 +12,8 @@ Publishes the truth for tests and operators: emulator/joint_states,
 emulator/tendon_forces, emulator/actuator_states (same names and units as hand_sim) and
 /diagnostics (torque mode and temperature per servo). Faults on request on emulator/fault
 (std_msgs/String): "drop 0.2", "corrupt 0.2", "mute <servo>", "unmute <servo>",
-"overheat <servo> [degC]", "gateway off|on", "unplug <seconds>", "echo on|off",
-"noise on|off", "clear".
+"overheat <servo> [degC]", "gateway off|on", "late <seconds>" (every gateway answer that
+late), "unplug <seconds>", "echo on|off", "noise on|off", "clear".
 """
 
 from __future__ import annotations
@@ -153,6 +153,8 @@ class EmulatorNode(rt.Node):
                 self.emulator.overheat(args[0], float(args[1]) if len(args) > 1 else 80.0)
             elif verb == "gateway":
                 faults.gateway_down = args[0] == "off"
+            elif verb == "late":
+                faults.answer_delay = min(max(float(args[0]), 0.0), 10.0)
             elif verb in ("echo", "noise"):
                 setattr(faults, verb, args[0] == "on")
             elif verb == "unplug":

@@ -69,7 +69,7 @@ class SegmentWorker:
                     records.append(gf.Record(gf.RecordStatus.REPLY, raw))
             # The answer leaves when the line would have carried the last reply: the host
             # sees the same timing as if each packet had waited for the one before.
-            _sleep_until(line_free)
+            _sleep_until(line_free + self.segment.emulator.faults.answer_delay)
             self.batches += 1
             self.send(self.segment.segment, gf.encode_response(seq, records))
 

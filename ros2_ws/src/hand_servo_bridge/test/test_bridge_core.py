@@ -8,8 +8,10 @@ from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bridge import Level
 
 from hand_description import load_hand
+from hand_servo_bridge.servo_map import load_servo_map
 
 HAND = load_hand("pupin")
+SERVO_MAP = load_servo_map()
 
 N = len(HAND.servo_names)
 INDEX_MCP = HAND.servo_names.index("index_mcp_servo")
@@ -182,15 +184,49 @@ def test_over_temperature_cut_off_reported_and_recovered(rig):
 
 
 def test_gateway_disappears_and_returns(rig):
-    r = rig(link_timeout_s=0.05)
+    """A gateway that goes silent is one lost link per segment, however many batches it
+    misses; every servo is in error meanwhile; when it answers again the bridge says so
+    once per segment, with how long it was silent."""
+    r = rig(link_timeout_s=0.05, link_lost_after_s=0.3)
     r.run(3)
     r.emulator.faults.gateway_down = True
+    silent = time.monotonic()
+    assert run_until(r, lambda: all(level == Level.ERROR for level in levels(r.core)), 60)
     r.run(5)
-    assert r.core.links_lost >= 5
-    assert all(level == Level.ERROR for level in levels(r.core))
+    assert r.core.links_lost == len(SERVO_MAP.segments)
+    assert all("no answer from the gateway" in r.core.servo_level(i, time.monotonic())[1]
+               for i in range(N))
+    r.core.events.clear()
     r.emulator.faults.gateway_down = False
+    back = time.monotonic()
     assert run_until(r, lambda: all(level in (Level.OK, Level.WARN) for level in levels(r.core))
                      and set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 40)
+    r.run(5)
+    messages = [m for _, m in r.core.events]
+    recovered = [m for m in messages if "answers again" in m]
+    assert len(recovered) == len(SERVO_MAP.segments), messages
+    for m in recovered:  # "... after X s silent": at least the outage, at most until now
+        seconds = float(m.split("after ")[1].split(" s")[0])
+        assert back - silent - 0.1 <= seconds <= time.monotonic() - silent + 0.1, m
+    assert not any("answering again" in m for m in messages), messages  # not per servo too
+    assert r.core.links_lost == len(SERVO_MAP.segments)
+
+
+def test_late_answers_on_a_loaded_host_are_not_lost_links(rig):
+    """Answers that miss link_timeout_s (a host too busy to collect them in time) but keep
+    coming are a healthy, slow link: no lost link counted, no servo in error."""
+    r = rig()
+    assert run_until(r, lambda: all(level == Level.OK for level in levels(r.core)), 20)
+    # Each batch's answer now comes after the bridge gave up on it, and is found (stale)
+    # by a later cycle: the gateway answers every batch, only late.
+    r.emulator.faults.answer_delay = 0.15  # link_timeout_s is 0.1
+    stale = r.bus.stale_responses
+    r.run(30)
+    assert r.bus.stale_responses - stale > 10  # the answers did come, late
+    assert r.core.links_lost == 0
+    assert not any(level == Level.ERROR for level in levels(r.core)), [
+        r.core.servo_level(i, time.monotonic()) for i in range(N)]
+    assert not r.core.events
 
 
 def test_can_fd_link(rig):

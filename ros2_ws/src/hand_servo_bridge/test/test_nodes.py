@@ -11,6 +11,7 @@ import pytest
 import hand_runtime as rt
 from hand_description import load_hand
 from hand_runtime.testing import NodeProcess, spin_until
+from hand_servo_bridge.servo_map import load_servo_map
 
 HAND = load_hand("pupin")
 JS = rt.msg_type("sensor_msgs/msg/JointState")
@@ -173,6 +174,11 @@ def test_bridge_over_slcan_matches_emulator_truth_and_survives_faults(rt_node, h
     assert probe.drive(pretension(0.9), 5, all_levels(lambda v: v == 2))
     probe.fault("gateway on")
     assert probe.drive(pretension(0.9), 15, all_levels(lambda v: v == 0))
+    # logged once per segment when it came back, with how long it was silent
+    segments = len({m.segment for m in load_servo_map().servos})
+    assert probe.spin(2, lambda: bridge.output.count("answers again after") == segments), \
+        bridge.output[-3000:]
+    assert bridge.output.count("link lost") == segments, bridge.output[-3000:]
 
     # The adapter is unplugged (the tty vanishes) and plugged in again: no restart.
     probe.fault("unplug 1.0")
@@ -180,6 +186,7 @@ def test_bridge_over_slcan_matches_emulator_truth_and_survives_faults(rt_node, h
         "hand_servo_bridge: bus") is not None and probe.diag["hand_servo_bridge: bus"].level == 2)
     assert probe.drive(pretension(0.9), 20, lambda: probe.diag[
         "hand_servo_bridge: bus"].level == 0 and all_levels(lambda v: v == 0)())
+    assert bridge.output.count("servo bus back after") == 1, bridge.output[-3000:]
 
     # Bad commands are refused with a warning, never a crash or a command past a limit.
     probe.commands.publish(JS(name=["no_such_servo"], position=[1.0]))
