@@ -183,7 +183,12 @@ class EmulatorNode(rt.Node):
                 port.plug()
             self.get_logger().info("adapter plugged in again")
 
-        threading.Timer(seconds, replug).start()
+        # A daemon timer that destroy_node cancels: a stop during an unplug ends the
+        # process now and leaves no link behind (a pending replug would relink after close).
+        timer = threading.Timer(seconds, replug)
+        timer.daemon = True
+        self._replugs = [t for t in getattr(self, "_replugs", []) if t.is_alive()] + [timer]
+        timer.start()
 
     # -- outputs --------------------------------------------------------------------------
     def _publish_truth(self) -> None:
@@ -220,6 +225,8 @@ class EmulatorNode(rt.Node):
 
     def destroy_node(self) -> Any:
         # Also called after a failed __init__ (bad parameters): only what exists.
+        for timer in getattr(self, "_replugs", []):
+            timer.cancel()
         if getattr(self, "gateway", None) is not None:
             self.gateway.stop()
         for line in getattr(self, "lines", []):

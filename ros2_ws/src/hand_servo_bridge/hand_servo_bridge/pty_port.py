@@ -27,6 +27,7 @@ class PtyPort:
         self._slave: int | None = None
         self.lock = threading.Lock()
         self.generation = 0
+        self.closed = False  # closed for good: a replug that comes late must not relink
         self.plug()
 
     @property
@@ -35,7 +36,7 @@ class PtyPort:
 
     def plug(self) -> None:
         with self.lock:
-            if self.master is not None:
+            if self.master is not None or self.closed:
                 return
             master, slave = os.openpty()
             tty.setraw(slave)
@@ -84,6 +85,8 @@ class PtyPort:
         os.write(fd, data)
 
     def close(self) -> None:
+        with self.lock:
+            self.closed = True
         self.unplug()
 
 

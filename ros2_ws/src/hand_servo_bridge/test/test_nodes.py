@@ -2,6 +2,8 @@
 pseudo-terminal), watched by a probe node over real DDS on loopback."""
 
 import os
+import signal
+import sys
 import tempfile
 import time
 
@@ -243,3 +245,32 @@ def test_bridge_over_rs485_ptys(rt_node):
             probe.drive(pretension(0.6), 2.0)
             est, truth = probe.at_same_time("/hand/joint_states", "/hand/emulator/joint_states")
             assert np.abs(np.array(est.position) - np.array(truth.position)).max() < 0.05
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_stopping_hand_run_of_the_emulator_leaves_no_process_and_no_link(rt_node, signum):
+    """`hand run hand_servo_bridge emulator_node` stopped (SIGTERM or SIGINT) in the middle
+    of an `unplug` fault: the emulator process ends at once, and its pseudo-terminal link
+    is gone and stays gone (the pending replug does not bring it back after the exit)."""
+    link = os.path.join(tempfile.mkdtemp(prefix="hand_servo_stop_"), "can0")
+    run = NodeProcess([sys.executable, "-m", "hand_bringup", "run", "hand_servo_bridge",
+                       "emulator_node", "--ros-args", "-p", f"link:={link}"])
+    with run:
+        deadline = time.monotonic() + 30
+        while not os.path.exists(link) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert os.path.exists(link), run.output
+        children = [int(c) for c in open(f"/proc/{run.proc.pid}/task/{run.proc.pid}/children")
+                    .read().split()]
+        assert children, "hand run started no emulator process"
+        faults = rt_node.create_publisher(String, "/hand/emulator/fault", 10)
+        assert spin_until(rt_node, lambda: faults.publish(String(data="unplug 4")) or
+                          "fault: unplug 4" in run.output, 10), run.output
+        run.proc.send_signal(signum)
+        run.proc.wait(timeout=5)
+        assert all(not os.path.exists(f"/proc/{c}") or
+                   open(f"/proc/{c}/stat").read().split()[2] == "Z" for c in children), \
+            run.output
+        time.sleep(5)  # past the replug the unplug asked for
+        assert not os.path.lexists(link), os.readlink(link)
+        assert "Traceback" not in run.output, run.output
