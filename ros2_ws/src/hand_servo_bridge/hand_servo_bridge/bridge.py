@@ -74,6 +74,8 @@ class BridgeConfig:
     temperature_resume: float = 60.0    # degC: re-enable a cut-off servo below this
     enable_on_start: bool = True
     estimator_iterations: int = 3
+    estimate_period_s: float = 0.01     # at most this often (the bus may cycle faster:
+                                        # polling is not held back by estimating)
     pipeline: bool = True               # submit the next batch before collecting this one
 
     def __post_init__(self) -> None:
@@ -353,7 +355,8 @@ class BridgeCore:
                 if index is None or k >= len(got):
                     continue
                 self._record(index, got[k], now, cycle)
-        self._estimate(now)
+        if now - self._estimated_at >= self.config.estimate_period_s:
+            self._estimate(now)
 
     def _record(self, i: int, result: Result, now: float, cycle: int) -> None:
         st, cfg = self.states[i], self.config
@@ -435,6 +438,7 @@ class BridgeCore:
                                      for f in self._tendon_finger])
         self._pulled_before = np.full(hand.n_tendons, np.nan)
         self._estimated_at = 0.0
+        self.estimates = 0  # how many estimates were made (the shell publishes new ones)
         self._mj_model = hand.make_model()
         self._mj_data = mujoco.MjData(self._mj_model)
         self._gravity = np.zeros(self._mj_model.nv)
@@ -538,6 +542,7 @@ class BridgeCore:
         now = time.monotonic() if now is None else now
         dt = float(np.clip(now - self._estimated_at, 0.0, 0.1)) if self._estimated_at else 0.0
         self._estimated_at = now
+        self.estimates += 1
         q_before = np.clip(q[cols] + self.qd[cols] * dt, lo, hi)
         self._pulled_before = np.where(known[d], pulled, self._pulled_before)
         for _ in range(self.config.estimator_iterations):

@@ -130,6 +130,7 @@ class BridgeNode(rt.Node):
         self.create_subscription(js, "actuator_commands", self._on_command, 10)
         subscribe_any_durability(self, rt.msg_type("std_msgs/msg/Bool"), "estop", self._on_estop)
         self._levels: list[int] = []
+        self._published = -1
         self._next_diag = 0.0
         self._last_diag = 0.0
         self._stop = threading.Event()
@@ -197,6 +198,9 @@ class BridgeNode(rt.Node):
         core = self.core
         if any(st.read_at < 0 for st in core.states):
             return  # no estimate before every servo has answered once (diagnostics: stale)
+        if core.estimates == self._published:
+            return  # the bus cycled faster than the estimator runs: nothing new yet
+        self._published = core.estimates
         sec, nanosec = divmod(self.get_clock().now().nanoseconds, 1_000_000_000)
         readouts = {
             "joints": (core.q, core.qd, core.joint_efforts),
