@@ -62,25 +62,22 @@ def _nearest(messages, stamp):
     return min(messages, key=lambda m: abs(_t(m) - stamp))
 
 
-# Known defect, measured (issue 13): the loop through the bridge does not settle. The bridge
-# estimates tension from the servo's current, and the emulated servo's current is its whole
-# drum torque (MuJoCo position actuator effort: tendon tension plus the torque that moves the
-# drum). Taken as tension alone, each change of a drum goal read as a spike of up to the
-# 89 N stall (27 mm of false excursion through f / k = 89 / 3236 N/m) and the estimates ran
-# to their limits. The bridge now subtracts the drum's own torque (J theta'' + b theta',
-# constants in servo_bridge.yaml), picks the current's sign from the cable's pull and the
-# goal's direction, and leans on the series spring's prediction while the drum moves fast:
-# the spikes are gone (tension error 2-3 N rms instead of 5-8 N during a drum sweep,
-# test_tension_estimate_subtracts_the_drums_own_torque_while_it_moves), but with 15 ms polls
-# theta'' lags and 1-2 N of tension error remains while a drum moves; on the DIP's 3.5 mm
-# moment arm that is 0.1-0.3 rad, so the estimates jitter by 0.1-0.3 rad, the controller
-# answers, the drums keep moving and the step does not settle within 0.05 rad (measured
-# at frequency 80 and 20 rad/s). What is left: a quasi-static finger model as the prior
-# while drums move (the joint angle where the spring tensions balance the return springs).
-# strict: the day the estimator copes, this XPASSes and must be unmarked.
+# Known limit, measured (issue 13): the loop through the bridge settles, but not every time.
+# The bridge used to take the servo current for tension; the emulated servo's current is
+# its whole drum torque (MuJoCo position actuator force), so every drum goal change read as
+# a spike of up to the 89 N stall and the estimates ran to their limits. The bridge now
+# subtracts the drum's own torque and, while drums move, leans on each finger's quasi-static
+# torque balance and the last posture (bridge.py `_estimate`,
+# test_estimates_follow_the_emulators_truth_while_the_drums_move); controller_hardware.yaml
+# runs the controller at 25 rad/s for the bus. Measured on a loaded 2-core machine (load
+# average 5-8): 9 passes in 14 runs; the step settles in 0.6-1.3 s, joint estimates within
+# 0.01-0.04 rad of the truth. The failures, right after the settle is declared: a ~1 N
+# tendon's estimate 0.2 N off (15 % is 0.15 N there: the 1 deg/s speed step alone is 0.3 N
+# of drum drag while a drum still creeps), or the finger still creeping at 0.05-0.07 rad/s.
+# Not strict: it passes more often than not, and a strict xfail would fail CI at random.
 @pytest.mark.xfail(strict=False, raises=AssertionError,
-                   reason="bridge tension estimate while a drum moves (1-2 N, 0.1-0.3 rad on a "
-                   "DIP): closed loop through the bridge does not settle")
+                   reason="settles in most runs; a ~1 N tendon's tension estimate can be 0.2 N "
+                   "off, or the finger still creeping, when the settle is first declared")
 def test_index_step_settles_through_the_bridge_on_the_emulators_truth(hardware, probe):
     time.sleep(1.0)  # the controller holds the start posture
     start = probe.messages("/hand/joint_states")[-1]
