@@ -9,11 +9,12 @@ Per cycle and segment, in this order on the line: the goal long packet (address 
 entry per powered servo), a torque long packet when something must change (enable after
 goal = present, estop off/brake), then one status read (memory 42-59) per servo due.
 
-Estimation (seed 003_9124894946db046b eq. (3)): the servo current gives the drum
-torque tau = K_t I, so the tension f = tau / r_w; the series spring f = k (r_w theta -
-delta_h(q)) then gives the tendon excursion delta_h = r_w theta - f / k, and each finger's
-joint angles solve delta_h(q) = excursion by Gauss-Newton on hand_description's delta_h
-with its Jacobian d delta_h / dq = P(q)^T.
+Estimation (seed 003_9124894946db046b eq. (3)): the servo current gives the motor torque
+K_t I; less what turns the drum itself (J theta'' + b theta') it is the tendon's pull
+r_w f. The series spring f = k (r_w theta - delta_h(q)), each finger joint's torque
+balance (tendons against return spring, damping and gravity) and the last posture then
+give the joint angles by Gauss-Newton on hand_description's delta_h with its Jacobian
+d delta_h / dq = P(q)^T (see `_estimate`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import time
 from dataclasses import dataclass, field
 from enum import IntEnum
 
+import mujoco
 import numpy as np
 
 from hand_description import HandModel
@@ -31,7 +33,14 @@ from hand_servo_bridge.bus import BusUnavailable, Outcome, Result, ServoBus
 from hand_servo_bridge.servo_map import SERVO_RANGE, ServoMap
 
 
-PRIOR_WEIGHT = 0.003  # m/rad: a slack tendon's joint leans to its rest, 3 mm per rad
+# Estimator scales (chosen, measured against the emulator's MuJoCo truth; see README):
+DRUM_MODEL_ERROR = 0.5      # relative uncertainty of the drum's own torque (J theta'' + ...)
+SPEED_RESOLUTION = np.radians(1.0)  # rad/s: one step of present speed (2Eh)
+TENSION_RESOLUTION = 0.3    # N: current (1 mA = 0.07 N) and calibration, drum at rest
+PROCESS_SIGMA = 0.015       # rad: how far a joint may drift in a cycle with its drums still
+SPRING_TENSION_SIGMA = 0.3  # N: the spring's tension at the estimated posture (~0.02 rad
+                            # of posture on a 5 mm arm through k = 3236 N/m)
+BALANCE_SIGMA = 0.008       # N*m: a finger joint's torque balance, 4x its 2 mN*m friction
 
 
 class Level(IntEnum):  # diagnostic_msgs/DiagnosticStatus levels
@@ -44,6 +53,13 @@ class Level(IntEnum):  # diagnostic_msgs/DiagnosticStatus levels
 @dataclass
 class BridgeConfig:
     torque_per_amp: float = 0.74        # N*m/A, calibrated per servo type (see README)
+    # The drum's own dynamics, which the motor current also pays for (calibrated per servo
+    # type with no tendon on the drum, see README). Defaults: hand_description's pupin servo,
+    # rotor inertia 0.005 kg*m^2 at the output and its torque-speed line 0.89 N*m / 5 rad/s
+    # (seed 003_9124894946db046b Table 1) as the drum's viscous drag.
+    drum_inertia: float = 0.005         # kg*m^2 (N*m*s^2/rad) at the drum
+    drum_damping: float = 0.178         # N*m*s/rad
+    drum_friction: float = 0.0          # N*m Coulomb drag of the gearbox
     estop_mode: str = "off"             # "off" (limp) or "brake"
     watchdog_s: float = 0.5             # commands older than this are stale
     watchdog_mode: str = "hold"         # "hold" present position, or "brake"
@@ -51,24 +67,32 @@ class BridgeConfig:
     max_consecutive_failures: int = 3   # then the servo is in error (reported, polled slowly)
     error_poll_every: int = 10          # cycles between polls of a servo in error
     link_timeout_s: float = 0.1         # wait for a segment's answer to one batch
+    link_lost_after_s: float = 0.5      # a segment silent this long has lost its link (a
+                                        # batch answered late, e.g. on a loaded host, has not)
     reopen_period_s: float = 0.5        # between attempts to reopen a failed bus
     slack_tension: float = 0.3          # N: below it a tendon tells nothing about q
     temperature_resume: float = 60.0    # degC: re-enable a cut-off servo below this
     enable_on_start: bool = True
     estimator_iterations: int = 3
+    estimate_period_s: float = 0.01     # at most this often (the bus may cycle faster:
+                                        # polling is not held back by estimating)
     pipeline: bool = True               # submit the next batch before collecting this one
 
     def __post_init__(self) -> None:
         if self.estop_mode not in ("off", "brake") or self.watchdog_mode not in ("hold", "brake"):
             raise ValueError("estop_mode must be off|brake, watchdog_mode hold|brake")
-        if self.torque_per_amp <= 0 or self.watchdog_s <= 0:
-            raise ValueError("torque_per_amp and watchdog_s must be > 0")
+        if self.torque_per_amp <= 0 or self.watchdog_s <= 0 or self.link_lost_after_s <= 0:
+            raise ValueError("torque_per_amp, watchdog_s and link_lost_after_s must be > 0")
+        if min(self.drum_inertia, self.drum_damping, self.drum_friction) < 0:
+            raise ValueError("drum_inertia, drum_damping and drum_friction must be >= 0")
 
 
 @dataclass
 class ServoState:
     angle: float = float("nan")       # REP 103 servo angle, rad
     speed: float = 0.0
+    accel: float = 0.0                # from the last two speed readings, rad/s^2
+    accel_resolution: float = 0.0     # rad/s^2, what one speed step is worth in accel
     current: float = 0.0
     temperature: float = float("nan")
     voltage: float = float("nan")
@@ -85,6 +109,17 @@ class ServoState:
     link_lost: int = 0
     in_error: bool = False
     error_reason: str = ""
+    error_since: float = 0.0          # monotonic time of the first failure of this spell
+
+
+@dataclass
+class SegmentLink:
+    """Whether the gateway answers on one segment. A batch whose answer misses
+    link_timeout_s is only late while anything is heard from the segment; silence for
+    link_lost_after_s is a lost link (counted once, logged once when it comes back)."""
+    last_answer: float | None = None  # monotonic time the segment last answered
+    lost: bool = False
+    lost_since: float = 0.0
 
 
 class BridgeCore:
@@ -115,9 +150,13 @@ class BridgeCore:
             self.bus_state, self.bus_error = "down", bus.open_error
         self.bus_reopens = 0
         self._next_reopen = 0.0
-        self.links_lost = 0
+        self.links_lost = 0               # outages: segments silent for link_lost_after_s
+        self.links = {s: SegmentLink() for s in self.segments}
+        self.events: list[tuple[str, str]] = []  # (level, message) for the shell to log
+        self._down_since: float | None = None
         self.last_cycle_s = 0.0
         self._held = np.full(n, np.nan)
+        self._goal_sent = np.full(n, np.nan)  # output angle of each servo's last goal
         self._inflight: tuple[object, dict[int, list[int | None]], int] | None = None
         self._setup_estimator()
 
@@ -157,6 +196,8 @@ class BridgeCore:
                             self.cycles)
         except BusUnavailable as exc:
             self._inflight = None
+            if self._down_since is None:
+                self._down_since = now
             self.bus_state, self.bus_error = "down", str(exc)
             self._next_reopen = now + self.config.reopen_period_s
             for state in self.states:
@@ -175,6 +216,10 @@ class BridgeCore:
             self.bus_error = str(exc)
             self._next_reopen = now + self.config.reopen_period_s
             return False
+        if self._down_since is not None:
+            self.events.append(("info", f"servo bus back after {now - self._down_since:.1f} s "
+                                        f"down ({self.bus_error}): reopened"))
+            self._down_since = None
         self.bus_state, self.bus_error = "open", ""
         self.bus_reopens += 1
         return True
@@ -238,6 +283,8 @@ class BridgeCore:
                 for i in members:
                     if i not in powered:
                         self._held[i] = np.nan  # re-taken from a reading once powered
+                for i in powered:
+                    self._goal_sent[i] = goal[i]
                 entries = [(self.map.servos[i].servo_id, p.encode_field(
                     "goal_position", self.map.servos[i].to_servo(goal[i]))) for i in powered]
                 # goal = present position before torque on: no jump on enable
@@ -279,15 +326,37 @@ class BridgeCore:
                now: float, cycle: int) -> None:
         for segment, who in plan.items():
             got = results.get(segment, [])
-            if got and all(r.outcome == Outcome.LINK_LOST for r in got):
-                self.links_lost += 1
+            if not got:
+                continue
+            link = self.links[segment]
+            if all(r.outcome == Outcome.LINK_LOST for r in got):
                 for i in self.segments[segment]:
-                    self.states[i].torque = None  # writes may not have arrived
+                    if self.states[i].enabled_cycle == cycle:
+                        self.states[i].torque = None  # the enable may not have arrived
+                heard = max(link.last_answer if link.last_answer is not None else now,
+                            self.bus.last_heard(segment) if self.bus is not None else -np.inf)
+                if link.last_answer is None:
+                    link.last_answer = now  # silent from the start: count from here
+                if not link.lost and now - heard >= self.config.link_lost_after_s:
+                    link.lost, link.lost_since = True, heard
+                    self.links_lost += 1
+                    for i in self.segments[segment]:
+                        self.states[i].torque = None  # an adapter back may find them reset
+                    self.events.append(("warn", f"segment {segment}: no answer from the "
+                                                f"gateway for {now - heard:.1f} s: link lost"))
+                if not link.lost:
+                    continue  # late, not lost: no reading this cycle, no failure either
+            else:
+                if link.lost:
+                    self.events.append(("info", f"segment {segment}: the gateway answers again "
+                                                f"after {now - link.lost_since:.1f} s silent"))
+                link.lost, link.last_answer = False, now
             for k, index in enumerate(who):
                 if index is None or k >= len(got):
                     continue
                 self._record(index, got[k], now, cycle)
-        self._estimate()
+        if now - self._estimated_at >= self.config.estimate_period_s:
+            self._estimate(now)
 
     def _record(self, i: int, result: Result, now: float, cycle: int) -> None:
         st, cfg = self.states[i], self.config
@@ -301,6 +370,8 @@ class BridgeCore:
                 st.link_lost += 1
             else:
                 st.corrupt += 1
+            if st.consecutive_failures == 1:
+                st.error_since = now
             if st.consecutive_failures >= cfg.max_consecutive_failures and not st.in_error:
                 st.in_error, st.error_reason = True, f"{st.consecutive_failures} polls failed " \
                     f"in a row (last: {result.outcome.value})"
@@ -311,12 +382,22 @@ class BridgeCore:
             st.corrupt += 1  # passed XOR but not physics: the checksum's blind spot
             st.outcomes[-1] = False
             return
-        was_error = st.in_error
+        was_error, reason = st.in_error, st.error_reason
         st.consecutive_failures = 0
         st.in_error, st.error_reason = False, ""
         if was_error:
             st.torque = None  # it may have power-cycled: run the enable sequence again
-        st.angle, st.speed = angle, values["present_speed"]
+        if was_error and "link lost" not in reason:  # a lost link is logged per segment
+            self.events.append(("info", f"{self.map.servos[i].name}: answering again after "
+                                        f"{now - st.error_since:.1f} s ({reason})"))
+        speed = values["present_speed"]
+        dt = now - st.read_at
+        # the drum's acceleration over the last poll interval (the motor pays for it)
+        paired = st.read_at >= 0 and 1e-4 < dt < 0.1
+        st.accel = (speed - st.speed) / dt if paired else 0.0
+        # one speed step (1 deg/s) over the interval: how little that difference knows
+        st.accel_resolution = SPEED_RESOLUTION / dt if paired and (st.accel or speed) else 0.0
+        st.angle, st.speed = angle, speed
         st.current, st.temperature = values["present_current"], values["present_temperature"]
         st.voltage, st.flags, st.read_at = values["present_voltage"], result.reply.flags, now
         st.read_cycle = cycle
@@ -347,7 +428,20 @@ class BridgeCore:
         self.excursions = np.zeros(hand.n_tendons)
         self.excursion_rates = np.zeros(hand.n_tendons)
         self.joint_efforts = np.zeros(n)
-        self._q_time: float | None = None
+        fingers = sorted({t.split("_")[0] for t in hand.tendon_names})
+        self._tendon_finger = np.array([fingers.index(t.split("_")[0])
+                                        for t in hand.tendon_names])
+        self._finger_tendons = [np.flatnonzero(self._tendon_finger == f)
+                                for f in range(len(fingers))]
+        arms = np.abs(np.diag(hand.P(np.zeros(n))[self.tendon_joint]))
+        self._finger_arm = np.array([arms[self._finger_tendons[f]].min()
+                                     for f in self._tendon_finger])
+        self._pulled_before = np.full(hand.n_tendons, np.nan)
+        self._estimated_at = 0.0
+        self.estimates = 0  # how many estimates were made (the shell publishes new ones)
+        self._mj_model = hand.make_model()
+        self._mj_data = mujoco.MjData(self._mj_model)
+        self._gravity = np.zeros(self._mj_model.nv)
 
     def _delta_h(self, q: np.ndarray) -> np.ndarray:
         """hand_description's delta_h(q) with the q = 0 lengths computed once."""
@@ -364,42 +458,136 @@ class BridgeCore:
         """|tau| = K_t I, N*m (the current says nothing of its sign): pulling on a drum."""
         return np.array([s.current for s in self.states]) * self.config.torque_per_amp
 
-    def _estimate(self) -> None:
+    def tendon_torques(self) -> tuple[np.ndarray, np.ndarray]:
+        """The torque the tendon puts on each servo's drum, N*m >= 0, and its uncertainty:
+        the motor torque less what moves the drum itself. The motor turns rotor, gearbox
+        and drum as well as pulling the cable: tau_m = J theta'' + b theta' + c sign(theta')
+        + r_w f. The current is unsigned, so tau_m = +-K_t I. A cable only pulls
+        (r_w f >= 0), which picks the sign; where both signs give a pull (the drum paying
+        out fast), the servo drives toward its goal: braking when the goal is behind it.
+        theta'' comes from two polls one cycle apart, so the model of the drum's own torque
+        is trusted to DRUM_MODEL_ERROR of itself."""
+        cfg = self.config
+        magnitude = self.servo_torques()
+        speed = self.output_speeds()
+        accel = np.array([m.sign * s.accel for m, s in zip(self.map.servos, self.states)])
+        moving = cfg.drum_inertia * accel + cfg.drum_damping * speed \
+            + cfg.drum_friction * np.sign(speed)
+        resolution = np.array([s.accel_resolution for s in self.states])
+        spread = DRUM_MODEL_ERROR * (cfg.drum_inertia * np.abs(accel)
+                                     + cfg.drum_damping * np.abs(speed) + cfg.drum_friction) \
+            + cfg.drum_inertia * resolution + cfg.drum_damping * SPEED_RESOLUTION * (speed != 0)
+        pull, brake = magnitude - moving, -magnitude - moving
+        paying_out = self._goal_sent < self.output_angles()  # nan compares False: pull
+        use_brake = (brake >= -spread) & ((pull < -spread) | paying_out)
+        return np.clip(np.where(use_brake, brake, pull), 0.0, None), spread
+
+    def _passive_torques(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """What a finger joint's tendons must hold at q, N*m: its return spring and damping
+        and gravity, K (q - q_ref) + D q' + G(q), from hand_description's MuJoCo model."""
+        data, hand = self._mj_data, self.hand
+        data.qpos[hand.qpos_index] = q
+        mujoco.mj_kinematics(self._mj_model, data)
+        mujoco.mj_comPos(self._mj_model, data)
+        data.qvel[:] = 0.0
+        mujoco.mj_rne(self._mj_model, data, 0, self._gravity)
+        gravity = self._gravity[hand.dof_index]
+        return hand.joint_stiffness * (q - hand.joint_springref) + hand.joint_damping * qd \
+            + gravity
+
+    def _estimate(self, now: float | None = None) -> None:
+        """Each finger's joint angles (and its tendons' tensions) from its drum angles and
+        currents, by Gauss-Newton on two kinds of residual:
+
+        - measurement, per tendon: the tension from the current against the series
+          spring's tension at q, f_s(q) = k (r_w theta - delta_h(q)), scaled by how far
+          the current is to be trusted (0.3 N at rest, plus half the drum's own torque
+          while it moves: then the current mostly pays for the drum);
+        - balance, per joint: a finger is light, so its tendons' pull P f_s(q) holds its
+          return spring, damping and gravity (quasi-static; joint friction, 2 mN*m, is the
+          scale), which pins q from the drum angles alone while the drums move. A joint
+          held by its limit (or by a contact) is where this does not hold: at a limit the
+          row is dropped; a grasp's contact torque shows as a balance residual that the
+          measurement rows outweigh at rest.
+        """
         hand = self.hand
         theta = self.output_angles()
         known = ~np.isnan(theta)
         if not known.any():
             return
         d = self.drum_servos
-        torque = self.servo_torques()
-        self.tensions = np.where(known[d], torque[d] / self.radius[d], self.tensions)
-        excursion = self.radius[d] * theta[d] - self.tensions / hand.spring_stiffness
-        self.excursions = np.where(known[d], excursion, self.excursions)
+        k, r = hand.spring_stiffness, self.radius[d]
+        torque, spread = self.tendon_torques()
+        measured = np.clip(torque[d] / r, 0.0, hand.rated_tension)
+        measured_sigma = TENSION_RESOLUTION + spread[d] / r
+        pulled = r * theta[d]
         self.excursion_rates = np.where(known[d], self.radius[d] * self.output_speeds()[d], 0.0)
         q = self.q.copy()
         dj = self.direct_joints
         q[dj] = np.where(known[self.direct_servos], theta[self.direct_servos], q[dj])
-        # A taut tendon pins its joints through delta_h(q) = excursion. A slack one pulls
-        # nothing, so its joint rests where its return spring puts it: a weak prior there.
-        taut = known[d] & (self.tensions > self.config.slack_tension)
         cols = self.tendon_joint
         lo, hi = hand.joint_limits[cols].T
-        rest = hand.joint_springref[cols]
-        prior = np.where(taut, 0.0, PRIOR_WEIGHT)
-        # The Jacobian is evaluated once per cycle (a chord method): warm-started from the
-        # last cycle, q moves little between cycles, and P costs more than delta_h.
-        jac = hand.P(q)[cols].T * taut[:, None]  # d delta_h / dq, taut rows only
-        normal = jac.T @ jac + np.diag(prior ** 2 + 1e-9)
+        rows = known[d]  # tendons whose drum has been read
+        w_meas = np.where(rows, 1.0 / measured_sigma, 0.0)
+        w_bal = 1.0 / BALANCE_SIGMA
+        stiffness = np.diag(hand.joint_stiffness[cols])
+        # The last posture as a prior, as tight as the drums were still: a joint cannot
+        # move further than its finger's drums pulled cable over its shortest moment arm.
+        moved = np.where(known[d] & ~np.isnan(self._pulled_before),
+                         np.abs(pulled - self._pulled_before), np.inf)
+        finger_moved = np.array([moved[f].max() for f in self._finger_tendons])
+        sigma_q = PROCESS_SIGMA + finger_moved[self._tendon_finger] / self._finger_arm
+        w_prior = np.where(np.isfinite(sigma_q), 1.0 / sigma_q, 0.0)
+        # moving on at the last rate (the finger's own motion between polls)
+        now = time.monotonic() if now is None else now
+        dt = float(np.clip(now - self._estimated_at, 0.0, 0.1)) if self._estimated_at else 0.0
+        self._estimated_at = now
+        self.estimates += 1
+        q_before = np.clip(q[cols] + self.qd[cols] * dt, lo, hi)
+        self._pulled_before = np.where(known[d], pulled, self._pulled_before)
         for _ in range(self.config.estimator_iterations):
-            residual = np.where(taut, self.excursions - self._delta_h(q), 0.0)
-            step = np.linalg.solve(normal, jac.T @ residual + prior ** 2 * (rest - q[cols]))
+            P = hand.P(q)[cols]                      # (joints, tendons): tau = P f
+            spring = k * (pulled - self._delta_h(q))
+            taut = spring > 0.0
+            f_s = np.where(taut, spring, 0.0)
+            balance = P @ f_s - self._passive_torques(q, np.clip(self.qd, -5.0, 5.0))[cols]
+            # d f_s / dq = -k P^T on taut tendons (the measurement rows also where the
+            # current says taut, so a posture estimated slack can be pulled back)
+            df = -k * P.T
+            r_meas = w_meas * (measured - f_s)
+            j_meas = -(w_meas * (taut | (measured > self.config.slack_tension)))[:, None] * df
+            j_bal = w_bal * (P @ (df * taut[:, None]) - stiffness)
+            r_bal = w_bal * balance
+            # a joint on a limit that the balance pushes into: the limit holds it
+            at_lo = (q[cols] <= lo + 1e-9) & (balance < 0)
+            at_hi = (q[cols] >= hi - 1e-9) & (balance > 0)
+            free = ~(at_lo | at_hi)
+            r_bal, j_bal = r_bal * free, j_bal * free[:, None]
+            jac = np.vstack([j_meas, j_bal, np.diag(w_prior)])[:, free]
+            res = np.concatenate([r_meas, r_bal, w_prior * (q[cols] - q_before)])
+            normal = jac.T @ jac + 1e-6 * np.eye(int(free.sum()))
+            step = np.zeros(len(cols))
+            step[free] = -np.linalg.solve(normal, jac.T @ res)
             q[cols] = np.clip(q[cols] + step, lo, hi)
+        # Published tension: the spring's at the estimated posture and the current's,
+        # weighted by their uncertainties (at rest mostly the current, moving the spring).
+        spring = np.clip(k * (pulled - self._delta_h(q)), 0.0, hand.rated_tension)
+        w_spring, w_current = 1.0 / SPRING_TENSION_SIGMA ** 2, 1.0 / measured_sigma ** 2
+        fused = (w_spring * spring + w_current * measured) / (w_spring + w_current)
+        self.tensions = np.where(known[d], fused, self.tensions)
+        self.excursions = np.where(known[d], pulled - self.tensions / k, self.excursions)
         self.excursion_at_q = self._delta_h(q)
-        now = time.monotonic()
-        if self._q_time is not None and now > self._q_time:
-            rate = (q - self.q) / (now - self._q_time)
-            self.qd = 0.7 * self.qd + 0.3 * rate  # light low-pass of the finite difference
-        self._q_time = now
+        # Joint rates from the drums' measured speeds through the same least squares
+        # (dq = -(J^T J)^-1 J^T d res / d(r theta) r dtheta): no differencing of estimates,
+        # and exactly 0 while every drum is still.
+        d_res = np.vstack([np.diag(-w_meas * k * taut),
+                           w_bal * free[:, None] * P * (k * taut)[None, :],
+                           np.zeros((len(cols), len(cols)))])
+        rate = np.where(known[d], self.excursion_rates, 0.0)
+        qd = np.zeros(hand.n_joints)
+        qd[cols[free]] = -np.linalg.solve(normal, jac.T @ (d_res @ rate))
+        qd[dj] = np.where(known[self.direct_servos], self.output_speeds()[self.direct_servos], 0.0)
+        self.qd = qd
         self.q = q
         self.joint_efforts = hand.P(q) @ self.tensions
 
@@ -408,6 +596,10 @@ class BridgeCore:
         st = self.states[i]
         if self.bus_state != "open":
             return Level.ERROR, f"bus down: {self.bus_error}"
+        link = self.links[self.map.servos[i].segment]
+        if link.lost:
+            return Level.ERROR, f"segment {self.map.servos[i].segment}: no answer from the " \
+                f"gateway for {now - link.lost_since:.1f} s"
         if st.in_error:
             return Level.ERROR, st.error_reason
         if st.flags & p.ReplyFlag.TEMPERATURE_ERROR:

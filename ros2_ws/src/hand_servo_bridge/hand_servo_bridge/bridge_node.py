@@ -74,11 +74,18 @@ class BridgeNode(rt.Node):
                          "allows)"),
         rt.ParameterSpec("torque_per_amp", 0.74, "calibrated servo torque constant, N*m/A "
                          "(tension = K_t * current / drum radius)"),
+        rt.ParameterSpec("drum_inertia", 0.005, "rotor, gearbox and drum inertia at the "
+                         "drum, kg*m^2: its share of the current is not tendon tension"),
+        rt.ParameterSpec("drum_damping", 0.178, "viscous drag of the drum, N*m*s/rad "
+                         "(calibrated free-running: current vs speed, no tendon)"),
+        rt.ParameterSpec("drum_friction", 0.0, "Coulomb drag of the gearbox, N*m"),
         rt.ParameterSpec("estop_mode", "off", "what estop does: off (limp) or brake"),
         rt.ParameterSpec("watchdog", 0.5, "s without actuator_commands before they are stale"),
         rt.ParameterSpec("watchdog_mode", "hold", "stale commands: hold (present position) "
                          "or brake"),
         rt.ParameterSpec("link_timeout", 0.1, "s to wait for a segment's answer per cycle"),
+        rt.ParameterSpec("link_lost_after", 0.5, "s without any answer from a segment before "
+                         "its link counts as lost (a late answer is not a lost link)"),
         rt.ParameterSpec("max_consecutive_failures", 3, "failed polls in a row before a "
                          "servo is reported in error"),
         rt.ParameterSpec("error_window", 20, "polls per servo remembered for diagnostics"),
@@ -92,9 +99,12 @@ class BridgeNode(rt.Node):
         self.hand = load_hand(self.p["preset"])
         self.map = load_servo_map(self.p["servo_map"] or None)
         config = BridgeConfig(
-            torque_per_amp=float(self.p["torque_per_amp"]), estop_mode=self.p["estop_mode"],
+            torque_per_amp=float(self.p["torque_per_amp"]),
+            drum_inertia=float(self.p["drum_inertia"]), drum_damping=float(self.p["drum_damping"]),
+            drum_friction=float(self.p["drum_friction"]), estop_mode=self.p["estop_mode"],
             watchdog_s=float(self.p["watchdog"]), watchdog_mode=self.p["watchdog_mode"],
             link_timeout_s=float(self.p["link_timeout"]),
+            link_lost_after_s=float(self.p["link_lost_after"]),
             max_consecutive_failures=int(self.p["max_consecutive_failures"]),
             error_window=int(self.p["error_window"]),
             enable_on_start=bool(self.p["enable_on_start"]))
@@ -120,6 +130,7 @@ class BridgeNode(rt.Node):
         self.create_subscription(js, "actuator_commands", self._on_command, 10)
         subscribe_any_durability(self, rt.msg_type("std_msgs/msg/Bool"), "estop", self._on_estop)
         self._levels: list[int] = []
+        self._published = -1
         self._next_diag = 0.0
         self._last_diag = 0.0
         self._stop = threading.Event()
@@ -158,6 +169,9 @@ class BridgeNode(rt.Node):
         while not self._stop.is_set():
             with self.lock:
                 ok = self.core.cycle()
+                events, self.core.events = self.core.events, []
+            for level, message in events:  # once each: a link lost, a recovery
+                (self.get_logger().warning if level == "warn" else self.get_logger().info)(message)
             if not rt.ok():  # the context is shutting down (SIGINT): publish nothing more
                 return
             try:
@@ -184,6 +198,9 @@ class BridgeNode(rt.Node):
         core = self.core
         if any(st.read_at < 0 for st in core.states):
             return  # no estimate before every servo has answered once (diagnostics: stale)
+        if core.estimates == self._published:
+            return  # the bus cycled faster than the estimator runs: nothing new yet
+        self._published = core.estimates
         sec, nanosec = divmod(self.get_clock().now().nanoseconds, 1_000_000_000)
         readouts = {
             "joints": (core.q, core.qd, core.joint_efforts),

@@ -8,8 +8,10 @@ from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bridge import Level
 
 from hand_description import load_hand
+from hand_servo_bridge.servo_map import load_servo_map
 
 HAND = load_hand("pupin")
+SERVO_MAP = load_servo_map()
 
 N = len(HAND.servo_names)
 INDEX_MCP = HAND.servo_names.index("index_mcp_servo")
@@ -182,15 +184,49 @@ def test_over_temperature_cut_off_reported_and_recovered(rig):
 
 
 def test_gateway_disappears_and_returns(rig):
-    r = rig(link_timeout_s=0.05)
+    """A gateway that goes silent is one lost link per segment, however many batches it
+    misses; every servo is in error meanwhile; when it answers again the bridge says so
+    once per segment, with how long it was silent."""
+    r = rig(link_timeout_s=0.05, link_lost_after_s=0.3)
     r.run(3)
     r.emulator.faults.gateway_down = True
+    silent = time.monotonic()
+    assert run_until(r, lambda: all(level == Level.ERROR for level in levels(r.core)), 60)
     r.run(5)
-    assert r.core.links_lost >= 5
-    assert all(level == Level.ERROR for level in levels(r.core))
+    assert r.core.links_lost == len(SERVO_MAP.segments)
+    assert all("no answer from the gateway" in r.core.servo_level(i, time.monotonic())[1]
+               for i in range(N))
+    r.core.events.clear()
     r.emulator.faults.gateway_down = False
+    back = time.monotonic()
     assert run_until(r, lambda: all(level in (Level.OK, Level.WARN) for level in levels(r.core))
                      and set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 40)
+    r.run(5)
+    messages = [m for _, m in r.core.events]
+    recovered = [m for m in messages if "answers again" in m]
+    assert len(recovered) == len(SERVO_MAP.segments), messages
+    for m in recovered:  # "... after X s silent": at least the outage, at most until now
+        seconds = float(m.split("after ")[1].split(" s")[0])
+        assert back - silent - 0.1 <= seconds <= time.monotonic() - silent + 0.1, m
+    assert not any("answering again" in m for m in messages), messages  # not per servo too
+    assert r.core.links_lost == len(SERVO_MAP.segments)
+
+
+def test_late_answers_on_a_loaded_host_are_not_lost_links(rig):
+    """Answers that miss link_timeout_s (a host too busy to collect them in time) but keep
+    coming are a healthy, slow link: no lost link counted, no servo in error."""
+    r = rig()
+    assert run_until(r, lambda: all(level == Level.OK for level in levels(r.core)), 20)
+    # Each batch's answer now comes after the bridge gave up on it, and is found (stale)
+    # by a later cycle: the gateway answers every batch, only late.
+    r.emulator.faults.answer_delay = 0.15  # link_timeout_s is 0.1
+    stale = r.bus.stale_responses
+    r.run(30)
+    assert r.bus.stale_responses - stale > 10  # the answers did come, late
+    assert r.core.links_lost == 0
+    assert not any(level == Level.ERROR for level in levels(r.core)), [
+        r.core.servo_level(i, time.monotonic()) for i in range(N)]
+    assert not r.core.events
 
 
 def test_can_fd_link(rig):
@@ -229,3 +265,56 @@ def test_bus_off_reopens_the_bus(rig):
             time.sleep(0.02)
     assert r.core.bus_state == "open" and r.core.bus_reopens > reopens
     assert all(lv == Level.OK for lv in levels(r.core))
+
+
+def test_estimates_follow_the_emulators_truth_while_the_drums_move():
+    """The emulated servo's current pays for the drum's inertia and drag as well as the
+    tendon (MuJoCo actuator force), as a real motor's does. Polled every 15 ms of plant
+    time through the emulated servos' own replies (no wall clock, deterministic) while the
+    index drums sweep at up to ~1.6 rad/s, tensions and joint angles stay near the
+    emulator's MuJoCo truth. Measured: 0.5-0.8 N and 0.04-0.06 rad rms; taking the current
+    for tension was 5-8 N and 0.3-0.6 rad (a DIP at its limit), subtracting only the drum's
+    own torque 2-3 N and 0.15-0.27 rad. At rest both agree within 0.1 N and 0.01 rad."""
+    from hand_servo_bridge.bridge import BridgeCore
+    from hand_servo_bridge.bus import Outcome, Result
+    from hand_servo_bridge.emulator import HandEmulator
+    from hand_servo_bridge.servo_map import load_servo_map
+
+    servo_map = load_servo_map()
+    emu = HandEmulator(HAND, servo_map, real_time=False)
+    core = BridgeCore(HAND, servo_map, None)
+    for servo in emu.servos:
+        servo.write(0x24, bytes([p.TorqueMode.ON]))
+    drums = [HAND.servo_names.index(f"index_{j}_servo") for j in ("mcp", "pip", "dip")]
+    tendons = [HAND.tendon_names.index(f"index_{j}_tendon") for j in ("mcp", "pip", "dip")]
+    joints = [HAND.joint_names.index(f"index_{j}") for j in ("mcp", "pip", "dip")]
+    goals = pretensioned(0.3)
+    goals[HAND.servo_names.index("index_abd_servo")] = 0.35
+    moving, resting = [], []
+    for k in range(400):
+        t = 0.015 * k
+        phase = np.pi * t + np.array([0.0, 1.0, 2.0])
+        goals[drums] = np.array([0.9, 0.8, 0.7]) + np.array([0.5, 0.4, 0.3]) * np.sin(phase)
+        if t > 4.5:
+            goals[drums] = [1.0, 0.9, 0.8]
+        with emu.lock:
+            for i, servo in enumerate(emu.servos):
+                servo.write(0x1E, p.encode_field("goal_position", servo.mount.to_servo(goals[i])))
+        emu.advance(0.015)
+        for i, servo in enumerate(emu.servos):
+            command = p.decode_command(p.read_packet(servo.servo_id, p.ReplyRequest.MEMORY_42_59))
+            reply = p.decode_reply(servo.handle(command, None))
+            core._record(i, Result(command, Outcome.OK, reply), t, k)
+        core._goal_sent[:] = goals  # what the bridge's cycle records of the goals it sent
+        core._estimate(t)
+        truth = emu.truth()
+        error = np.concatenate([core.tensions[tendons] - truth["tensions"][tendons],
+                                core.q[joints] - truth["joints"][joints]])
+        if 0.5 < t < 4.5:
+            moving.append(error)
+        elif t > 5.5:
+            resting.append(error)
+    rms = np.sqrt(np.mean(np.square(moving), axis=0))
+    assert rms[:3].max() < 1.5 and rms[3:].max() < 0.1, rms.round(3)
+    rest = np.abs(resting).max(axis=0)
+    assert rest[:3].max() < 0.1 and rest[3:].max() < 0.01, rest.round(3)

@@ -2,6 +2,8 @@
 pseudo-terminal), watched by a probe node over real DDS on loopback."""
 
 import os
+import signal
+import sys
 import tempfile
 import time
 
@@ -11,6 +13,7 @@ import pytest
 import hand_runtime as rt
 from hand_description import load_hand
 from hand_runtime.testing import NodeProcess, spin_until
+from hand_servo_bridge.servo_map import load_servo_map
 
 HAND = load_hand("pupin")
 JS = rt.msg_type("sensor_msgs/msg/JointState")
@@ -173,6 +176,11 @@ def test_bridge_over_slcan_matches_emulator_truth_and_survives_faults(rt_node, h
     assert probe.drive(pretension(0.9), 5, all_levels(lambda v: v == 2))
     probe.fault("gateway on")
     assert probe.drive(pretension(0.9), 15, all_levels(lambda v: v == 0))
+    # logged once per segment when it came back, with how long it was silent
+    segments = len({m.segment for m in load_servo_map().servos})
+    assert probe.spin(2, lambda: bridge.output.count("answers again after") == segments), \
+        bridge.output[-3000:]
+    assert bridge.output.count("link lost") == segments, bridge.output[-3000:]
 
     # The adapter is unplugged (the tty vanishes) and plugged in again: no restart.
     probe.fault("unplug 1.0")
@@ -180,6 +188,7 @@ def test_bridge_over_slcan_matches_emulator_truth_and_survives_faults(rt_node, h
         "hand_servo_bridge: bus") is not None and probe.diag["hand_servo_bridge: bus"].level == 2)
     assert probe.drive(pretension(0.9), 20, lambda: probe.diag[
         "hand_servo_bridge: bus"].level == 0 and all_levels(lambda v: v == 0)())
+    assert bridge.output.count("servo bus back after") == 1, bridge.output[-3000:]
 
     # Bad commands are refused with a warning, never a crash or a command past a limit.
     probe.commands.publish(JS(name=["no_such_servo"], position=[1.0]))
@@ -236,3 +245,32 @@ def test_bridge_over_rs485_ptys(rt_node):
             probe.drive(pretension(0.6), 2.0)
             est, truth = probe.at_same_time("/hand/joint_states", "/hand/emulator/joint_states")
             assert np.abs(np.array(est.position) - np.array(truth.position)).max() < 0.05
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_stopping_hand_run_of_the_emulator_leaves_no_process_and_no_link(rt_node, signum):
+    """`hand run hand_servo_bridge emulator_node` stopped (SIGTERM or SIGINT) in the middle
+    of an `unplug` fault: the emulator process ends at once, and its pseudo-terminal link
+    is gone and stays gone (the pending replug does not bring it back after the exit)."""
+    link = os.path.join(tempfile.mkdtemp(prefix="hand_servo_stop_"), "can0")
+    run = NodeProcess([sys.executable, "-m", "hand_bringup", "run", "hand_servo_bridge",
+                       "emulator_node", "--ros-args", "-p", f"link:={link}"])
+    with run:
+        deadline = time.monotonic() + 30
+        while not os.path.exists(link) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert os.path.exists(link), run.output
+        children = [int(c) for c in open(f"/proc/{run.proc.pid}/task/{run.proc.pid}/children")
+                    .read().split()]
+        assert children, "hand run started no emulator process"
+        faults = rt_node.create_publisher(String, "/hand/emulator/fault", 10)
+        assert spin_until(rt_node, lambda: faults.publish(String(data="unplug 4")) or
+                          "fault: unplug 4" in run.output, 10), run.output
+        run.proc.send_signal(signum)
+        run.proc.wait(timeout=5)
+        assert all(not os.path.exists(f"/proc/{c}") or
+                   open(f"/proc/{c}/stat").read().split()[2] == "Z" for c in children), \
+            run.output
+        time.sleep(5)  # past the replug the unplug asked for
+        assert not os.path.lexists(link), os.readlink(link)
+        assert "Traceback" not in run.output, run.output
