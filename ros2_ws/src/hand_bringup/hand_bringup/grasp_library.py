@@ -162,7 +162,7 @@ def grip_efforts(hand: HandModel, grasp: Grasp, q: np.ndarray,
         if grip > 0:
             raise GraspError(f"grasp '{grasp.name}' squeezes nothing: leave out the grip")
         return np.zeros(hand.n_joints), np.zeros(hand.n_tendons)
-    limit = float(hand.max_tendon_tension)
+    limit = float(hand.rated_tension)  # the one tendon limit (hand_description)
     tension = grip / peak
     if tension > limit * (1 + 1e-9):  # max_grip() itself must pass despite round-off
         raise GraspError(
@@ -179,7 +179,7 @@ def max_grip(hand: HandModel, name: str) -> float:
     """The largest grip (N·m) grasp `name` accepts: its peak torque at the tendon limit."""
     grasp = get_grasp(name)
     tau_unit, _ = _unit_squeeze(hand, grasp, posture(hand, grasp))
-    return float(np.max(np.abs(tau_unit), initial=0.0)) * float(hand.max_tendon_tension)
+    return float(np.max(np.abs(tau_unit), initial=0.0)) * float(hand.rated_tension)
 
 
 def grasp_setpoint(hand: HandModel, name: str, grip: float | None = None) -> Setpoint:

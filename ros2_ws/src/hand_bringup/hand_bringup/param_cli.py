@@ -114,7 +114,28 @@ def _show(verb: str, args: argparse.Namespace, response: Any) -> int:
         print("Set parameter successful" if result.successful
               else f"Setting parameter failed: {result.reason}")
         return 0 if result.successful else 1
-    d = response.descriptors[0]
-    print(f"Parameter name: {d.name}\n  Type: {ParameterType(d.type).name.lower()}\n"
-          f"  Description: {d.description}\n  Read only: {str(d.read_only).lower()}")
+    for d in response.descriptors:  # laid out as `ros2 param describe` does
+        print(f"Parameter name: {d.name}\n  Type: {_TYPE_WORDS.get(ParameterType(d.type), '?')}")
+        if d.description:
+            print(f"  Description: {d.description}")
+        print("  Constraints:")
+        if d.read_only:
+            print("    Read only: true")
+        ranges = list(d.floating_point_range) + list(d.integer_range)
+        if ranges:
+            print(f"    Min value: {ranges[0].from_value}\n    Max value: {ranges[0].to_value}")
+            if ranges[0].step:
+                print(f"    Step: {ranges[0].step}")
+        if d.additional_constraints:
+            print(f"    Additional constraints: {d.additional_constraints}")
     return 0
+
+
+# ros2param.api.get_parameter_type_string's words
+_TYPE_WORDS = {
+    ParameterType.BOOL: "boolean", ParameterType.INTEGER: "integer",
+    ParameterType.DOUBLE: "double", ParameterType.STRING: "string",
+    ParameterType.BYTE_ARRAY: "byte array", ParameterType.BOOL_ARRAY: "boolean array",
+    ParameterType.INTEGER_ARRAY: "integer array", ParameterType.DOUBLE_ARRAY: "double array",
+    ParameterType.STRING_ARRAY: "string array", ParameterType.NOT_SET: "not set",
+}

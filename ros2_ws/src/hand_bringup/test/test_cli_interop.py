@@ -56,6 +56,26 @@ def test_hand_param_service_and_echo_against_the_sim_on_rclpy(rclpy_env, rclpy_s
     assert rc == 0 and "success: true" in out, out
 
 
+def test_read_only_sim_parameters_read_alike_on_hand_and_ros2(rclpy_env, rclpy_sim):
+    # the sim on real rclpy: its start-only parameters are read-only descriptors, and
+    # `hand param` says of them what `ros2 param` says
+    for name, value in (("scene", "box"), ("physics_rate", "500.0")):
+        rc, ours = _hand(rclpy_env, "param", "describe", "/hand/hand_sim", name,
+                         "--timeout", "20")
+        assert rc == 0, ours
+        rc, theirs = _run(rclpy_env, "ros2", "param", "describe", "--no-daemon",
+                          "/hand/hand_sim", name)
+        assert rc == 0 and "Read only: true" in theirs, theirs
+        assert ours.strip() == theirs.strip()
+        rc, ours = _hand(rclpy_env, "param", "set", "/hand/hand_sim", name, value,
+                         "--timeout", "20")
+        _, theirs = _run(rclpy_env, "ros2", "param", "set", "--no-daemon",
+                         "/hand/hand_sim", name, value)
+        assert rc == 1  # ros2 exits 0 here; a script wants to know it failed
+        assert ours.strip() == theirs.strip() == (
+            f"Setting parameter failed: Trying to set a read-only parameter: {name}.")
+
+
 def test_hand_topic_pub_reaches_ros2_topic_echo(rclpy_env):
     with NodeProcess(["ros2", "topic", "echo", "/cli_interop/flag", "std_msgs/msg/Bool",
                       "--once", "--no-daemon"], env=rclpy_env) as echo:

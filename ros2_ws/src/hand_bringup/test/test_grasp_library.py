@@ -91,7 +91,7 @@ def test_grip_efforts_are_reachable_by_tendons_within_their_limit(hand, name):
     # Oracle: a bounded least-squares solve (scipy) for tensions 0 <= f <= f_max that
     # give exactly these joint torques through the routing matrix.
     P = hand.P(setpoint.positions)
-    solved = lsq_linear(P, setpoint.efforts, bounds=(0.0, hand.max_tendon_tension),
+    solved = lsq_linear(P, setpoint.efforts, bounds=(0.0, hand.rated_tension),
                         method="bvls")
     assert np.abs(P @ solved.x - setpoint.efforts).max() < 1e-6 * grip
     wrist = [hand.joint_names.index(j) for j in ("forearm_roll", "wrist_yaw", "wrist_pitch")]
@@ -106,7 +106,7 @@ def test_grip_past_the_tendon_limit_is_refused(hand):
     # Oracle: at 1.01 x the limit no tensions within [0, f_max] give the torques
     over = grasp_setpoint(hand, "power", limit).efforts * 1.01
     P = hand.P(grasp_setpoint(hand, "power").positions)
-    solved = lsq_linear(P, over, bounds=(0.0, hand.max_tendon_tension), method="bvls")
+    solved = lsq_linear(P, over, bounds=(0.0, hand.rated_tension), method="bvls")
     assert np.abs(P @ solved.x - over).max() > 1e-4
 
 

@@ -68,7 +68,9 @@ class TendonController:
         self.kp = np.full(n, float(frequency) ** 2)
         self.kd = np.full(n, 2.0 * damping_ratio * float(frequency))
         self.lower, self.upper = hand.joint_limits[:, 0], hand.joint_limits[:, 1]
-        f_max = hand.rated_tension if max_tension is None else float(max_tension)
+        # the one tendon limit is the hand's rated tension: a lower one may be asked for
+        f_max = float(hand.rated_tension) if max_tension is None else min(
+            float(max_tension), float(hand.rated_tension))
         fingers = []
         for finger in hand.finger_names:
             joints = [i for i, j in enumerate(hand.joint_names) if j.startswith(finger + "_")]

@@ -54,7 +54,7 @@ class ControllerNode(rt.Node):
                          "drums lead by (their servo lag times the cable speed it asks for)"),
         rt.ParameterSpec("min_tension", 0.2, "least tendon tension, N (keeps cables taut)"),
         rt.ParameterSpec("max_tension", 0.0, "most tendon tension, N (0: the rated tension "
-                         "of the hand, 89 N on the Pupin hand)"),
+                         "of the hand, 89 N on the Pupin hand; never above it)"),
         rt.ParameterSpec("servo_lag", -1.0, "position servo ramp lag to lead by, s (-1: "
                          "from the model's servo gains)"),
         rt.ParameterSpec("compensate_tip_wrench", False, "subtract J^T F of the measured "

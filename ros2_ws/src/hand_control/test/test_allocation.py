@@ -73,3 +73,13 @@ def test_adversarial_torques_stay_in_bounds_and_report_residual(tau):
 def test_rejects_inverted_bounds():
     with pytest.raises(ValueError):
         TendonAllocator([], 1, 1, 5.0, 1.0)
+
+
+def test_a_max_tension_above_the_rated_tension_is_held_to_it():
+    # one tendon limit (hand_description's rated tension): a controller configured
+    # higher still never asks a tendon for more
+    ctl = TendonController(HAND, max_tension=10 * HAND.rated_tension)
+    P = HAND.P(random_posture())
+    out = ctl.allocator.solve(P, np.full(23, 1e9))
+    assert np.all(ctl.allocator.f_max == HAND.rated_tension)
+    assert out.tensions.max() <= HAND.rated_tension

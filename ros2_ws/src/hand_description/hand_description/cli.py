@@ -72,8 +72,8 @@ def _info(preset: str) -> int:
                                       hand.drum_joint_names):
             print(f"{name:<22}{length:>11.5f}{drum:>20}")
         print(f"\nseries spring k = {hand.spring_stiffness:.1f} N/m, drum radius "
-              f"{hand.drum_radius * 1e3:.1f} mm, rated tension {hand.rated_tension:.0f} N, "
-              f"f_max {hand.max_tendon_tension:.0f} N, pulley mu {hand.pulley_friction}")
+              f"{hand.drum_radius * 1e3:.1f} mm, rated tension (the tendon "
+              f"limit, f_max) {hand.rated_tension:.0f} N, pulley mu {hand.pulley_friction}")
     print(f"\n{'servo':<22}{'ctrl lower':>11}{'ctrl upper':>11}")
     for name, (lo, hi) in zip(hand.servo_names, hand.ctrl_range):
         print(f"{name:<22}{lo:>11.3f}{hi:>11.3f}")

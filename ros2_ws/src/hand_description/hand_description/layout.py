@@ -124,7 +124,7 @@ def _frame(x: np.ndarray, z: np.ndarray) -> np.ndarray:
 
 
 def _hinge(j: FingerJoint, axis: np.ndarray, p: HandParameters) -> Joint:
-    effort = p.tendons.max_tension * j.pulley_radius if p.tendons else p.servo.torque
+    effort = p.tendons.rated_tension * j.pulley_radius if p.tendons else p.servo.torque
     return Joint(j.name, "hinge", axis, j.lower, j.upper, stiffness=j.stiffness,
                  springref=j.springref, damping=j.damping + (0 if p.tendons else p.servo.damping),
                  frictionloss=p.joint_frictionloss,

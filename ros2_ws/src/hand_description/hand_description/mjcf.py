@@ -91,7 +91,7 @@ def _custom(root: ET.Element, p: HandParameters, layout: HandLayout) -> None:
     if p.tendons is not None:
         t = p.tendons
         numbers.update(spring_stiffness=t.spring_stiffness, drum_radius=t.drum_radius,
-                       rated_tension=t.rated_tension, max_tendon_tension=t.max_tension,
+                       rated_tension=t.rated_tension,
                        pulley_friction=t.pulley_friction)
     for key, value in numbers.items():
         _sub(custom, "numeric", name=key, data=fmt(value))

@@ -156,8 +156,10 @@ class HandModel:
         self.servo_torque: float = _custom_number(m, "servo_torque", torque)
         self.rated_tension: float = _custom_number(
             m, "rated_tension", self.servo_torque / self.drum_radius if self.drum_radius else 0.0)
-        self.max_tendon_tension: float = _custom_number(m, "max_tendon_tension",
-                                                        self.rated_tension)
+        # The one tendon tension limit: every consumer (controller clamp, sim set-point
+        # limit, bridge command clamp, `hand grasp`, URDF effort) reads rated_tension; this
+        # name stays for callers that asked for "the most a controller may ask".
+        self.max_tendon_tension: float = self.rated_tension
         self.servo_speed: float = _custom_number(m, "servo_speed", 5.00)  # seed 003 default
         self.pulley_friction: float = _custom_number(m, "pulley_friction", 0.14)  # seed 003
         self.joint_friction: float = _custom_number(m, "joint_friction", 0.1)  # seed 001

@@ -69,8 +69,7 @@ class WristJoint:
 class Tendons:
     spring_stiffness: float  # N/m series spring
     pulley_friction: float  # capstan mu
-    rated_tension: float  # N
-    max_tension: float  # N
+    rated_tension: float  # N: the one tendon tension limit (controller, sim, bridge, URDF)
     drum_radius: float  # m
     drum_mass: float  # kg
     width: float  # m, drawing width only
@@ -293,13 +292,12 @@ def _tendons(rd: _Reader, doc: dict) -> Tendons:
     out = Tendons(spring_stiffness=rd.number(t, "spring_stiffness", "tendons", positive=True),
                   pulley_friction=rd.number(t, "pulley_friction", "tendons", nonneg=True),
                   rated_tension=rd.number(t, "rated_tension", "tendons", positive=True),
-                  max_tension=rd.number(t, "max_tension", "tendons", positive=True),
                   drum_radius=rd.number(t, "drum_radius", "tendons", positive=True),
                   drum_mass=rd.number(t, "drum_mass", "tendons", positive=True),
                   width=rd.number(t, "width", "tendons", positive=True))
-    if out.max_tension > out.rated_tension:
-        raise rd.fail("tendons.max_tension", f"at most rated_tension ({out.rated_tension})",
-                      out.max_tension)
+    if "max_tension" in t:  # a second limit once disagreed with rated_tension: one is kept
+        raise rd.fail("tendons.max_tension", "absent: the tendon limit is rated_tension",
+                      t["max_tension"])
     return out
 
 

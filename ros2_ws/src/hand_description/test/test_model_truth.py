@@ -91,9 +91,9 @@ def test_tendons(preset):
     np.testing.assert_allclose(hand.tendon_stiffness, t["spring_stiffness"])
     np.testing.assert_allclose(hand.tendon_drum_radius, t["drum_radius"])
     assert hand.pulley_friction == pytest.approx(t["pulley_friction"])
-    assert hand.max_tendon_tension == pytest.approx(t["max_tension"])
     assert hand.rated_tension == pytest.approx(t["rated_tension"])
-    # the URDF joint effort limit is the max tension over the pulley
+    assert hand.max_tendon_tension == hand.rated_tension  # one tendon limit
+    # the URDF joint effort limit is the rated tension over the pulley
     assert "effort" in hand.urdf_path.read_text()
 
 

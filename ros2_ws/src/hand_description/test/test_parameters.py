@@ -48,7 +48,7 @@ def test_pupin_constants_from_seeds():
     assert hand.pulley_friction == 0.14 and hand.joint_friction == 0.1  # seeds 003, 001
     assert hand.rated_tension == 89.0
     assert hand.rated_tension == pytest.approx(hand.servo_torque / hand.drum_radius)
-    assert 0 < hand.max_tendon_tension <= hand.rated_tension
+    assert hand.max_tendon_tension == hand.rated_tension  # one tendon limit
     assert hand.drum_radius == 0.010
 
 
@@ -125,3 +125,22 @@ def test_custom_yaml_file(tmp_path):
     tip = hand.tip_positions(np.zeros(23))[1]
     knuckle = np.array([0.0899, -0.0285, 0.0])
     assert np.linalg.norm(tip - knuckle) == pytest.approx(1.2 * (0.0434 + 0.0271 + 0.0242))
+
+
+def test_a_second_tension_limit_is_refused(tmp_path):
+    # rated_tension is the one tendon limit; the old max_tension (30 N) disagreed with it
+    path = _write_broken(tmp_path, lambda d: d["tendons"].update(max_tension=30.0))
+    with pytest.raises(HandParameterError, match="rated_tension"):
+        load_parameters(path)
+
+
+def test_urdf_effort_is_the_rated_tension_over_the_pulley():
+    import xml.etree.ElementTree as ET
+    hand = load_hand("pupin")
+    params = load_parameters("pupin")
+    efforts = {j.get("name"): float(j.find("limit").get("effort"))
+               for j in ET.parse(hand.urdf_path).getroot().iter("joint")
+               if j.find("limit") is not None}
+    joint = params.fingers[0].joints[1]
+    assert efforts[joint.name] == pytest.approx(hand.rated_tension * joint.pulley_radius,
+                                                rel=1e-3)

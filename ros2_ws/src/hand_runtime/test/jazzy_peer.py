@@ -57,6 +57,11 @@ class Peer(Node):
             ticks_pub.publish(UInt32(data=self.ticks))
         self.create_timer(0.1, tick)  # the node's clock: sim time
         self.create_service(Trigger, "/interop/peer_trigger", self.on_trigger)
+        from rcl_interfaces.msg import ParameterDescriptor
+        # the same read-only parameter as the interop probe's: `ros2 param` must treat
+        # both alike
+        self.declare_parameter("frame", "palm",
+                               ParameterDescriptor(description="frame", read_only=True))
 
     def on_trigger(self, request, response):
         response.success, response.message = True, "peer"

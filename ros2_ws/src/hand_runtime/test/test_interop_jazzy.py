@@ -305,6 +305,28 @@ def test_ros2_param_list_get_set_describe(node, peer, ros2_env):
     assert "Type: double" in described and "loop gain, 1/s" in described
 
 
+def test_a_read_only_parameter_behaves_as_on_rclpy(node, peer, ros2_env):
+    # The same read-only parameter on our node and on the real rclpy peer: `ros2 param
+    # describe` and `ros2 param set` must say the same of both (rclpy refuses it before
+    # any callback, with its own reason), and the value must stay.
+    if not node.has_parameter("frame"):
+        descriptor = rt.msg_type("rcl_interfaces/msg/ParameterDescriptor")
+        node.declare_parameter("frame", "palm", descriptor(description="frame",
+                                                           read_only=True))
+    common = ["--no-daemon", "--spin-time", "2"]
+    out = {}
+    for fq in ("/interop_test/interop_probe", "/interop/jazzy_peer"):
+        described = run_ros2(node, ros2_env, ["param", "describe", fq, "frame", *common])
+        refused = run_ros2(node, ros2_env, ["param", "set", fq, "frame", "tip", *common],
+                           check=False)
+        out[fq] = (described.replace(fq, "NODE"), refused.replace(fq, "NODE"))
+    ours, theirs = out.values()
+    assert "Read only: true" in theirs[0]
+    assert ours == theirs, out
+    assert "Trying to set a read-only parameter: frame." in theirs[1]
+    assert node.get_parameter("frame").value == "palm"
+
+
 def test_rosout_reaches_ros2_topic_echo(node, peer, ros2_env):
     with NodeProcess(["ros2", "topic", "echo", "/rosout", "rcl_interfaces/msg/Log", "--once",
                       "--no-daemon"], env=ros2_env) as echo:

@@ -10,7 +10,6 @@ use_sim_time:=true (for the node's own ROS time) never waits on the /clock it pu
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
@@ -19,28 +18,36 @@ import hand_runtime as rt
 from hand_runtime.estop import subscribe_any_durability
 from hand_description import HandModel, load_hand
 from hand_runtime.command_validation import CommandValidator, StampOrder, check_command_message
+from hand_sim.pacing import MAX_LAG_S, KeepUpMonitor, RealTimePacer
 from hand_sim.scenes import SCENES, scene_objects
 from hand_sim.simulation import HandSimulation
 from hand_sim.state_messages import StateMessages
 
 
 class SimNode(rt.Node):
+    # Read-only (as rclpy's ParameterDescriptor.read_only: `ros2 param describe` says so,
+    # `ros2 param set` is refused): they shape the model and its rates at start.
     PARAMETERS = [
         rt.ParameterSpec("preset", "pupin", "hand preset: pupin, dexterous17, human22, or a "
-                         "parameter YAML file"),
+                         "parameter YAML file (read-only: set at start)", read_only=True),
         rt.ParameterSpec("mjcf", "", "path to any MJCF hand (overrides preset); its joint, "
-                         "tendon and actuator names appear on the topics"),
+                         "tendon and actuator names appear on the topics (read-only)",
+                         read_only=True),
         rt.ParameterSpec("scene", "empty", f"objects: {', '.join(SCENES)}, or a YAML file "
-                         "'objects: [{name, shape, size, pos, mass}]'"),
-        rt.ParameterSpec("physics_rate", 1000.0, "physics steps per second of sim time, Hz"),
-        rt.ParameterSpec("publish_rate", 250.0, "state topics per second of sim time, Hz"),
+                         "'objects: [{name, shape, size, pos, mass}]' (read-only)",
+                         read_only=True),
+        rt.ParameterSpec("physics_rate", 1000.0, "physics steps per second of sim time, Hz "
+                         "(read-only)", read_only=True),
+        rt.ParameterSpec("publish_rate", 250.0, "state topics per second of sim time, Hz "
+                         "(read-only)", read_only=True),
         rt.ParameterSpec("clock_rate", 0.0, "/clock messages per second of sim time, Hz "
-                         "(0: every physics step)"),
-        rt.ParameterSpec("tf_rate", 50.0, "/tf messages per second of sim time, Hz (0: off)"),
+                         "(0: every physics step; read-only)", read_only=True),
+        rt.ParameterSpec("tf_rate", 50.0, "/tf messages per second of sim time, Hz (0: off; "
+                         "read-only)", read_only=True),
         rt.ParameterSpec("real_time_factor", 1.0, "sim time per wall time (0: as fast as "
-                         "possible)"),
+                         "possible); settable at run time"),
         rt.ParameterSpec("diagnostics_period", 1.0, "seconds of wall time between "
-                         "/diagnostics messages"),
+                         "/diagnostics messages (read-only)", read_only=True),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
@@ -58,8 +65,11 @@ class SimNode(rt.Node):
         self.out = StateMessages(self, self.hand, self.sim.tf_frames)
         self._wire_inputs()
         self.paused = False
+        self._up = False  # until the first tick: start-up time is not sim time owed
+        self.pacer = RealTimePacer(self.sim.timestep, 1.0 / self.p["publish_rate"],
+                                   self.p["real_time_factor"])
+        self.keep_up = KeepUpMonitor()
         self._sync_clock()
-        self._stats = {"wall": time.monotonic(), "sim": self.sim.time, "achieved": 0.0}
         self._tick_timer = self.create_timer(self._tick_period(), self._tick, clock=self._steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(self.p["diagnostics_period"], self._diagnose, clock=self._steady)
@@ -114,7 +124,9 @@ class SimNode(rt.Node):
                 return result(successful=False, reason="real_time_factor must be >= 0")
         for param in params:
             self.p[param.name] = param.value
+            self.pacer.real_time_factor = param.value
             self._sync_clock()
+            self._restart_stats()
             self.destroy_timer(self._tick_timer)
             self._tick_timer = self.create_timer(self._tick_period(), self._tick,
                                                  clock=self._steady)
@@ -155,36 +167,29 @@ class SimNode(rt.Node):
 
     # -- stepping ------------------------------------------------------------------------
     def _sync_clock(self) -> None:
-        """Anchor sim time to wall time (start, resume, reset, or after falling behind)."""
-        self._wall0, self._sim0 = time.monotonic(), self.sim.time
+        """Anchor sim time to wall time (up, resume, reset, rate change)."""
+        self.pacer.anchor(time.monotonic(), self.sim.time)
 
     def _restart_stats(self) -> None:
-        self._stats.update(wall=time.monotonic(), sim=self.sim.time)
-
-    def _steps_due(self) -> int:
-        rtf = self.p["real_time_factor"]
-        if rtf == 0:
-            return self.steps_per_publish
-        target = self._sim0 + rtf * (time.monotonic() - self._wall0)
-        due = int((target - self.sim.time) / self.sim.timestep + 1e-9)
-        # Far behind (the process was not scheduled): slow sim time down rather than catch
-        # up in a burst. A burst runs that much sim time with the controller's last command
-        # held (commands are only read between ticks), which a closed loop sees as a delay
-        # as long as the stall; a tick's worth of sim time (one publish period times the
-        # real-time factor) at most keeps it at ~4 ms.
-        limit = max(1, math.ceil(rtf)) * self.steps_per_publish
-        if due > limit:
-            self._sync_clock()
-            return limit
-        return due
+        self.keep_up.restart(time.monotonic(), self.sim.time)
 
     def _tick(self) -> None:
         if self.paused:
             return
+        if not self._up:  # the node is up now: what start-up took is not owed
+            self._up = True
+            self._sync_clock()
+            self._restart_stats()
         sim, out = self.sim, self.out
         events = [n for n in (self.steps_per_clock, self.steps_per_publish, self.steps_per_tf)
                   if n]
-        remaining = self._steps_due()
+        drops = self.pacer.drops
+        remaining = self.pacer.steps_due(time.monotonic(), sim.time)
+        if self.pacer.drops != drops:
+            self.get_logger().warning(
+                f"sim time fell more than {MAX_LAG_S:g} s of wall time behind "
+                f"(the process was not run): {self.pacer.dropped_s:.2f} s of sim time "
+                "given up so far rather than replayed", throttle_duration_sec=10.0)
         while remaining > 0:
             # Step straight to the next step that publishes something.
             chunk = min(remaining, *(n - self.steps % n for n in events))
@@ -200,16 +205,18 @@ class SimNode(rt.Node):
 
     def _diagnose(self) -> None:
         now = time.monotonic()
-        wall = now - self._stats["wall"]
-        achieved = (self.sim.time - self._stats["sim"]) / wall if wall > 0 else 0.0
-        self._stats.update(wall=now, sim=self.sim.time, achieved=achieved)
         wanted = self.p["real_time_factor"]
-        behind = wanted > 0 and not self.paused and achieved < 0.9 * wanted
-        if behind:
+        running = self._up and not self.paused
+        behind = self.keep_up.window(now, self.sim.time, wanted, running)
+        achieved = self.keep_up.achieved
+        if behind:  # sustained: a single stall is caught up and never gets here
             self.get_logger().warning(
-                f"cannot keep up: real-time factor {achieved:.2f} of {wanted:g}",
+                f"cannot keep up: real-time factor {achieved:.2f} of {wanted:g} for "
+                f"{self.keep_up.slow_windows * self.p['diagnostics_period']:g} s",
                 throttle_duration_sec=10.0)
-        self.out.publish_diagnostics(self.sim, achieved, wanted, self.paused, behind)
+        lag = self.pacer.lag(now, self.sim.time) if running and wanted > 0 else 0.0
+        self.out.publish_diagnostics(self.sim, achieved, wanted, self.paused, behind,
+                                     lag=max(0.0, lag), dropped=self.pacer.dropped_s)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,6 +30,8 @@ from hand_sim.scene_objects import SceneObject, add_objects
 
 LIMP_DAMPING_FRACTION = 0.02
 FRICTION_UPDATE_STEPS = 10  # capstan friction limits follow tension within 10 ms
+LIMIT_LEAD_S = 0.02  # s: twice the servo's time constant, damping / kp = 0.178 / 17 = 10 ms
+NEAR_LIMIT = 0.7  # above this fraction of the rated tension, limit it every step
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -105,8 +107,51 @@ class HandSimulation:
         self._tendon_jac_rows = None
         if hasattr(m, "ten_J_rownnz"):  # MuJoCo >= 4: ten_J is sparse, structure in model
             self._tendon_jac_rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
+        self._index_tension_limit()
         self._tf_bodies = self._tf_tree()
         self._drum_damping = m.dof_damping[self.drum_dof[self.drum_dof >= 0]].copy()
+
+    def _index_tension_limit(self) -> None:
+        """The servo (actuator) winding each of our tendons' drums, for the tension limit."""
+        m = self.model
+        on_joint = m.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT
+        drum_joint = {int(m.jnt_dofadr[j]): j for j in range(m.njnt)}
+        servo, tendon = [], []
+        for t, dof in enumerate(self.drum_dof):
+            if dof < 0:
+                continue
+            hits = np.flatnonzero(on_joint & (m.actuator_trnid[:, 0] == drum_joint[int(dof)]))
+            if len(hits) and self.spring_k[t] > 0:
+                servo.append(int(hits[0]))
+                tendon.append(t)
+        self._limit_servo = np.array(servo, dtype=int)
+        position = {int(a): i for i, a in enumerate(self.actuator_ids)}
+        self._limit_servo_pos = np.array([position[a] for a in servo], dtype=int)
+        self._limit_tendon = np.array(tendon, dtype=int)
+        self._limit_gear = m.actuator_gear[self._limit_servo, 0].copy()
+        # rated tendon tension (hand_description: the servo's stall torque over the drum
+        # radius, seed 003's 89 N): the spring stretch that no set point may ask for
+        self.max_tension = float(self.hand.rated_tension) if self.hand.rated_tension > 0 \
+            else np.inf
+        self._limit_stretch = self.max_tension / self.spring_k[self._limit_tendon]
+
+    def _apply_tension_limit(self) -> bool:
+        """Lower each drum servo's set point to what gives at most the rated tension at the
+        current tendon path, as a tension-limited servo would: whatever was commanded,
+        the series spring is never asked to stretch past max_tension / k (the spring is
+        stiff against the servo's own compliance, so the set point bounds the tension).
+        True while a tendon is near the limit: then it must be re-applied every step, as
+        the path changes under load (a swinging wrist shook 89.8 N out of a 10 ms one)."""
+        if not len(self._limit_servo):
+            return False
+        d, ten = self.data, self.tendon_ids[self._limit_tendon]
+        stretch = d.ten_length[ten] - self.spring_slack[self._limit_tendon]
+        # where the stretch is heading within the servo's response time
+        ahead = stretch + LIMIT_LEAD_S * np.maximum(d.ten_velocity[ten], 0.0)
+        ceiling = d.actuator_length[self._limit_servo] + self._limit_gear * (
+            self._limit_stretch - ahead)
+        d.ctrl[self._limit_servo] = np.minimum(self._setpoint[self._limit_servo_pos], ceiling)
+        return bool(np.any(stretch > NEAR_LIMIT * self._limit_stretch))
 
     def _id(self, kind: mujoco.mjtObj, name: str) -> int:
         index = mujoco.mj_name2id(self.model, kind, name)
@@ -136,6 +181,7 @@ class HandSimulation:
         mujoco.mj_resetData(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
         self.targets = np.clip(self.actuator_positions(), self.ctrl_lower, self.ctrl_upper)
+        self._setpoint = self.targets.copy()  # slewed toward targets; ctrl is it, limited
         self.data.ctrl[self.actuator_ids] = self.targets
         self._slewing = False
         self._friction_age = FRICTION_UPDATE_STEPS  # update before the first step
@@ -162,18 +208,23 @@ class HandSimulation:
             self.model.dof_damping[drums] = self._drum_damping
             held = np.clip(self.actuator_positions(), self.ctrl_lower, self.ctrl_upper)
             self.targets = held
+            self._setpoint = held.copy()
             self.data.ctrl[self.actuator_ids] = held
 
     def step(self, n: int = 1) -> None:
-        """Advance n physics steps, slewing each servo toward its target and updating
-        capstan friction from the tension at least every FRICTION_UPDATE_STEPS."""
+        """Advance n physics steps, slewing each servo toward its target, holding each
+        tendon under the rated tension (every step when near it, else at least every
+        FRICTION_UPDATE_STEPS), and updating capstan friction from the tension at least
+        every FRICTION_UPDATE_STEPS."""
         while n > 0:
             if self._friction_age >= FRICTION_UPDATE_STEPS:
                 self.capstan.update(self.data, self.tendon_tensions())
                 self._friction_age = 0
-            block = 1 if self._slewing else min(n, FRICTION_UPDATE_STEPS - self._friction_age)
             if self._slewing:
                 self._slew()
+            near = self._apply_tension_limit()
+            block = 1 if self._slewing or near else min(
+                n, FRICTION_UPDATE_STEPS - self._friction_age)
             mujoco.mj_step(self.model, self.data, nstep=block)
             self._friction_age += block
             n -= block
@@ -181,7 +232,7 @@ class HandSimulation:
     def _slew(self) -> None:
         """Move each servo's set point toward its target by at most speed * dt."""
         max_move = np.where(self.is_servo, self.hand.servo_speed * self.timestep, np.inf)
-        ctrl = self.data.ctrl[self.actuator_ids]
+        ctrl = self._setpoint
         ctrl += np.clip(self.targets - ctrl, -max_move, max_move)
         self.data.ctrl[self.actuator_ids] = ctrl
         self._slewing = not np.array_equal(ctrl, self.targets)

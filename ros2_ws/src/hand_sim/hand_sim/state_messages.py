@@ -69,7 +69,8 @@ class StateMessages:
         self._tf_pub.publish(self._tf.encode(*_split(sim.time), sim.tf_poses()))
 
     def publish_diagnostics(self, sim: HandSimulation, achieved: float, wanted: float,
-                            paused: bool, behind: bool) -> None:
+                            paused: bool, behind: bool, lag: float = 0.0,
+                            dropped: float = 0.0) -> None:
         status_cls = rt.msg_type("diagnostic_msgs/msg/DiagnosticStatus")
         kv = rt.msg_type("diagnostic_msgs/msg/KeyValue")
         level = status_cls.WARN if behind or sim.estopped else status_cls.OK
@@ -81,7 +82,9 @@ class StateMessages:
         self_contact = np.linalg.norm(sim.tip_self_wrenches()[:, :3], axis=1)
         status.values = [kv(key=k, value=v) for k, v in (
             ("real_time_factor", f"{achieved:.3f}"), ("real_time_factor_goal", f"{wanted:g}"),
-            ("sim_time", f"{sim.time:.3f}"), ("estop", str(sim.estopped).lower()),
+            ("sim_time", f"{sim.time:.3f}"),
+            # behind wall time now (caught up in bounded bursts) and given up at stalls
+            ("lag_s", f"{lag:.4f}"), ("dropped_lag_s", f"{dropped:.3f}"), ("estop", str(sim.estopped).lower()),
             ("paused", str(paused).lower()),
             ("max_tendon_tension_N", f"{float(np.max(sim.tendon_tensions(), initial=0)):.2f}"),
             # the hand touching itself (not in tip_wrench, which is contact with the world)

@@ -1,6 +1,7 @@
 """Shared by the sim_node tests: a way to start the node and a probe node to watch it."""
 
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -25,6 +26,7 @@ class Probe:
         self.node = node
         self.latest = {}
         self.history = {}
+        self.clock_samples = []
         for topic, type_name in [
             ("/hand/joint_states", "sensor_msgs/msg/JointState"),
             ("/hand/tendon_forces", "sensor_msgs/msg/JointState"),
@@ -45,7 +47,20 @@ class Probe:
         def callback(msg):
             self.latest[topic] = msg
             self.history.setdefault(topic, []).append(msg)
+            if topic == "/clock":
+                self.clock_samples.append(
+                    (time.monotonic(), msg.clock.sec + msg.clock.nanosec * 1e-9))
         return callback
+
+    clock_samples: list
+
+    def clock_point(self, seconds, factor=1.0):
+        """One (wall, sim) point heard over the next `seconds`: the /clock sample of least
+        delivery delay (least wall - sim / factor), since a sample is only ever heard late
+        (the probe not spun, the network), never early."""
+        self.clock_samples = []
+        self.wait(seconds)
+        return min(self.clock_samples, key=lambda s: s[0] - s[1] / factor)
 
     def wait(self, seconds):
         spin_until(self.node, lambda: False, seconds)

@@ -1,5 +1,7 @@
 """sim_node in its own process, driven and observed over real DDS on loopback."""
 
+import os
+import signal
 import time
 
 import numpy as np
@@ -134,21 +136,46 @@ def test_real_time_factor_changes_at_run_time(probe):
         request = rt.srv_type("rcl_interfaces/srv/SetParameters").Request(parameters=[msg])
         return set_params.call(request, 10).results[0]
 
-    def sim_seconds_per_second():
-        start = probe.latest["/clock"].clock
-        t0 = time.monotonic()
-        probe.wait(1.0)
-        end = probe.latest["/clock"].clock
-        sim = (end.sec - start.sec) + (end.nanosec - start.nanosec) * 1e-9
-        return sim / (time.monotonic() - t0)
+    def sim_seconds_per_second(factor):
+        # Between the least-delayed /clock samples of two windows 1 s apart: a probe that
+        # was not scheduled for a while hears stale samples late, which a plain "latest
+        # message" reading takes for the sim running slow.
+        wall0, sim0 = probe.clock_point(0.3, factor)
+        probe.wait(0.7)
+        wall1, sim1 = probe.clock_point(0.3, factor)
+        return (sim1 - sim0) / (wall1 - wall0)
 
     try:
         assert set_param("real_time_factor", 2.0).successful
-        assert 1.6 < sim_seconds_per_second() < 2.3
+        probe.wait(0.2)
+        assert 1.6 < sim_seconds_per_second(2.0) < 2.3
     finally:
         assert set_param("real_time_factor", 1.0).successful
-    refused = set_param("scene", "box")
-    assert not refused.successful and "restart" in refused.reason
+    # start-only parameters are read-only, refused with rclpy's own reason
+    for name, value in (("scene", "box"), ("physics_rate", 500.0), ("preset", "human22")):
+        refused = set_param(name, value)
+        assert not refused.successful
+        assert refused.reason == f"Trying to set a read-only parameter: {name}."
+    describe = probe.node.create_client(rt.srv_type("rcl_interfaces/srv/DescribeParameters"),
+                                        "/hand/hand_sim/describe_parameters")
+    request = rt.srv_type("rcl_interfaces/srv/DescribeParameters").Request(
+        names=["scene", "physics_rate", "preset", "real_time_factor"])
+    described = describe.call(request, 10).descriptors
+    assert [d.read_only for d in described] == [True, True, True, False]
+
+
+def test_sim_time_catches_up_after_a_stall(probe, sim):
+    # The process is not run for 200 ms (SIGSTOP: a scheduling stall, made long and
+    # certain). Sim time must then catch up with wall time, not keep the stall as lag.
+    wall0, sim0 = probe.clock_point(0.5)
+    os.kill(sim.proc.pid, signal.SIGSTOP)
+    time.sleep(0.2)
+    os.kill(sim.proc.pid, signal.SIGCONT)
+    probe.wait(2.0)  # catching 200 ms up takes ~200 ms at the 2x burst bound, if the
+    # machine has the CPU to spare; give a loaded one longer
+    wall1, sim1 = probe.clock_point(0.5)
+    lag = (wall1 - wall0) - (sim1 - sim0)
+    assert abs(lag) < 0.03, f"sim time {1000 * lag:.0f} ms behind wall time after a stall"
 
 
 def test_achieved_real_time_factor_stays_sane_across_a_reset(probe, rt_node):

@@ -188,3 +188,38 @@ def test_every_preset_simulates(preset):
     assert sim.tendon_tensions().shape == (0,)
     moved = sim.joint_positions() > 0.1
     assert moved.sum() >= 0.8 * other.n_joints
+
+
+@pytest.mark.parametrize("scene", ["empty", "sphere"])
+def test_no_command_stretches_a_tendon_past_the_rated_tension(hand, scene):
+    # Whatever the servos are told (a fist at full travel, then half the fingers let go
+    # while the wrist and forearm swing end to end, then bang-bang at random), the series
+    # spring never pulls past the one tendon limit. The servo's stall torque alone let
+    # it reach 93 N of 89 N here; a set-point limit applied only every 10 ms, 89.8 N.
+    sim = HandSimulation(hand, scene_objects(scene, hand))
+    names = hand.servo_names
+    every = np.arange(len(names))
+    some = np.array([i for i, n in enumerate(names) if "_mcp_" in n or "_pip_" in n])
+    wrist = np.array([i for i, n in enumerate(names) if n.startswith(("wrist", "forearm"))])
+    peak = 0.0
+
+    def run(steps):
+        nonlocal peak
+        for _ in range(steps):
+            sim.step(1)
+            peak = max(peak, float(sim.tendon_tensions().max()))
+
+    sim.set_targets(every, sim.ctrl_upper)
+    run(1500)
+    sim.set_targets(some, sim.ctrl_lower[some])
+    run(1000)
+    for k in range(6):
+        sim.set_targets(wrist, (sim.ctrl_upper if k % 2 else sim.ctrl_lower)[wrist])
+        run(300)
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        sim.set_targets(every, np.where(rng.random(len(names)) < 0.5, sim.ctrl_lower,
+                                        sim.ctrl_upper))
+        run(300)
+    print(f"peak tension {peak:.2f} N of {hand.rated_tension:g} N")
+    assert 60.0 < peak <= hand.rated_tension, peak  # it does pull hard, and no harder

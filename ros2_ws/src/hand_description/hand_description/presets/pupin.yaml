@@ -139,18 +139,17 @@ tendons:
   # seed 003 eq. (4): mu = 0.14 over the joint pulleys; the simulator applies it at every
   # guide and joint the cable slides across (hand_description.routing)
   pulley_friction: 0.14
-  # seed 003: "the winding drum ... enables the radial force of 89 N" from 0.89 N*m
+  # seed 003: "the winding drum ... enables the radial force of 89 N" from 0.89 N*m.
+  # The one tendon tension limit (f_max of eq. (2)): the controller's clamp, the
+  # simulator's servo set-point limit, the bridge's command clamp, `hand grasp` and the
+  # URDF joint effort (= rated_tension x pulley radius) all read it. Seed 003's "desired
+  # 30 N force per finger" is a grasp-force goal the hand meets, not a limit.
   rated_tension: 89.0
   # chosen: 10 mm lever. Seed 003 says "diameter of 10 mm", but its own 89 N figure is
   # 0.89 N*m over 10 mm (the S3305 stall torque, seed 003); a 10 mm radius keeps stall torque = rated tension and
   # its 300 deg of servo travel (52 mm of cable) covers a full fist (26 mm of excursion)
   # plus the spring stretch at 30 N (9 mm). A 5 mm drum is a one-line change here.
   drum_radius: 0.010
-  # seed 003: "the desired 30 N force per finger is still ensured": the tension a
-  # controller may ask of one tendon (HandModel.max_tendon_tension; URDF joint effort
-  # = max_tension x pulley radius). The simulator does not clip it: physics does, at the
-  # servo's stall torque (rated_tension).
-  max_tension: 30.0
   # chosen: a small winch drum
   drum_mass: 0.005
   # chosen: 0.8 mm Dyneema line (seed 003 prefers Dyneema), drawing width only

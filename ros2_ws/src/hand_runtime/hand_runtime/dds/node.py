@@ -442,7 +442,9 @@ class Node:
             return SetParametersResult(False, f"parameter '{param.name}' is not declared")
         declared = self._params.get(param.name)
         if getattr(self._descriptors.get(param.name), "read_only", False):
-            return SetParametersResult(False, f"parameter '{param.name}' is read-only")
+            # rclpy's words (Node._apply_descriptor), checked before type and callbacks
+            return SetParametersResult(
+                False, f"Trying to set a read-only parameter: {param.name}.")
         try:
             value = coerce(param.name, declared.type_, param.value) if declared else param.value
         except ParameterError as exc:

@@ -82,7 +82,7 @@
     <child link="thumb_knuckle" />
     <origin xyz="0.025 -0.035 0.004" rpy="-0.785402958 0 -0.785398163" />
     <axis xyz="0 0 -1" />
-    <limit lower="0" upper="1" effort="0.15" velocity="5" />
+    <limit lower="0" upper="1" effort="0.445" velocity="5" />
     <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="thumb_knuckle">
@@ -109,7 +109,7 @@
     <child link="thumb_proximal" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.57" effort="0.15" velocity="5" />
+    <limit lower="0" upper="1.57" effort="0.445" velocity="5" />
     <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="thumb_proximal">
@@ -136,7 +136,7 @@
     <child link="thumb_middle" />
     <origin xyz="0.03906 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.57" effort="0.12" velocity="5" />
+    <limit lower="0" upper="1.57" effort="0.356" velocity="5" />
     <dynamics damping="0.0015" friction="0.001995" />
   </joint>
   <link name="thumb_middle">
@@ -163,7 +163,7 @@
     <child link="thumb_distal" />
     <origin xyz="0.02439 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.22" effort="0.105" velocity="5" />
+    <limit lower="0" upper="1.22" effort="0.3115" velocity="5" />
     <dynamics damping="0.001" friction="0.001995" />
   </joint>
   <link name="thumb_distal">
@@ -196,7 +196,7 @@
     <child link="index_knuckle" />
     <origin xyz="0.0899 -0.0285 0" rpy="0 0 0" />
     <axis xyz="0 0 -1" />
-    <limit lower="0" upper="0.35" effort="0.15" velocity="5" />
+    <limit lower="0" upper="0.35" effort="0.445" velocity="5" />
     <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="index_knuckle">
@@ -223,7 +223,7 @@
     <child link="index_proximal" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.57" effort="0.15" velocity="5" />
+    <limit lower="0" upper="1.57" effort="0.445" velocity="5" />
     <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="index_proximal">
@@ -250,7 +250,7 @@
     <child link="index_middle" />
     <origin xyz="0.0434 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.57" effort="0.12" velocity="5" />
+    <limit lower="0" upper="1.57" effort="0.356" velocity="5" />
     <dynamics damping="0.0015" friction="0.001995" />
   </joint>
   <link name="index_middle">
@@ -277,7 +277,7 @@
     <child link="index_distal" />
     <origin xyz="0.0271 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.22" effort="0.105" velocity="5" />
+    <limit lower="0" upper="1.22" effort="0.3115" velocity="5" />
     <dynamics damping="0.001" friction="0.001995" />
   </joint>
   <link name="index_distal">
@@ -310,7 +310,7 @@
     <child link="middle_knuckle" />
     <origin xyz="0.092 -0.0095 0" rpy="0 0 0" />
     <axis xyz="0 0 -1" />
-    <limit lower="0" upper="0.35" effort="0.15" velocity="5" />
+    <limit lower="0" upper="0.35" effort="0.445" velocity="5" />
     <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="middle_knuckle">
@@ -337,7 +337,7 @@
     <child link="middle_proximal" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.57" effort="0.15" velocity="5" />
+    <limit lower="0" upper="1.57" effort="0.445" velocity="5" />
     <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="middle_proximal">
@@ -364,7 +364,7 @@
     <child link="middle_middle" />
     <origin xyz="0.04774 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.57" effort="0.12" velocity="5" />
+    <limit lower="0" upper="1.57" effort="0.356" velocity="5" />
     <dynamics damping="0.0015" friction="0.001995" />
   </joint>
   <link name="middle_middle">
@@ -391,7 +391,7 @@
     <child link="middle_distal" />
     <origin xyz="0.02981 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.22" effort="0.105" velocity="5" />
+    <limit lower="0" upper="1.22" effort="0.3115" velocity="5" />
     <dynamics damping="0.001" friction="0.001995" />
   </joint>
   <link name="middle_distal">
@@ -424,7 +424,7 @@
     <child link="ring_knuckle" />
     <origin xyz="0.089 0.0095 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="0" upper="0.35" effort="0.15" velocity="5" />
+    <limit lower="0" upper="0.35" effort="0.445" velocity="5" />
     <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="ring_knuckle">
@@ -451,7 +451,7 @@
     <child link="ring_proximal" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.57" effort="0.15" velocity="5" />
+    <limit lower="0" upper="1.57" effort="0.445" velocity="5" />
     <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="ring_proximal">
@@ -478,7 +478,7 @@
     <child link="ring_middle" />
     <origin xyz="0.04557 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.57" effort="0.12" velocity="5" />
+    <limit lower="0" upper="1.57" effort="0.356" velocity="5" />
     <dynamics damping="0.0015" friction="0.001995" />
   </joint>
   <link name="ring_middle">
@@ -505,7 +505,7 @@
     <child link="ring_distal" />
     <origin xyz="0.028455 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.22" effort="0.105" velocity="5" />
+    <limit lower="0" upper="1.22" effort="0.3115" velocity="5" />
     <dynamics damping="0.001" friction="0.001995" />
   </joint>
   <link name="ring_distal">
@@ -538,7 +538,7 @@
     <child link="little_knuckle" />
     <origin xyz="0.083 0.0285 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="0" upper="0.35" effort="0.15" velocity="5" />
+    <limit lower="0" upper="0.35" effort="0.445" velocity="5" />
     <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="little_knuckle">
@@ -565,7 +565,7 @@
     <child link="little_proximal" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.57" effort="0.15" velocity="5" />
+    <limit lower="0" upper="1.57" effort="0.445" velocity="5" />
     <dynamics damping="0.002" friction="0.001995" />
   </joint>
   <link name="little_proximal">
@@ -592,7 +592,7 @@
     <child link="little_middle" />
     <origin xyz="0.03689 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.57" effort="0.12" velocity="5" />
+    <limit lower="0" upper="1.57" effort="0.356" velocity="5" />
     <dynamics damping="0.0015" friction="0.001995" />
   </joint>
   <link name="little_middle">
@@ -619,7 +619,7 @@
     <child link="little_distal" />
     <origin xyz="0.023035 0 0" rpy="0 0 0" />
     <axis xyz="0 -1 0" />
-    <limit lower="0" upper="1.22" effort="0.105" velocity="5" />
+    <limit lower="0" upper="1.22" effort="0.3115" velocity="5" />
     <dynamics damping="0.001" friction="0.001995" />
   </joint>
   <link name="little_distal">

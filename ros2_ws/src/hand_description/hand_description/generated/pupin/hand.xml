@@ -11,7 +11,6 @@
     <numeric name="spring_stiffness" data="3236.2" />
     <numeric name="drum_radius" data="0.01" />
     <numeric name="rated_tension" data="89" />
-    <numeric name="max_tendon_tension" data="30" />
     <numeric name="pulley_friction" data="0.14" />
   </custom>
   <worldbody>
