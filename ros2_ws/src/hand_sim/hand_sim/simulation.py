@@ -185,6 +185,8 @@ class HandSimulation:
         self.data.ctrl[self.actuator_ids] = self.targets
         self._slewing = False
         self._friction_age = FRICTION_UPDATE_STEPS  # update before the first step
+        self._limit_age = FRICTION_UPDATE_STEPS
+        self._near_limit = False
 
     def set_targets(self, indices: np.ndarray, values: np.ndarray) -> None:
         """Servo set points (drum angles, rad) for the given servos, clamped to range."""
@@ -220,13 +222,18 @@ class HandSimulation:
             if self._friction_age >= FRICTION_UPDATE_STEPS:
                 self.capstan.update(self.data, self.tendon_tensions())
                 self._friction_age = 0
-            if self._slewing:
-                self._slew()
-            near = self._apply_tension_limit()
-            block = 1 if self._slewing or near else min(
-                n, FRICTION_UPDATE_STEPS - self._friction_age)
+            slewing = self._slewing
+            if slewing:
+                self._slew()  # sets ctrl afresh: limit it again
+            if slewing or self._near_limit or self._limit_age >= FRICTION_UPDATE_STEPS:
+                self._near_limit = self._apply_tension_limit()
+                self._limit_age = 0
+            block = 1 if slewing or self._near_limit else min(
+                n, FRICTION_UPDATE_STEPS - self._friction_age,
+                FRICTION_UPDATE_STEPS - self._limit_age)
             mujoco.mj_step(self.model, self.data, nstep=block)
             self._friction_age += block
+            self._limit_age += block
             n -= block
 
     def _slew(self) -> None:
