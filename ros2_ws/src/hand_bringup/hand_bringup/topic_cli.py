@@ -46,6 +46,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--no-arr", action="store_true", help="print array lengths, not contents")
     p.add_argument("--timeout", type=float, default=None,
                    help="give up after this many seconds without a message (exit 1)")
+    p.add_argument("--qos-reliability", choices=["reliable", "best_effort"], default=None,
+                   help="reader reliability (default: best_effort if any publisher is, "
+                   "else reliable, as ros2 topic echo adapts)")
+    p.add_argument("--qos-durability", choices=["volatile", "transient_local"], default=None,
+                   help="reader durability (default: transient_local if every publisher "
+                   "is, else volatile); transient_local gets what latched publishers kept")
+    p.add_argument("--qos-depth", type=int, default=None, help="reader history depth "
+                   "(default 10)")
     _spin_time(p)
     p.set_defaults(func=cmd_echo)
 
@@ -125,7 +133,7 @@ def cmd_echo(args: argparse.Namespace) -> int:
             else:
                 print(message_yaml.to_yaml(msg, args.no_arr) + "\n---", flush=True)
 
-        node.create_subscription(cls, topic, show, _echo_qos(node, topic), raw=True)
+        node.create_subscription(cls, topic, show, _echo_qos(node, topic, args), raw=True)
         while rt.ok() and not (args.once and state["count"]):
             if args.timeout and time.monotonic() - state["last"] > args.timeout:
                 return 1
@@ -133,15 +141,23 @@ def cmd_echo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _echo_qos(node: Any, topic: str) -> Any:
-    """Match what the publishers offer, as ros2 topic echo does."""
+def _echo_qos(node: Any, topic: str, args: argparse.Namespace | None = None) -> Any:
+    """Match what the publishers offer, as ros2 topic echo does; a policy given on the
+    command line (--qos-reliability, --qos-durability, --qos-depth) wins."""
     infos = node.get_publishers_info_by_topic(topic)
     best_effort = any(i.qos_profile.reliability == rt.ReliabilityPolicy.BEST_EFFORT
                       for i in infos)
     latched = bool(infos) and all(
         i.qos_profile.durability == rt.DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+    if args is not None and args.qos_reliability:
+        best_effort = args.qos_reliability == "best_effort"
+    if args is not None and args.qos_durability:
+        latched = args.qos_durability == "transient_local"
+    depth = args.qos_depth if args is not None and args.qos_depth else 10
+    if depth < 1:
+        raise usage_error(f"--qos-depth must be >= 1, got {depth}")
     return rt.QoSProfile(
-        depth=10,
+        depth=depth,
         reliability=rt.ReliabilityPolicy.BEST_EFFORT if best_effort
         else rt.ReliabilityPolicy.RELIABLE,
         durability=rt.DurabilityPolicy.TRANSIENT_LOCAL if latched

@@ -94,3 +94,39 @@ def test_echo_no_arr_summarises_arrays(talker):
     assert result.returncode == 0, result.stderr
     assert "position: '<array type: float64, length: 2>'" in result.stdout
     assert "name: '<sequence length: 2>'" in result.stdout
+
+
+def test_pub_takes_1e9_for_a_float64_as_ros2_topic_pub_does():
+    # YAML 1.1 reads 1e9 (no dot) as a string; ros2 topic pub converts it with float()
+    echo = subprocess.Popen([*HAND, "topic", "echo", "/hand/big", "std_msgs/msg/Float64",
+                             "--once"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(0.5)
+    pub = hand("topic", "pub", "/hand/big", "std_msgs/msg/Float64", "{data: 1e9}", "--once")
+    out, err = echo.communicate(timeout=30)
+    assert pub.returncode == 0, pub.stderr
+    assert echo.returncode == 0, err
+    assert float(out.split("data:")[1].split()[0]) == 1_000_000_000.0
+    refused = hand("topic", "pub", "/hand/big", "std_msgs/msg/Float64", "{data: lots}",
+                   "--once")
+    assert refused.returncode == 2 and "is a float64" in refused.stderr
+    # an integer field stays strict, as in ros2 (int('1e9') fails there too)
+    refused = hand("topic", "pub", "/hand/big", "std_msgs/msg/Int64", "{data: 1e9}", "--once")
+    assert refused.returncode == 2 and "is a int64" in refused.stderr
+
+
+def test_echo_qos_durability_and_reliability_options(rt_node):
+    import hand_runtime as rt
+    String = rt.msg_type("std_msgs/msg/String")
+    latched = rt_node.create_publisher(String, "/hand/kept", rt.qos_profile_latched)
+    latched.publish(String(data="kept"))
+    got = hand("topic", "echo", "/hand/kept", "std_msgs/msg/String", "--once",
+               "--qos-durability", "transient_local", "--qos-reliability", "reliable",
+               "--timeout", "10")
+    assert got.returncode == 0 and "data: kept" in got.stdout, got.stderr
+    # volatile: what the publisher kept is not for this reader (and nothing new comes)
+    missed = hand("topic", "echo", "/hand/kept", "std_msgs/msg/String", "--once",
+                  "--qos-durability", "volatile", "--timeout", "3")
+    assert missed.returncode == 1 and "kept" not in missed.stdout
+    bad = hand("topic", "echo", "/hand/kept", "--qos-durability", "sometimes")
+    assert bad.returncode == 2 and "invalid choice" in bad.stderr

@@ -107,6 +107,13 @@ def _scalar(base: str, value: Any, where: str) -> Any:
         if not isinstance(value, bool):
             raise MessageError(f"field '{where}' is a bool, got {value!r}")
         return value
+    if base.startswith("float") and isinstance(value, str):
+        # YAML 1.1 reads 1e9 (no dot) as a string; ros2 topic pub (rosidl_runtime_py's
+        # set_message_fields) gives a float field float(value), so it takes it: so do we
+        try:
+            return float(value)
+        except ValueError:
+            raise MessageError(f"field '{where}' is a {base}, got {value!r}") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise MessageError(f"field '{where}' is a {base}, got {value!r}")
     if base.startswith("float"):
