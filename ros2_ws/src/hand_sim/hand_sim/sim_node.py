@@ -48,6 +48,13 @@ class SimNode(rt.Node):
                          "possible); settable at run time"),
         rt.ParameterSpec("diagnostics_period", 1.0, "seconds of wall time between "
                          "/diagnostics messages (read-only)", read_only=True),
+        rt.ParameterSpec("frame_prefix", "auto", "prefix of every /tf and tip_wrench frame "
+                         "but 'world', as robot_state_publisher's frame_prefix (auto: none "
+                         "in /hand, '<namespace>/' in any other, e.g. 'left_hand/'; "
+                         "read-only)", read_only=True),
+        rt.ParameterSpec("publish_clock", "auto", "publish /clock: true, false, or auto "
+                         "(one sim per domain owns /clock: yield it to another sim already "
+                         "publishing it whose name sorts first; read-only)", read_only=True),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
@@ -62,13 +69,18 @@ class SimNode(rt.Node):
         self.validator = CommandValidator(self.hand.servo_names, self.sim.ctrl_lower,
                                           self.sim.ctrl_upper)
         self.stamp_order = StampOrder()
-        self.out = StateMessages(self, self.hand, self.sim.tf_frames)
+        self.out = StateMessages(self, self.hand, self.sim.tf_frames, self._frame_prefix())
+        self._clock_note = ""
         self._wire_inputs()
         self.paused = False
         self._up = False  # until the first tick: start-up time is not sim time owed
         self.pacer = RealTimePacer(self.sim.timestep, 1.0 / self.p["publish_rate"],
                                    self.p["real_time_factor"])
         self.keep_up = KeepUpMonitor()
+        if self.p["publish_clock"] not in ("auto", "true", "false"):
+            raise ValueError("parameter publish_clock must be auto, true or false, got "
+                             f"{self.p['publish_clock']!r}")
+        self.out.clock_enabled = self.p["publish_clock"] != "false"
         self._sync_clock()
         self._tick_timer = self.create_timer(self._tick_period(), self._tick, clock=self._steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -100,6 +112,35 @@ class SimNode(rt.Node):
         self.steps_per_clock = every(self.p["clock_rate"])
         self.steps_per_tf = every(self.p["tf_rate"]) if self.p["tf_rate"] > 0 else 0
         self.steps = 0
+
+    def _frame_prefix(self) -> str:
+        prefix = self.p["frame_prefix"]
+        if prefix != "auto":
+            return prefix
+        ns = self.get_namespace().strip("/")
+        return "" if ns in ("", "hand") else f"{ns}/"
+
+    def _arbitrate_clock(self) -> None:
+        """publish_clock auto: /clock takes one publisher (every use_sim_time node would
+        see time jump between two sims' timelines), so of several sims the one whose fully
+        qualified name sorts first keeps it; the others stop, and take over if it goes."""
+        mode = self.p["publish_clock"]
+        if mode != "auto":
+            return
+        me = self.get_fully_qualified_name()
+        publishers = {f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                      for i in self.get_publishers_info_by_topic("/clock")
+                      if i.node_name}  # "" until its node is announced
+        others = sorted(publishers - {me})
+        owner = next((o for o in others if o < me), None)
+        enabled = owner is None
+        if enabled != self.out.clock_enabled:
+            self.get_logger().warning(
+                f"/clock is published by {owner}: this sim stops publishing it "
+                "(publish_clock:=true forces it)" if owner else
+                "no other sim publishes /clock now: this sim publishes it")
+        self.out.clock_enabled = enabled
+        self._clock_note = f"yielded to {owner}" if owner else ""
 
     def _wire_inputs(self) -> None:
         js = rt.msg_type("sensor_msgs/msg/JointState")
@@ -204,6 +245,7 @@ class SimNode(rt.Node):
                 out.publish_tf(sim)
 
     def _diagnose(self) -> None:
+        self._arbitrate_clock()
         now = time.monotonic()
         wanted = self.p["real_time_factor"]
         running = self._up and not self.paused
@@ -216,7 +258,8 @@ class SimNode(rt.Node):
                 throttle_duration_sec=10.0)
         lag = self.pacer.lag(now, self.sim.time) if running and wanted > 0 else 0.0
         self.out.publish_diagnostics(self.sim, achieved, wanted, self.paused, behind,
-                                     lag=max(0.0, lag), dropped=self.pacer.dropped_s)
+                                     lag=max(0.0, lag), dropped=self.pacer.dropped_s,
+                                     clock_note=self._clock_note)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -51,6 +51,44 @@ def test_two_sims_side_by_side_in_their_namespaces(rt_node, sim_env):
     assert right.proc.returncode == 0 and left.proc.returncode == 0
 
 
+def test_two_sims_share_a_domain_without_colliding(rt_node, sim_env):
+    # one /clock (every use_sim_time node would see time jump between two timelines), tf
+    # frames apart (the second hand's are prefixed, as robot_state_publisher's
+    # frame_prefix), /diagnostics statuses apart (the namespace in name and hardware_id)
+    clocks, tf, wrench, diags = [], [], [], []
+    rt_node.create_subscription(rt.msg_type("rosgraph_msgs/msg/Clock"), "/clock",
+                                clocks.append, 1000)
+    rt_node.create_subscription(rt.msg_type("tf2_msgs/msg/TFMessage"), "/tf", tf.append, 100)
+    rt_node.create_subscription(rt.msg_type("geometry_msgs/msg/WrenchStamped"),
+                                "/left_hand/index/tip_wrench", wrench.append, 10)
+    rt_node.create_subscription(rt.msg_type("diagnostic_msgs/msg/DiagnosticArray"),
+                                "/diagnostics", diags.append, 100)
+    tf_on = ("-p", "tf_rate:=10.0", "-p", "diagnostics_period:=0.5")
+    with _sim(sim_env, *tf_on) as right, _sim(sim_env, *tf_on, "-r", "__ns:=/left_hand") as left:
+        def settled():
+            owners = {}
+            for d in diags[-8:]:
+                for st in d.status:
+                    values = {kv.key: kv.value for kv in st.values}
+                    owners[st.name] = values.get("publishes_clock")
+            return len(owners) == 2 and sorted(owners.values()) == ["false", "true"]
+        assert spin_until(rt_node, settled, 60), right.output + left.output
+        spin_until(rt_node, lambda: False, 0.3)  # what was in flight
+        clocks.clear()
+        tf.clear()
+        spin_until(rt_node, lambda: False, 1.5)
+    stamps = [c.clock.sec + 1e-9 * c.clock.nanosec for c in clocks]
+    assert len(stamps) > 100 and np.all(np.diff(stamps) >= 0), "two /clock timelines"
+    assert "stops publishing it" in left.output  # /hand/hand_sim sorts first: it keeps it
+    pairs = {(t.header.frame_id, t.child_frame_id) for m in tf for t in m.transforms}
+    assert ("world", "forearm") in pairs and ("world", "left_hand/forearm") in pairs
+    assert ("left_hand/index_middle", "left_hand/index_distal") in pairs
+    assert wrench and wrench[-1].header.frame_id == "left_hand/index_tip"
+    seen = {(st.name, st.hardware_id) for d in diags for st in d.status}
+    assert {("/hand/hand_sim: physics", "mujoco/hand"),
+            ("/left_hand/hand_sim: physics", "mujoco/left_hand")} <= seen
+
+
 def test_sim_with_use_sim_time_publishes_its_clock_and_state(rt_node, sim_env):
     clocks, states = [], []
     rt_node.create_subscription(rt.msg_type("rosgraph_msgs/msg/Clock"), "/clock",

@@ -69,14 +69,31 @@ class TopicEndpointInfo:
     topic_type: str
     qos_profile: QoSProfile
     endpoint_gid: bytes
+    node_name: str = ""  # from ros_discovery_info, as rmw fills them ("" until announced)
+    node_namespace: str = ""
 
 
-def endpoints_info(participant: Any, topic: str, publishers: bool) -> list[TopicEndpointInfo]:
+def endpoints_info(participant: Any, topic: str, publishers: bool,
+                   graph_reader: Any = None) -> list[TopicEndpointInfo]:
+    owners = endpoint_nodes(graph_reader, publishers) if graph_reader is not None else {}
     out = []
     for ep in _endpoints(participant, publishers):
         parsed = ros_name_from_dds(ep.topic_name, ep.type_name)
         if parsed and parsed[0] == "topic" and parsed[1] == topic:
-            out.append(TopicEndpointInfo(parsed[2], _profile(ep.qos), ep.key.bytes))
+            gid = ep.key.bytes
+            name, ns = owners.get(bytes(gid)[:16], ("", ""))
+            out.append(TopicEndpointInfo(parsed[2], _profile(ep.qos), gid, name, ns))
+    return out
+
+
+def endpoint_nodes(graph_reader: Any, writers: bool) -> dict[bytes, tuple[str, str]]:
+    """Endpoint gid (16 bytes) -> (node name, namespace), from ros_discovery_info."""
+    node_names_and_namespaces(graph_reader)  # take what arrived
+    out = {}
+    for info in graph_reader.latest.values():
+        for e in info.node_entities_info_seq:
+            for gid in (e.writer_gid_seq if writers else e.reader_gid_seq):
+                out[bytes(gid.data)[:16]] = (e.node_name, e.node_namespace)
     return out
 
 

@@ -357,11 +357,13 @@ class Node:
 
     def get_publishers_info_by_topic(self, topic: str) -> list[Any]:
         from hand_runtime.dds.graph import endpoints_info
-        return endpoints_info(self.context.participant, self.resolve_topic_name(topic), True)
+        return endpoints_info(self.context.participant, self.resolve_topic_name(topic), True,
+                              self.context.graph_reader())
 
     def get_subscriptions_info_by_topic(self, topic: str) -> list[Any]:
         from hand_runtime.dds.graph import endpoints_info
-        return endpoints_info(self.context.participant, self.resolve_topic_name(topic), False)
+        return endpoints_info(self.context.participant, self.resolve_topic_name(topic), False,
+                              self.context.graph_reader())
 
     def count_publishers(self, topic: str) -> int:
         from hand_runtime.dds.graph import count_endpoints
