@@ -63,8 +63,14 @@ class PlayerNode(rt.Node):
         self.reader.scan_topics()
         selection = TopicSelection.from_text(self.p["topics"], self.p["regex"],
                                              self.p["exclude"])
-        self._bag_publishers = {t.name: self._publisher(t) for t in self.reader.topics.values()
-                            if selection.wants(t.name)}
+        wanted = [t for t in self.reader.topics.values() if selection.wants(t.name)]
+        if self.p["clock"] and any(t.name == "/clock" for t in wanted):
+            # Two clocks would make every use_sim_time node jump between timelines; as
+            # ros2 bag play --clock does (rosbag2 PR 1646), the player's clock wins.
+            self.get_logger().info("not playing the recorded /clock: --clock publishes "
+                                   "/clock from bag time instead")
+            wanted = [t for t in wanted if t.name != "/clock"]
+        self._bag_publishers = {t.name: self._publisher(t) for t in wanted}
         self._bag_publishers = {k: v for k, v in self._bag_publishers.items() if v is not None}
         self._clock_pub = self.create_publisher(
             rt.msg_type("rosgraph_msgs/msg/Clock"), "/clock", 10) if self.p["clock"] else None

@@ -275,3 +275,38 @@ def test_player_usage_errors(tmp_path):
         with proc:
             proc.proc.wait(timeout=30)
         assert proc.proc.returncode == 2 and text in proc.output, proc.output
+
+
+def test_clock_option_skips_a_recorded_clock(rt_node, tmp_path):
+    # A bag of a simulation holds the sim's /clock (sim time from 0); --clock publishes bag
+    # time. Both at once would be two timelines on /clock: as ros2 bag play --clock, the
+    # recorded one is left out (and said so); without --clock it plays as any topic.
+    bag = tmp_path / "b"
+    w = BagWriter(bag)
+    clock_type = "rosgraph_msgs/msg/Clock"
+    w.add_topic("/hand/joint_states", JS, [RELIABLE])
+    w.add_topic("/clock", clock_type, [RELIABLE])
+    for i in range(100):  # 100 Hz for 1 s
+        w.write("/hand/joint_states", joint_state(i), T0 + i * 10_000_000)
+        recorded = rt.msg_type(clock_type)()
+        recorded.clock.sec, recorded.clock.nanosec = divmod(i * 10_000_000, 1_000_000_000)
+        w.write("/clock", messages.serialize(recorded), T0 + i * 10_000_000 + 1)
+    w.close()
+    for clock_arg, expect_recorded in ((["--clock", "100"], False), ([], True)):
+        js = Listener(rt_node, "/hand/joint_states", JS)
+        clock = Listener(rt_node, "/clock", clock_type,
+                         rt.QoSProfile(depth=1000, reliability=rt.ReliabilityPolicy.BEST_EFFORT))
+        player = _play(rt_node, lambda: len(js.got) >= 100, str(bag), *clock_arg,
+                       "--wait-for-subscribers", "20")
+        assert player.proc.returncode == 0, player.output
+        ns = [s.sec * 1_000_000_000 + s.nanosec for s in
+              (messages.deserialize(d, clock_type).clock for _, d in clock.got)]
+        assert len(ns) > 10
+        from_recording = [t for t in ns if t < T0]
+        if expect_recorded:
+            assert len(from_recording) == len(ns)
+            assert "not playing the recorded /clock" not in player.output
+        else:
+            assert from_recording == [], "the recorded /clock was played beside --clock"
+            assert all(T0 <= t <= T0 + 1_000_000_000 for t in ns)
+            assert "not playing the recorded /clock" in player.output
