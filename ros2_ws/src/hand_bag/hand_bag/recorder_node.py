@@ -215,10 +215,19 @@ class RecorderNode(rt.Node):
             f"file {self.writer.bytes_written / _MB:.1f} MB")
 
     def destroy_node(self) -> None:
+        # The file first: a launcher escalates a stop (ros2 launch: SIGTERM 5 s after its
+        # SIGINT, SIGKILL 5 s after that), so nothing may delay the summary and footer,
+        # least of all a discovery thread in a slow graph query (it never touches the
+        # writer: it only queues what it found).
         discovery = getattr(self, "_discovery", None)
-        if discovery is not None and discovery.is_alive():
+        if discovery is not None:
             self._discovery_stop.set()
+        self._close_writer()
+        if discovery is not None and discovery.is_alive():
             discovery.join(timeout=5)  # before DDS shuts down under its graph queries
+        super().destroy_node()
+
+    def _close_writer(self) -> None:
         writer = getattr(self, "writer", None)
         if writer is not None and not writer.closed:
             try:
@@ -231,7 +240,6 @@ class RecorderNode(rt.Node):
             except OSError as exc:
                 self.exit_code = 1
                 self.get_logger().error(str(exc))
-        super().destroy_node()
 
 
 def _profile_dict(profile: Any) -> dict[str, Any]:

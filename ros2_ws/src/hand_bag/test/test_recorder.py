@@ -1,6 +1,7 @@
 """The recorder on the running sim (separate processes, real DDS on loopback), read back
 by two libraries that are not ours; and killed with SIGKILL."""
 
+import signal
 import sys
 import time
 
@@ -119,6 +120,28 @@ def test_selection_by_regex_and_exclude(sim, tmp_path):
     topics = set(reader.topics)
     assert topics == {"/hand/index/tip_wrench", "/hand/middle/tip_wrench",
                       "/hand/ring/tip_wrench"}
+
+
+def test_a_stop_as_ros2_launch_sends_it_finishes_the_file_in_its_budget(sim, tmp_path):
+    # `ros2 launch` stopped with one SIGINT sends its children SIGTERM (no SIGINT when
+    # interactive), then SIGKILL 5 s later: the bag must be complete well before that,
+    # with the discovery thread running (every topic is wanted, so it never ends).
+    bag = tmp_path / "launched"
+    with node_process("hand_bag.recorder_node", "-o", str(bag), "-x", "^/camera/") as rec:
+        assert wait_for_output(rec, "recording /tf", 30), rec.output
+        time.sleep(1.5)
+        t0 = time.monotonic()
+        rec.proc.send_signal(signal.SIGTERM)
+        time.sleep(0.05)
+        rec.proc.send_signal(signal.SIGTERM)  # a second one must not cut the close short
+        assert rec.proc.wait(timeout=30) == 0, rec.output
+        took = time.monotonic() - t0
+    assert took < 5.0, f"stopping took {took:.1f} s: ros2 launch would SIGKILL it"
+    reader = BagReader(bag)
+    assert reader.complete, rec.output
+    (path,) = bag.glob("*.mcap")
+    with open(path, "rb") as f:  # a second reader: the summary and footer are there
+        assert make_reader(f).get_summary() is not None
 
 
 def test_sigkill_leaves_every_finished_chunk_readable(sim, tmp_path):

@@ -71,6 +71,7 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
         print(help_text(executable, description, parameters))
         return 0
     node = None
+    interrupted = False
     previous = _stop_on_first_signal()
     try:
         try:
@@ -88,7 +89,7 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
             print(f"{executable}: the node failed (traceback above)", file=sys.stderr)
             return 1
     except KeyboardInterrupt:
-        pass
+        interrupted = True
     finally:
         try:
             if node is not None:
@@ -96,7 +97,12 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
             hand_runtime.try_shutdown()
         finally:
             for sig, handler in previous.items():
-                signal.signal(sig, handler)
+                # Stopped by a signal, the process is on its way out: a later SIGTERM (a
+                # launcher's escalation, a group kill) must not turn the clean exit into
+                # "killed by SIGTERM" (exit -15). SIGINT goes back as it was, so an
+                # in-process caller (a test) keeps its Ctrl-C.
+                ignore = interrupted and sig == signal.SIGTERM
+                signal.signal(sig, signal.SIG_IGN if ignore else handler)
     return 0
 
 
