@@ -277,6 +277,9 @@ def test_player_usage_errors(tmp_path):
         assert proc.proc.returncode == 2 and text in proc.output, proc.output
 
 
+RECORDED_CLOCK = 777_000_000_000
+
+
 def test_clock_option_skips_a_recorded_clock(rt_node, tmp_path):
     # A bag of a simulation holds the sim's /clock (sim time from 0); --clock publishes bag
     # time. Both at once would be two timelines on /clock: as ros2 bag play --clock, the
@@ -289,7 +292,9 @@ def test_clock_option_skips_a_recorded_clock(rt_node, tmp_path):
     for i in range(100):  # 100 Hz for 1 s
         w.write("/hand/joint_states", joint_state(i), T0 + i * 10_000_000)
         recorded = rt.msg_type(clock_type)()
-        recorded.clock.sec, recorded.clock.nanosec = divmod(i * 10_000_000, 1_000_000_000)
+        # recorded sim time 777 s on: apart from bag time and from any other clock
+        recorded.clock.sec, recorded.clock.nanosec = divmod(RECORDED_CLOCK + i * 10_000_000,
+                                                            1_000_000_000)
         w.write("/clock", messages.serialize(recorded), T0 + i * 10_000_000 + 1)
     w.close()
     for clock_arg, expect_recorded in ((["--clock", "100"], False), ([], True)):
@@ -301,12 +306,12 @@ def test_clock_option_skips_a_recorded_clock(rt_node, tmp_path):
         assert player.proc.returncode == 0, player.output
         ns = [s.sec * 1_000_000_000 + s.nanosec for s in
               (messages.deserialize(d, clock_type).clock for _, d in clock.got)]
-        assert len(ns) > 10
-        from_recording = [t for t in ns if t < T0]
+        from_recording = [t for t in ns if RECORDED_CLOCK <= t < RECORDED_CLOCK + 10**9]
+        from_bag_time = [t for t in ns if t >= T0]  # the player's own (late, under load)
         if expect_recorded:
-            assert len(from_recording) == len(ns)
+            assert len(from_recording) > 10 and from_bag_time == []
             assert "not playing the recorded /clock" not in player.output
         else:
             assert from_recording == [], "the recorded /clock was played beside --clock"
-            assert all(T0 <= t <= T0 + 1_000_000_000 for t in ns)
+            assert len(from_bag_time) > 10
             assert "not playing the recorded /clock" in player.output
