@@ -245,7 +245,7 @@ def test_grasp_without_a_subscriber_fails_clearly():
 @pytest.mark.parametrize("args,message", [
     (["fist"], "unknown grasp 'fist'; choose one of: open, power"),
     (["power", "--duration", "-1"], "--duration must be"),
-    (["power", "--grip", "9"], "above the 30 N tendon limit"),
+    (["power", "--grip", "9"], "above the 89 N tendon limit"),
     (["power", "--ns", "/bad ns"], "invalid namespace"),
     ([], "name a grasp, or --list"),
 ])
