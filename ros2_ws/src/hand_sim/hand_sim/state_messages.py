@@ -95,7 +95,8 @@ class StateMessages:
             ("real_time_factor", f"{achieved:.3f}"), ("real_time_factor_goal", f"{wanted:g}"),
             ("sim_time", f"{sim.time:.3f}"),
             # behind wall time now (caught up in bounded bursts) and given up at stalls
-            ("lag_s", f"{lag:.4f}"), ("dropped_lag_s", f"{dropped:.3f}"), ("estop", str(sim.estopped).lower()),
+            ("lag_s", f"{lag:.4f}"), ("dropped_lag_s", f"{dropped:.3f}"),
+            ("estop", str(sim.estopped).lower()),
             ("paused", str(paused).lower()),
             ("publishes_clock", str(self.clock_enabled).lower()),
             *([("clock", clock_note)] if clock_note else []),
