@@ -128,9 +128,14 @@ class SimNode(rt.Node):
         if mode != "auto":
             return
         me = self.get_fully_qualified_name()
+        try:
+            infos = self.get_publishers_info_by_topic("/clock")
+        except Exception as exc:  # noqa: BLE001 - a graph query failed: keep as we are
+            self.get_logger().warning(f"cannot look up /clock publishers now: {exc}",
+                                      throttle_duration_sec=10.0)
+            return
         publishers = {f"{i.node_namespace.rstrip('/')}/{i.node_name}"
-                      for i in self.get_publishers_info_by_topic("/clock")
-                      if i.node_name}  # "" until its node is announced
+                      for i in infos if i.node_name}  # "" until its node is announced
         others = sorted(publishers - {me})
         owner = next((o for o in others if o < me), None)
         enabled = owner is None

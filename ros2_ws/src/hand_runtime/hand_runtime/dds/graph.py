@@ -18,11 +18,19 @@ from hand_runtime.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 def _endpoints(participant: Any, publishers: bool) -> list[Any]:
     topic = BuiltinTopicDcpsPublication if publishers else BuiltinTopicDcpsSubscription
-    reader = BuiltinDataReader(participant, topic)
-    try:
-        return list(reader.read(N=10_000))
-    finally:
-        delete_entity(reader)
+    for attempt in range(3):
+        reader = BuiltinDataReader(participant, topic)
+        try:
+            return list(reader.read(N=10_000))
+        except Exception:  # noqa: BLE001 - see below
+            # cyclonedds' Python binding fails the whole read ("Callfunc endpoint
+            # constructor errored") when an endpoint goes away while it is read (a peer
+            # exiting): read again, the graph has moved on by then.
+            if attempt == 2:
+                raise
+        finally:
+            delete_entity(reader)
+    return []
 
 
 def discover(participant: Any, wait_s: float = 0.0) -> list[dict[str, Any]]:
