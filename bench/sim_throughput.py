@@ -3,7 +3,9 @@
 1. raw: `mujoco.mj_step` in a loop on the node's own compiled model;
 2. node, as fast as possible (real_time_factor 0), publishing every topic at 250 Hz of
    sim time (clock every step), alone and with a subscriber process listening;
-3. node at real time, 1 kHz physics, publishing on: the achieved real-time factor.
+3. node at real time, 1 kHz physics, publishing on: the achieved real-time factor, i.e.
+   how far sim time lagged wall time over the window (stalls are caught up in bounded
+   bursts, so a stall does not stay as lag).
 
 Goals (issue: hand_sim): node/raw steps per second >= 0.5; real-time factor >= 1.0.
 
@@ -24,6 +26,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 import mujoco  # noqa: E402
 
 import hand_runtime as rt  # noqa: E402
+from hand_sim.pacing import MAX_LAG_S  # noqa: E402
 from hand_sim.sim_node import SimNode  # noqa: E402
 
 
@@ -74,7 +77,7 @@ def main() -> int:
     sub = listener(2 * args.seconds + 30)
     try:
         _, heard, _ = node_run(args.seconds, fast)
-        _, _, rtf = node_run(args.seconds, [*common, "real_time_factor:=1.0"])
+        paced, _, rtf = node_run(args.seconds, [*common, "real_time_factor:=1.0"])
     finally:
         sub.terminate()
         sub.wait(timeout=10)
@@ -95,6 +98,9 @@ def main() -> int:
           f"time lagged wall time by {lag_ms:.1f} ms over {args.seconds:g} s (goal >= 1.0, "
           f"i.e. lag <= one {1000 * tick:.0f} ms tick: {'met' if met else 'NOT met'}); "
           f"headroom {heard / 1000:.1f}x real time")
+    print(f"stalls over {1000 * MAX_LAG_S:.0f} ms given up rather than caught up: {paced.pacer.drops} "
+          f"({1000 * paced.pacer.dropped_s:.0f} ms); shorter ones are caught up, at most "
+          f"{paced.pacer.max_steps} steps per tick")
     print("note: on 2 cores the subscriber process competes with the node for CPU")
     return 0
 
