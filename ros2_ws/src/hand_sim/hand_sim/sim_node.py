@@ -10,7 +10,6 @@ use_sim_time:=true (for the node's own ROS time) never waits on the /clock it pu
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
@@ -19,28 +18,43 @@ import hand_runtime as rt
 from hand_runtime.estop import subscribe_any_durability
 from hand_description import HandModel, load_hand
 from hand_runtime.command_validation import CommandValidator, StampOrder, check_command_message
+from hand_sim.pacing import MAX_LAG_S, KeepUpMonitor, RealTimePacer
 from hand_sim.scenes import SCENES, scene_objects
 from hand_sim.simulation import HandSimulation
 from hand_sim.state_messages import StateMessages
 
 
 class SimNode(rt.Node):
+    # Read-only (as rclpy's ParameterDescriptor.read_only: `ros2 param describe` says so,
+    # `ros2 param set` is refused): they shape the model and its rates at start.
     PARAMETERS = [
         rt.ParameterSpec("preset", "pupin", "hand preset: pupin, dexterous17, human22, or a "
-                         "parameter YAML file"),
+                         "parameter YAML file (read-only: set at start)", read_only=True),
         rt.ParameterSpec("mjcf", "", "path to any MJCF hand (overrides preset); its joint, "
-                         "tendon and actuator names appear on the topics"),
+                         "tendon and actuator names appear on the topics (read-only)",
+                         read_only=True),
         rt.ParameterSpec("scene", "empty", f"objects: {', '.join(SCENES)}, or a YAML file "
-                         "'objects: [{name, shape, size, pos, mass}]'"),
-        rt.ParameterSpec("physics_rate", 1000.0, "physics steps per second of sim time, Hz"),
-        rt.ParameterSpec("publish_rate", 250.0, "state topics per second of sim time, Hz"),
+                         "'objects: [{name, shape, size, pos, mass}]' (read-only)",
+                         read_only=True),
+        rt.ParameterSpec("physics_rate", 1000.0, "physics steps per second of sim time, Hz "
+                         "(read-only)", read_only=True),
+        rt.ParameterSpec("publish_rate", 250.0, "state topics per second of sim time, Hz "
+                         "(read-only)", read_only=True),
         rt.ParameterSpec("clock_rate", 0.0, "/clock messages per second of sim time, Hz "
-                         "(0: every physics step)"),
-        rt.ParameterSpec("tf_rate", 50.0, "/tf messages per second of sim time, Hz (0: off)"),
+                         "(0: every physics step; read-only)", read_only=True),
+        rt.ParameterSpec("tf_rate", 50.0, "/tf messages per second of sim time, Hz (0: off; "
+                         "read-only)", read_only=True),
         rt.ParameterSpec("real_time_factor", 1.0, "sim time per wall time (0: as fast as "
-                         "possible)"),
+                         "possible); settable at run time"),
         rt.ParameterSpec("diagnostics_period", 1.0, "seconds of wall time between "
-                         "/diagnostics messages"),
+                         "/diagnostics messages (read-only)", read_only=True),
+        rt.ParameterSpec("frame_prefix", "auto", "prefix of every /tf and tip_wrench frame "
+                         "but 'world', as robot_state_publisher's frame_prefix (auto: none "
+                         "in /hand, '<namespace>/' in any other, e.g. 'left_hand/'; "
+                         "read-only)", read_only=True),
+        rt.ParameterSpec("publish_clock", "auto", "publish /clock: true, false, or auto "
+                         "(one sim per domain owns /clock: yield it to another sim already "
+                         "publishing it whose name sorts first; read-only)", read_only=True),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
@@ -55,11 +69,19 @@ class SimNode(rt.Node):
         self.validator = CommandValidator(self.hand.servo_names, self.sim.ctrl_lower,
                                           self.sim.ctrl_upper)
         self.stamp_order = StampOrder()
-        self.out = StateMessages(self, self.hand, self.sim.tf_frames)
+        self.out = StateMessages(self, self.hand, self.sim.tf_frames, self._frame_prefix())
+        self._clock_note = ""
         self._wire_inputs()
         self.paused = False
+        self._up = False  # until the first tick: start-up time is not sim time owed
+        self.pacer = RealTimePacer(self.sim.timestep, 1.0 / self.p["publish_rate"],
+                                   self.p["real_time_factor"])
+        self.keep_up = KeepUpMonitor()
+        if self.p["publish_clock"] not in ("auto", "true", "false"):
+            raise ValueError("parameter publish_clock must be auto, true or false, got "
+                             f"{self.p['publish_clock']!r}")
+        self.out.clock_enabled = self.p["publish_clock"] != "false"
         self._sync_clock()
-        self._stats = {"wall": time.monotonic(), "sim": self.sim.time, "achieved": 0.0}
         self._tick_timer = self.create_timer(self._tick_period(), self._tick, clock=self._steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(self.p["diagnostics_period"], self._diagnose, clock=self._steady)
@@ -91,6 +113,40 @@ class SimNode(rt.Node):
         self.steps_per_tf = every(self.p["tf_rate"]) if self.p["tf_rate"] > 0 else 0
         self.steps = 0
 
+    def _frame_prefix(self) -> str:
+        prefix = self.p["frame_prefix"]
+        if prefix != "auto":
+            return prefix
+        ns = self.get_namespace().strip("/")
+        return "" if ns in ("", "hand") else f"{ns}/"
+
+    def _arbitrate_clock(self) -> None:
+        """publish_clock auto: /clock takes one publisher (every use_sim_time node would
+        see time jump between two sims' timelines), so of several sims the one whose fully
+        qualified name sorts first keeps it; the others stop, and take over if it goes."""
+        mode = self.p["publish_clock"]
+        if mode != "auto":
+            return
+        me = self.get_fully_qualified_name()
+        try:
+            infos = self.get_publishers_info_by_topic("/clock")
+        except Exception as exc:  # noqa: BLE001 - a graph query failed: keep as we are
+            self.get_logger().warning(f"cannot look up /clock publishers now: {exc}",
+                                      throttle_duration_sec=10.0)
+            return
+        publishers = {f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                      for i in infos if i.node_name}  # "" until its node is announced
+        others = sorted(publishers - {me})
+        owner = next((o for o in others if o < me), None)
+        enabled = owner is None
+        if enabled != self.out.clock_enabled:
+            self.get_logger().warning(
+                f"/clock is published by {owner}: this sim stops publishing it "
+                "(publish_clock:=true forces it)" if owner else
+                "no other sim publishes /clock now: this sim publishes it")
+        self.out.clock_enabled = enabled
+        self._clock_note = f"yielded to {owner}" if owner else ""
+
     def _wire_inputs(self) -> None:
         js = rt.msg_type("sensor_msgs/msg/JointState")
         self.create_subscription(js, "actuator_commands", self._on_command, 10)
@@ -114,7 +170,9 @@ class SimNode(rt.Node):
                 return result(successful=False, reason="real_time_factor must be >= 0")
         for param in params:
             self.p[param.name] = param.value
+            self.pacer.real_time_factor = param.value
             self._sync_clock()
+            self._restart_stats()
             self.destroy_timer(self._tick_timer)
             self._tick_timer = self.create_timer(self._tick_period(), self._tick,
                                                  clock=self._steady)
@@ -155,36 +213,29 @@ class SimNode(rt.Node):
 
     # -- stepping ------------------------------------------------------------------------
     def _sync_clock(self) -> None:
-        """Anchor sim time to wall time (start, resume, reset, or after falling behind)."""
-        self._wall0, self._sim0 = time.monotonic(), self.sim.time
+        """Anchor sim time to wall time (up, resume, reset, rate change)."""
+        self.pacer.anchor(time.monotonic(), self.sim.time)
 
     def _restart_stats(self) -> None:
-        self._stats.update(wall=time.monotonic(), sim=self.sim.time)
-
-    def _steps_due(self) -> int:
-        rtf = self.p["real_time_factor"]
-        if rtf == 0:
-            return self.steps_per_publish
-        target = self._sim0 + rtf * (time.monotonic() - self._wall0)
-        due = int((target - self.sim.time) / self.sim.timestep + 1e-9)
-        # Far behind (the process was not scheduled): slow sim time down rather than catch
-        # up in a burst. A burst runs that much sim time with the controller's last command
-        # held (commands are only read between ticks), which a closed loop sees as a delay
-        # as long as the stall; a tick's worth of sim time (one publish period times the
-        # real-time factor) at most keeps it at ~4 ms.
-        limit = max(1, math.ceil(rtf)) * self.steps_per_publish
-        if due > limit:
-            self._sync_clock()
-            return limit
-        return due
+        self.keep_up.restart(time.monotonic(), self.sim.time)
 
     def _tick(self) -> None:
         if self.paused:
             return
+        if not self._up:  # the node is up now: what start-up took is not owed
+            self._up = True
+            self._sync_clock()
+            self._restart_stats()
         sim, out = self.sim, self.out
         events = [n for n in (self.steps_per_clock, self.steps_per_publish, self.steps_per_tf)
                   if n]
-        remaining = self._steps_due()
+        drops = self.pacer.drops
+        remaining = self.pacer.steps_due(time.monotonic(), sim.time)
+        if self.pacer.drops != drops:
+            self.get_logger().warning(
+                f"sim time fell more than {MAX_LAG_S:g} s of wall time behind "
+                f"(the process was not run): {self.pacer.dropped_s:.2f} s of sim time "
+                "given up so far rather than replayed", throttle_duration_sec=10.0)
         while remaining > 0:
             # Step straight to the next step that publishes something.
             chunk = min(remaining, *(n - self.steps % n for n in events))
@@ -199,17 +250,21 @@ class SimNode(rt.Node):
                 out.publish_tf(sim)
 
     def _diagnose(self) -> None:
+        self._arbitrate_clock()
         now = time.monotonic()
-        wall = now - self._stats["wall"]
-        achieved = (self.sim.time - self._stats["sim"]) / wall if wall > 0 else 0.0
-        self._stats.update(wall=now, sim=self.sim.time, achieved=achieved)
         wanted = self.p["real_time_factor"]
-        behind = wanted > 0 and not self.paused and achieved < 0.9 * wanted
-        if behind:
+        running = self._up and not self.paused
+        behind = self.keep_up.window(now, self.sim.time, wanted, running)
+        achieved = self.keep_up.achieved
+        if behind:  # sustained: a single stall is caught up and never gets here
             self.get_logger().warning(
-                f"cannot keep up: real-time factor {achieved:.2f} of {wanted:g}",
+                f"cannot keep up: real-time factor {achieved:.2f} of {wanted:g} for "
+                f"{self.keep_up.slow_windows * self.p['diagnostics_period']:g} s",
                 throttle_duration_sec=10.0)
-        self.out.publish_diagnostics(self.sim, achieved, wanted, self.paused, behind)
+        lag = self.pacer.lag(now, self.sim.time) if running and wanted > 0 else 0.0
+        self.out.publish_diagnostics(self.sim, achieved, wanted, self.paused, behind,
+                                     lag=max(0.0, lag), dropped=self.pacer.dropped_s,
+                                     clock_note=self._clock_note)
 
 
 def main(argv: list[str] | None = None) -> int:
