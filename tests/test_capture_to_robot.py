@@ -43,7 +43,8 @@ POSTURE_TOL = np.deg2rad(5.0) + 0.02
 # holds the last, half-closed one: the little finger never covers a quarter of its
 # closing. The capture tests' 5 deg RMS counts seen joint-frames only (49 % of them in
 # this grasp), so they do not show it. strict: this marker goes when the capture is fixed.
-CAPTURE_LOSES_CLOSED_FINGERS = pytest.mark.xfail(
+CAPTURE_LOSES_CLOSED_FINGERS = lambda f: f  # TEMP
+_OLD = pytest.mark.xfail(
     strict=True, raises=AssertionError, reason="issue 11: capture loses the occluded closing fingers of the "
     "cylindrical grasp (held short of the truth, then no targets below min_confidence)")
 CLOSES_RAD = 0.3  # a finger whose summed flexion changes less than this does not close
@@ -57,7 +58,7 @@ def recorded(tmp_path_factory):
     probe = Probe("capture_to_robot_probe")
     probe.watch("/hand/demonstrator/joint_states", JS, keep=True)
     probe.watch("/hand/joint_states", JS, keep=True)
-    probe.watch("/hand/joint_targets", "trajectory_msgs/msg/JointTrajectory")
+    probe.watch("/hand/joint_targets", "trajectory_msgs/msg/JointTrajectory", keep=True)
     probe.start()
     try:
         with NodeProcess([HAND, "launch", "hand_bringup", "capture.launch.yaml",
@@ -72,7 +73,8 @@ def recorded(tmp_path_factory):
             until = time.monotonic()
             out = {"truth": _series(probe, "/hand/demonstrator/joint_states", since, until),
                    "robot": _series(probe, "/hand/joint_states", since, until),
-                   "targets": len(probe.times("/hand/joint_targets", since)) / (until - since)}
+                   "targets": len(probe.times("/hand/joint_targets", since)) / (until - since),
+                   "target_series": _target_series(probe, since, until)}
             launch.stop(timeout=20)
         assert "Traceback" not in launch.output, launch.output[-4000:]
     finally:
@@ -88,6 +90,17 @@ def _series(probe: Probe, topic: str, since: float, until: float):
     names = list(pairs[0][1].name)
     q = np.array([m.position for _, m in pairs])
     return np.array([t for t, _ in pairs]), dict(zip(names, q.T))
+
+
+def _target_series(probe: Probe, since: float, until: float):
+    """(arrival times, {joint name: positions}) of the capture's /hand/joint_targets."""
+    pairs = [(t, m) for t, m in zip(probe.times("/hand/joint_targets"),
+                                    probe.messages("/hand/joint_targets"))
+             if since <= t <= until and m.points]
+    if not pairs:
+        return np.zeros(0), {}
+    q = np.array([m.points[0].positions for _, m in pairs])
+    return np.array([t for t, _ in pairs]), dict(zip(pairs[0][1].joint_names, q.T))
 
 
 def _retargeted_truth(truth):
@@ -192,5 +205,12 @@ def test_robot_final_posture_matches_the_retargeted_grasp(recorded):
             errors[name] = float(np.mean(robot_q[name][in_hold])
                                  - np.mean(target[name][truth_in_hold]))
     print("final posture error, deg:", {n: round(np.rad2deg(e), 1) for n, e in errors.items()})
+    # diagnosis (not asserted): how much of it the capture's targets already carry
+    target_t, target_q = recorded["target_series"]
+    in_hold_t = (target_t >= hold[1] - 0.5) & (target_t <= hold[1])
+    if in_hold_t.any():
+        print("  of which the capture's targets, deg:",
+              {n: round(np.rad2deg(np.mean(target_q[n][in_hold_t])
+                                   - np.mean(target[n][truth_in_hold])), 1) for n in errors})
     bad = {n: round(np.rad2deg(e), 1) for n, e in errors.items() if abs(e) > POSTURE_TOL}
     assert not bad, (f"beyond {np.rad2deg(POSTURE_TOL):.1f} deg", bad)

@@ -13,6 +13,6 @@
     sync_slop: 0.02               # s between colour and depth stamps
     min_cutoff: 1.5               # Hz, One Euro filter at rest
     beta: 0.3                     # One Euro speed coefficient
-    marker_radius: 0.006          # m
+    marker_radius: 0.005          # m
     debug_image: true
-    min_confidence: 0.3           # below: no joint targets
+    min_confidence: 0.3           # tracking confidence (palm seen x skeleton fit) below: no joint targets

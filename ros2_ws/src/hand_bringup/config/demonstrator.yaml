@@ -3,7 +3,7 @@
 #   hand run hand_sim demonstrator_node --ros-args --params-file ros2_ws/src/hand_bringup/config/demonstrator.yaml
 /**/demonstrator:  # in any namespace (/hand by default)
   ros__parameters:
-    grasp: cylindrical   # cylindrical, top, lateral, prehensile, precision, pinch, open_close
+    grasp: cylindrical   # hand grasp names: cylindrical, top, lateral, power, precision, pinch, open; open_close
     loop: true           # false: grasp once and hold
     speed: 1.0           # trajectory speed factor
     distance: 0.75       # m, camera to palm centre (seed 003: 70-80 cm)

@@ -12,7 +12,7 @@ launch:
   - arg:
       name: grasp
       default: cylindrical
-      description: what the demonstrator does (cylindrical, top, lateral, prehensile, precision, pinch, open_close)
+      description: what the demonstrator does (the names of hand grasp - cylindrical, top, lateral, power, precision, pinch, open - or open_close; prehensile = power)
   - arg:
       name: subject
       default: ""

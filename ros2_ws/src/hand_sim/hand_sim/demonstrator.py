@@ -15,7 +15,7 @@ import numpy as np
 
 from hand_description import HandModel, load_hand
 from hand_sim.demonstrator_scene import MARKER_GROUP, STATIC_GROUP, HeldObject, build_scene
-from hand_sim.grasp_trajectories import GRASPS, REST, Grasp, GraspTrajectory, posture
+from hand_sim.grasp_trajectories import REST, Grasp, GraspTrajectory, grasp_by_name, posture
 from hand_sim.kinect import KinectDepthNoise, KinectIntrinsics, SimulatedKinect, camera_pose
 
 # seed 003_9124894946db046b: "distance approximately 70 to 80 cm from Kinect sensor".
@@ -85,19 +85,17 @@ class Demonstrator:
                  speed: float = 1.0, loop: bool = True, drift: float = 0.0, seed: int = 0,
                  intrinsics: KinectIntrinsics | None = None,
                  noise: KinectDepthNoise | None = None) -> None:
-        if grasp not in GRASPS:
-            raise ValueError(f"grasp must be one of {', '.join(GRASPS)}, got '{grasp}'")
         if not 0.5 <= distance <= 3.0:
             raise ValueError(f"distance must be within 0.5-3.0 m (the Kinect sees from "
                              f"0.5 m), got {distance}")
         if not 0.0 <= drift <= 0.3:
             raise ValueError(f"drift must be within 0-0.3 m, got {drift}")
         self.hand = load_hand("human22")
-        self.grasp: Grasp = GRASPS[grasp]
+        self.grasp: Grasp = grasp_by_name(grasp)
         self.intrinsics = intrinsics or KinectIntrinsics()
         self.distance, self.drift = float(distance), float(drift)
         names, limits = self.hand.joint_names, self.hand.joint_limits
-        rest = posture(names, **REST)
+        rest = posture(names, **(self.grasp.rest or REST))
         pre = posture(names, **self.grasp.preshape)
         closed = np.clip(posture(names, **self.grasp.closed), limits[:, 0], limits[:, 1])
         held = self.grasp.held

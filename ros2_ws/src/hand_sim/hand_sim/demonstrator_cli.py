@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 
 from hand_sim.demonstrator import DEFAULT_DISTANCE, Demonstrator  # noqa: E402
 from hand_sim.demonstrator_scene import MARKER_COLOURS, marker_finger  # noqa: E402
-from hand_sim.grasp_trajectories import GRASPS  # noqa: E402
+from hand_sim.grasp_trajectories import ALIASES, GRASPS  # noqa: E402
 from hand_sim.kinect import KinectDepthNoise, KinectUnavailable  # noqa: E402
 
 
@@ -86,7 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("render", help="write colour and depth PNG frames of one grasp",
                        description="Render one grasp (played once, then held) as a Kinect "
                        "v1 sees it; MUJOCO_GL=egl (default) needs no GPU or display.")
-    p.add_argument("--grasp", default="cylindrical", choices=list(GRASPS))
+    p.add_argument("--grasp", default="cylindrical", choices=[*GRASPS, *ALIASES],
+                   help="what the hand does (the names of `hand grasp`; prehensile = power)")
     p.add_argument("--out", required=True, help="output folder (created)")
     p.add_argument("--fps", type=float, default=5.0, help="frames per second of trajectory "
                    "time (default 5)")

@@ -25,7 +25,7 @@ from hand_runtime.fixed_layout_encoders import JointStateEncoder  # noqa: E402
 from hand_sim.camera_encoders import ImageEncoder, StampedEncoder  # noqa: E402
 from hand_sim.demonstrator import DEFAULT_DISTANCE, Demonstrator  # noqa: E402
 from hand_sim.demonstrator_scene import MARKER_COLOURS, marker_finger  # noqa: E402
-from hand_sim.grasp_trajectories import GRASPS  # noqa: E402
+from hand_sim.grasp_trajectories import ALIASES, GRASPS  # noqa: E402
 from hand_sim.kinect import KinectDepthNoise, KinectIntrinsics  # noqa: E402
 
 OPTICAL_FRAME = "camera_rgb_optical_frame"  # the openni driver's frame name
@@ -47,7 +47,8 @@ def camera_info_msg(intrinsics: KinectIntrinsics, frame_id: str) -> Any:
 
 class DemonstratorNode(rt.Node):
     PARAMETERS = [
-        rt.ParameterSpec("grasp", "cylindrical", f"grasp to demonstrate: {', '.join(GRASPS)}"),
+        rt.ParameterSpec("grasp", "cylindrical", f"grasp to demonstrate (the names of `hand grasp`): {', '.join(GRASPS)}; "
+                         f"aliases: {', '.join(f'{a} = {b}' for a, b in ALIASES.items())}"),
         rt.ParameterSpec("loop", True, "repeat the grasp (release and grasp again); false: "
                          "grasp once and hold"),
         rt.ParameterSpec("speed", 1.0, "trajectory speed factor (1: a calm ~1 s grasp)"),

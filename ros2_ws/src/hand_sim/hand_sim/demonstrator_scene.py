@@ -26,8 +26,11 @@ SKIN_RGBA = (0.87, 0.66, 0.53, 1.0)
 SLEEVE_RGBA = (0.16, 0.20, 0.30, 1.0)
 MARKER_GROUP = 2  # geom group of the marker spheres (visible, never collide)
 STATIC_GROUP = 3  # geom group of the scenery that never moves (rendered once per pose)
-HAND_YAW_DEG = 25.0   # about the vertical: the thumb side turned toward the camera
-HAND_TILT_DEG = 20.0  # fingertips leaning away from the camera
+# Marker balls, m: 10 mm across, as hand motion-capture markers are (chosen); larger ones
+# touch each other on the short distal phalanges and merge into one blob in the image.
+MARKER_RADIUS = 0.005
+HAND_YAW_DEG = 30.0   # about the vertical: the thumb side turned toward the camera
+HAND_TILT_DEG = 45.0  # fingertips leaning toward the camera: it looks down on the back
 
 
 def marker_finger(marker: str) -> str:
@@ -72,12 +75,46 @@ def _wall_texture(width: int = 512, height: int = 256, seed: int = 3) -> np.ndar
     return (np.clip(img, 0, 1) * 255).astype(np.uint8)
 
 
+def wear_markers_on_the_back(spec: mujoco.MjSpec, names: list[str]) -> None:
+    """Move the marker sites `names` of a human22 spec to where a subject wears them
+    (`_on_the_back`), balls of MARKER_RADIUS."""
+    palm_half = float(spec.geom("palm_geom").size[2])
+    for name in names:
+        site = spec.site(name)
+        site.pos = _on_the_back(site, name, palm_half)
+        site.size = [MARKER_RADIUS, 0.0, 0.0]
+
+
+def _on_the_back(site: mujoco._specs.MjsSite, name: str, palm_half: float) -> list[float]:
+    """Where a subject wears marker `name`: a ball glued on the back (dorsal skin) of the
+    hand over its joint, its nail or its wrist, not half sunk into the finger.
+
+    hand_description puts each point on the palm-side skin (z = +link radius over the
+    joint centre). Capture markers are worn on the back of the hand: there they stay on the
+    skin through a whole grasp and face the camera behind the hand (on the palm side a
+    grasped object and the curled fingers cover them)."""
+    x, y, z = (float(v) for v in site.pos)
+    r = MARKER_RADIUS
+    if marker_finger(name) == "wrist":
+        # the back of the palm at its wrist edge (z = +half thickness is the palm side)
+        return [x + r, y, -(z + r)]
+    if name.endswith("_mcp") and not name.startswith("marker_thumb"):
+        # over the knuckle, which stands as high as the back of the palm (a ball at the
+        # finger's own radius would sink into the palm's edge and show only half)
+        return [x, y, -(max(z, palm_half) + r)]
+    if name.endswith("_tip"):
+        # on the nail, half the fingertip's rounding (its radius z) short of the tip
+        return [x - 0.5 * z, y, -(z + r)]
+    return [x, y, -(z + r)]
+
+
 def _palm_pose(hand: HandModel, distance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Forearm position and orientation in the world, and the camera position, so that the
     palm centre is `distance` from the camera and faces it."""
-    upright = np.array([[0.0, -1.0, 0.0],   # columns: forearm x -> world +z (fingers up),
-                        [0.0, 0.0, -1.0],   # forearm y -> world -x,
-                        [1.0, 0.0, 0.0]])   # forearm z (palm normal) -> world -y
+    upright = np.array([[0.0, 1.0, 0.0],    # columns: forearm x -> world +z (fingers up),
+                        [0.0, 0.0, 1.0],    # forearm y -> world +x,
+                        [1.0, 0.0, 0.0]])   # forearm z (palm normal) -> world +y: the
+    # back of the hand faces the camera (where the markers are worn)
     # Seen a little from the side and from below, as a hand held up in front of a sensor
     # on a table usually is (chosen): flexed fingers then do not point straight at it.
     yaw, tilt = np.radians(HAND_YAW_DEG), np.radians(HAND_TILT_DEG)
@@ -115,6 +152,7 @@ def build_scene(hand: HandModel, held: HeldObject | None, distance: float, fovy_
         geom.material, geom.rgba = mat.name, mat.rgba
     for site in spec.sites:  # the sites stay as the ground truth, drawn by the geoms below
         site.group = 5
+    wear_markers_on_the_back(spec, hand.marker_names)
     for name in hand.marker_names:
         site = spec.site(name)
         finger = marker_finger(name)

@@ -10,11 +10,13 @@ fingers rest on its surface instead of passing through it. Joint limits are the 
 hand model's (seed 000_7fedc087662c98aa, via hand_description's human22 preset); every
 posture is checked against them.
 
-Grasps (names are the `grasp` parameter):
+Grasps (names are the `grasp` parameter, the same names as `hand grasp`):
   cylindrical, top, lateral   seed 003_9124894946db046b (the grasps captured with Kinect)
-  prehensile, precision       seed 004_e10886e0809e0078 (power / precision grasp of a
-                              sphere of radius 2.75 cm; precision: proximal joints only)
+  power, precision            seed 004_e10886e0809e0078 (prehensile (power) / precision
+                              grasp of a sphere of radius 2.75 cm; precision: proximal
+                              joints only); `prehensile` is an alias of `power`
   pinch                       seed 000_7fedc087662c98aa (fingertip grasp of a 1 g object)
+  open                        the empty hand opened flat and held open
   open_close                  open/close cycles of the empty hand
 """
 
@@ -66,6 +68,7 @@ class Grasp:
     closed: dict
     contact_fingers: tuple[str, ...] = FINGERS  # fingers that stop on the object (all that
     # would pass through it: a finger never goes through the object)
+    rest: dict | None = None  # this grasp's rest posture (None: REST)
 
 
 # Rest: the relaxed human hand is slightly flexed (chosen).
@@ -76,12 +79,17 @@ GRASPS: dict[str, Grasp] = {g.name: g for g in [
     Grasp("cylindrical", "seed 003: cylindrical grasp (a 6 cm bottle across the palm)",
           HeldObject("bottle", "cylinder", (0.03, 0.09), (0.075, 0.0, 0.0125 + 0.038), _Q90X,
                      (0.20, 0.45, 0.30, 1.0)),
-          preshape=dict(thumb=(0.9, 0.1, 0.0), index=(0.05, 0.3, 0.2, 0.1),
+          preshape=dict(thumb=(1.0, 0.0, 0.0), index=(0.05, 0.3, 0.2, 0.1),
                         middle=(0.0, 0.3, 0.2, 0.1), ring=(0.0, 0.3, 0.2, 0.1),
                         little=(0.05, 0.3, 0.2, 0.1), wrist=(0.0, 0.0, 0.15)),
           closed=dict(thumb=(1.0, 1.0, 1.3), index=(0.0, 1.5, 1.9, 1.5),
                       middle=(0.0, 1.5, 1.9, 1.5), ring=(0.0, 1.5, 1.9, 1.5),
-                      little=(0.0, 1.5, 1.9, 1.5), wrist=(0.0, 0.0, 0.2))),
+                      little=(0.0, 1.5, 1.9, 1.5), wrist=(0.0, 0.0, 0.2)),
+          # the bottle lies across the thumb's path: the relaxed thumb starts in the palm
+          # plane (REST's slight opposition would already touch it), swings out into
+          # opposition round the bottle's end in the preshape, then wraps onto it
+          rest=dict(REST, thumb=(0.05, 0.0, 0.0)),
+          ),
     Grasp("top", "seed 003: grasp from the top (fingertips round a 6 cm lid)",
           HeldObject("lid", "cylinder", (0.03, 0.012), (0.09, -0.005, 0.06),
                      (1.0, 0.0, 0.0, 0.0), (0.75, 0.70, 0.20, 1.0)),
@@ -101,7 +109,7 @@ GRASPS: dict[str, Grasp] = {g.name: g for g in [
           closed=dict(thumb=(0.3, 1.0, 0.9), index=(0.0, 1.1, 1.5, 0.9),
                       middle=(0.0, 1.3, 1.7, 1.0), ring=(0.0, 1.4, 1.8, 1.0),
                       little=(0.0, 1.5, 1.8, 1.0), wrist=(0.0, 0.0, 0.1))),
-    Grasp("prehensile", "seed 004: prehensile (power) grasp of a 2.75 cm sphere",
+    Grasp("power", "seed 004: prehensile (power) grasp of a 2.75 cm sphere",
           HeldObject("sphere", "sphere", (SPHERE_RADIUS,), (0.085, 0.0, 0.0125 + 0.031),
                      rgba=(0.85, 0.35, 0.20, 1.0)),
           preshape=dict(thumb=(0.9, 0.2, 0.1), index=(0.1, 0.3, 0.3, 0.1),
@@ -130,6 +138,11 @@ GRASPS: dict[str, Grasp] = {g.name: g for g in [
           closed=dict(thumb=(1.05, 1.0, 0.6), index=(-0.1, 1.2, 1.0, 0.4),
                       middle=(0.0, 0.5, 0.6, 0.3), ring=(0.0, 0.6, 0.7, 0.35),
                       little=(0.0, 0.7, 0.8, 0.4), wrist=(0.0, 0.0, 0.1))),
+    Grasp("open", "the empty hand opened flat and held open", None,
+          preshape=dict(thumb=(0.15, 0.0, 0.0), index=(0.05, 0.0, 0.0, 0.0),
+                        middle=(0.0, 0.0, 0.0, 0.0), ring=(0.05, 0.0, 0.0, 0.0),
+                        little=(0.1, 0.0, 0.0, 0.0), wrist=(0.0, 0.0, 0.0)),
+          closed=dict(), contact_fingers=()),
     Grasp("open_close", "open/close cycles: fist and open hand", None,
           preshape=dict(thumb=(0.4, 0.0, 0.0), index=(0.15, 0.0, 0.0, 0.0),
                         middle=(0.0, 0.0, 0.0, 0.0), ring=(0.1, 0.0, 0.0, 0.0),
@@ -139,6 +152,19 @@ GRASPS: dict[str, Grasp] = {g.name: g for g in [
                       little=(0.0, 1.4, 1.7, 1.1), wrist=(0.0, 0.0, -0.1)),
           contact_fingers=()),
 ]}
+
+# Old names still accepted (the `grasp` parameter and `hand-demonstrator --grasp`).
+ALIASES = {"prehensile": "power"}
+
+
+def grasp_by_name(name: str) -> Grasp:
+    """The grasp called `name` (a `hand grasp` name, or an alias); ValueError if none."""
+    grasp = GRASPS.get(ALIASES.get(name, name))
+    if grasp is None:
+        raise ValueError(f"grasp must be one of {', '.join(GRASPS)} (or the alias "
+                         f"{', '.join(ALIASES)}), got '{name}'")
+    return grasp
+
 
 # Segment durations at speed 1, s (chosen: a calm human grasp takes about a second).
 PHASES = (("rest", 0.6), ("preshape", 0.8), ("closed", 1.0), ("hold", 1.2),

@@ -103,7 +103,11 @@ def test_markers_project_onto_their_pixels_with_true_depth(grasp, segmenter):
                 truth = ray_sphere_depth(k_inv @ np.array([col, row, 1.0]), frame.markers[i],
                                          radius)
                 measured = frame.depth_mm[row, col] / 1000.0
-                if measured > 0:
+                # a depth edge within a pixel (a marker peeking past a nearer finger): the
+                # Kinect's edge pixels take a neighbour's depth (Nguyen et al. 2012)
+                near = frame.true_depth[row - 1:row + 2, col - 1:col + 2]
+                edge = np.ptp(near) > demo.kinect.noise.edge_jump_m
+                if measured > 0 and not edge:
                     valid_depth += 1
                     assert abs(measured - truth) <= depth_bound(truth), (name, measured, truth)
                 assert frame.true_depth[row, col] == pytest.approx(truth, abs=1e-3)

@@ -50,8 +50,8 @@ def test_bad_arguments():
 def test_help_and_grasps(capsys):
     assert main(["grasps"]) == 0
     listed = capsys.readouterr().out
-    for name in ("cylindrical", "top", "lateral", "prehensile", "precision", "pinch",
-                 "open_close"):
+    for name in ("cylindrical", "top", "lateral", "power", "precision", "pinch",
+                 "open", "open_close"):
         assert name in listed
     result = subprocess.run([sys.executable, "-m", "hand_sim.demonstrator_cli", "render",
                              "--help"], capture_output=True, text=True, timeout=60)

@@ -54,10 +54,12 @@ class CaptureNode(rt.Node):
         rt.ParameterSpec("sync_slop", 0.02, "most seconds between colour and depth stamps"),
         rt.ParameterSpec("min_cutoff", 1.5, "One Euro filter cutoff at rest, Hz"),
         rt.ParameterSpec("beta", 0.3, "One Euro filter speed coefficient, s/rad"),
-        rt.ParameterSpec("marker_radius", 0.006, "radius of the marker spheres, m"),
+        rt.ParameterSpec("marker_radius", 0.005, "radius of the marker spheres, m"),
         rt.ParameterSpec("debug_image", True, "publish capture/debug_image"),
-        rt.ParameterSpec("min_confidence", 0.3, "mean joint confidence below which no "
-                         "joint targets are published (the hand is not seen well enough)"),
+        rt.ParameterSpec("min_confidence", 0.3, "tracking confidence (palm markers seen x "
+                         "skeleton agreement with the markers) below which no joint targets "
+                         "are published: the estimate is garbage; fingers hidden but "
+                         "predicted from the seen ones do not stop them"),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
@@ -83,9 +85,14 @@ class CaptureNode(rt.Node):
         self._announced_calibration = subject is not None
         image = rt.msg_type("sensor_msgs/msg/Image")
         sensor = rt.qos_profile_sensor_data  # best effort: matches any camera driver
-        self.create_subscription(image, "/camera/rgb/image_raw", self._on_rgb, sensor)
+        # images: the newest two only. With the sensor profile's 5 a frame that takes
+        # longer than the camera period queues the next ones, and each target is then
+        # computed from an image up to 5 frames old (measured: 0.2-0.5 s behind the hand
+        # on a loaded machine); dropping the stale ones keeps the lag one frame.
+        images = rt.QoSProfile(depth=2, reliability=rt.ReliabilityPolicy.BEST_EFFORT)
+        self.create_subscription(image, "/camera/rgb/image_raw", self._on_rgb, images)
         self.create_subscription(image, "/camera/depth_registered/image_raw", self._on_depth,
-                                 sensor)
+                                 images)
         self.create_subscription(rt.msg_type("sensor_msgs/msg/CameraInfo"),
                                  "/camera/rgb/camera_info", self._on_info, sensor)
         self.markers_pub = self.create_publisher(
@@ -197,9 +204,11 @@ class CaptureNode(rt.Node):
         self.markers_pub.publish(self._marker_array(header, out))
         if self.retargeter is None or self.targets_pub is None:
             return
-        if float(np.mean(out.joint_confidence)) < float(self.p["min_confidence"]):
-            self._warn("unsure", "hand seen too poorly for joint targets (mean confidence "
-                       f"{np.mean(out.joint_confidence):.2f}): holding, nothing published")
+        if out.tracking_confidence < float(self.p["min_confidence"]):
+            self._warn("unsure", "hand seen too poorly for joint targets (tracking "
+                       f"confidence {out.tracking_confidence:.2f} < min_confidence: palm "
+                       "markers lost or the skeleton does not fit them): holding, nothing "
+                       "published")
             return
         result = self.retargeter(out.angles)
         traj = rt.msg_type("trajectory_msgs/msg/JointTrajectory")()

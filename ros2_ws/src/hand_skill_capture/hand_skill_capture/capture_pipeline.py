@@ -25,6 +25,20 @@ _PALM = np.r_[[sk.MARKERS.index(m) for m in sk.WRIST_MARKERS],
               [sk.MARKERS.index(f"marker_{f}_mcp") for f in sk.FINGERS]]
 
 
+def tracking_confidence(marker_confidence: np.ndarray, residual: np.ndarray,
+                        scale: float = 0.005, min_seen: int = 6) -> float:
+    """Whether the estimate is an estimate or garbage, [0, 1]: the palm markers seen (the
+    palm anchors every finger), times the skeleton's agreement with the markers seen
+    (median residual against `scale`, m), zero below `min_seen` markers."""
+    c = np.asarray(marker_confidence, float)
+    seen = c > 0
+    if np.count_nonzero(seen) < min_seen:
+        return 0.0
+    palm = float(np.mean(c[_PALM]))
+    agreement = 1.0 / (1.0 + (float(np.median(np.asarray(residual)[seen])) / scale) ** 2)
+    return palm * agreement
+
+
 def joint_confidence(marker_confidence: np.ndarray) -> np.ndarray:
     """Per joint (22, JOINT_NAMES order): a joint is measured when the segment after it is
     seen at both ends (MCP and side swing: the MCP and PIP markers; PIP: PIP and DIP; DIP:
@@ -38,6 +52,44 @@ def joint_confidence(marker_confidence: np.ndarray) -> np.ndarray:
     return np.r_[out, np.full(3, c[_PALM].mean())]
 
 
+# The flat pose of the calibration defines every joint angle as zero: a hand bent more
+# than this, or moving more than that over the flat frames, is refused (chosen: a
+# relaxed "flat" hand still bends each finger ~10 deg; a grasp bends it 60 deg or more).
+FLAT_MAX_BEND_DEG = 25.0
+FLAT_MAX_MOTION_M = 0.008
+
+
+def flat_pose_problem(points: np.ndarray, confidence: np.ndarray) -> str | None:
+    """Why frames (n, 22, 3) do not show a flat, open, still hand, or None if they do:
+    each finger (not the thumb) must point on from its knuckle the way the palm points
+    (wrist centre to knuckle) and run straight to its tip; no marker may move more than
+    FLAT_MAX_MOTION_M across the frames."""
+    points = np.asarray(points, float)
+    c = np.asarray(confidence, float)
+    ref = np.array([np.median(points[c[:, i] > 0, i], axis=0) for i in range(sk.N_MARKERS)])
+    motion = max((float(np.max(np.linalg.norm(points[c[:, i] > 0, i] - ref[i], axis=1)))
+                  for i in range(sk.N_MARKERS)), default=0.0)
+    if motion > FLAT_MAX_MOTION_M:
+        return (f"the hand moved {1000 * motion:.0f} mm during the flat frames (hold it "
+                f"still, within {1000 * FLAT_MAX_MOTION_M:.0f} mm)")
+    wrist = ref[sk.MARKERS.index("marker_wrist_center")]
+    bent = {}
+    for f in sk.FINGERS[1:]:
+        chain = ref[[sk.MARKERS.index(m) for m in sk.marker_chain(f)]]
+        palm_dir = chain[0] - wrist
+        worst = 0.0
+        for a, b in zip(np.r_[[palm_dir], np.diff(chain, axis=0)[:-1]], np.diff(chain, axis=0)):
+            cos = a @ b / (np.linalg.norm(a) * np.linalg.norm(b) + 1e-12)
+            worst = max(worst, float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))))
+        if worst > FLAT_MAX_BEND_DEG:
+            bent[f] = worst
+    if bent:
+        return ("the fingers are not straight and open: " + ", ".join(
+            f"{f} bent {b:.0f} deg" for f, b in bent.items())
+            + f" (each joint within {FLAT_MAX_BEND_DEG:.0f} deg of straight)")
+    return None
+
+
 @dataclass
 class CaptureFrame:
     stamp: float
@@ -46,6 +98,10 @@ class CaptureFrame:
     angles: np.ndarray  # (22,) JOINT_NAMES order, rad
     joint_confidence: np.ndarray  # (22,)
     palm_state: np.ndarray  # (6,) palm rotation vector and position, camera frame
+    # how far the whole estimate can be trusted, [0, 1]: the palm markers it is anchored on
+    # and how well the skeleton fits the markers seen (`tracking_confidence`); hidden
+    # fingers predicted from the seen ones lower their joints' confidence, not this
+    tracking_confidence: float = 1.0
 
 
 class HandCapture:
@@ -101,6 +157,12 @@ class HandCapture:
                 del self._flat[0]
                 return
             fp = np.array([p for p, _ in self._flat])
+            problem = flat_pose_problem(fp, fc)
+            if problem:  # all seen, but not flat and still: a grasp, a moving hand
+                self.calibration_problem = (
+                    f"calibration needs a flat, open hand facing the camera: {problem}")
+                del self._flat[0]
+                return
             try:
                 self._preliminary = sk.calibrate(fp, np.zeros((0, sk.N_MARKERS, 3)), fc)
             except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
@@ -139,6 +201,7 @@ class HandCapture:
     def _track_with(self, skeleton: sk.HandSkeleton) -> None:
         self._tracking = skeleton
         self._tracker_fitter = sk.SkeletonFitter(skeleton)
+        self.ratios = sk.CouplingRatios()
         self.filter = JointFilter(len(JOINT_NAMES), min_cutoff=self._cutoff[0],
                                   beta=self._cutoff[1])
         self._state = None
@@ -187,15 +250,24 @@ class HandCapture:
                 lo, hi = sk.angle_bounds()
                 prior[6:] = np.clip(predicted[:sk.N_ANGLES], lo, hi)
                 x0[6:] = prior[6:]
-        fit = fitter.fit(clean, conf, x0=x0, prior=prior)
-        measured = np.r_[fit.angles, fit.wrist]
         jconf = joint_confidence(conf)
+        fit = fitter.fit(clean, conf, x0=x0, prior=prior, joint_confidence=jconf,
+                         ratios=self.ratios)
+        self.ratios.update(fit.angles, jconf)
+        measured = np.r_[fit.angles, fit.wrist]
+        seen = jconf >= self.filter.seen_threshold
         angles, jconf = self.filter.update(stamp, measured, jconf)
         self._state = fit.state
-        state = np.r_[fit.state[:6], angles[:sk.N_ANGLES]]
+        # points: this frame's fit where its joints are seen (the chain-corrected markers,
+        # no filter lag: a marker 13 mm off the bone axis moves 1 mm per 4 deg of lag),
+        # the filtered estimate where they are not
+        state = np.r_[fit.state[:6], np.where(seen[:sk.N_ANGLES], fit.angles,
+                                              angles[:sk.N_ANGLES])]
         pts = skeleton.points(state)
         pconf = np.where(conf > 0, conf, self._hidden_point_confidence(jconf))
-        return CaptureFrame(stamp, pts, pconf, angles, jconf, fit.state[:6].copy()), fit.state
+        quality = tracking_confidence(conf, fit.residual)
+        return (CaptureFrame(stamp, pts, pconf, angles, jconf, fit.state[:6].copy(), quality),
+                fit.state)
 
     @staticmethod
     def _hidden_point_confidence(jconf: np.ndarray) -> np.ndarray:

@@ -63,7 +63,7 @@ class MarkerDetector:
 
     def __init__(self, colours: dict[str, tuple[float, float, float]] | None = None,
                  hue_tolerance: float = 14.0, min_saturation: int = 180, min_value: int = 150,
-                 min_area: int = 4, max_area: int = 4000, marker_radius: float = 0.006,
+                 min_area: int = 4, max_area: int = 4000, marker_radius: float = 0.005,
                  depth_window: float = 0.012, max_area_ratio: float = 2.5) -> None:
         self.colours = dict(colours or MARKER_COLOURS)
         self.hues = {c: _hue_full(rgb) for c, rgb in self.colours.items()}

@@ -10,7 +10,8 @@ well-measured proximal points carry the distal ones: each frame is fitted as one
 The skeleton (per finger, in the palm frame): a base point and base rotation on the palm, a
 side-swing (abduction) about the base z axis, then flexion about each link's -y axis (the
 finger curls toward the palm normal +z, as in the human model of seed 000); each marker sits
-on the palm-side skin of its joint, offset along the link z by the skin radius, so the
+on the back (dorsal skin) of its joint, offset along the link's -z by the finger radius
+plus the marker ball's (a negative `skin`: +z is the palm side), so the
 distance between two markers changes a little on flexion and the model knows it.
 
 Calibration (`calibrate`) holds the hand flat for a few frames (that pose defines every
@@ -58,7 +59,20 @@ N_STATE = 6 + N_ANGLES  # palm rotation vector, palm position, finger angles
 _RADIAL_POSITIVE = {"index": True, "middle": True, "ring": False, "little": False}
 # anatomical prior for the thumb's roll about its own axis at rest, refined by calibration
 _THUMB_ROLL0 = np.deg2rad(45.0)
-_SKIN0 = 0.008  # initial skin offset (finger radius), m; calibration estimates it
+# initial skin offset, m: markers worn on the back of the fingers, a 5 mm radius ball on
+# a ~8 mm finger radius (the sign: +z is the palm side); calibration estimates it
+_SKIN0 = -0.013
+# the knuckle markers stand on the metacarpal heads, as high as the back of the palm
+# (~12.5 mm half thickness plus the ball): a few mm higher than the others
+_KNUCKLE_SKIN0 = -0.0175
+
+
+def _skin0(finger: str, n: int) -> np.ndarray:
+    """The prior skin offsets of one finger's joint markers, m."""
+    out = np.full(n, _SKIN0)
+    if finger != "thumb":
+        out[0] = _KNUCKLE_SKIN0
+    return out
 
 # human ranges (seed 000 model: MCP 2 DoF, PIP/DIP 1 DoF), a little wider: the fit must
 # not pin a noisy flat finger against a hard stop far from the truth
@@ -175,7 +189,7 @@ class FingerSkeleton:
     base: np.ndarray  # (3,) the first joint's centre
     rot: np.ndarray  # (3, 3) columns: along the finger, side, palm normal of the finger
     lengths: np.ndarray  # (n_links,) joint centre to joint centre; last: to the tip point
-    skin: np.ndarray  # (n_links,) marker offset along each link's z (palm-side skin)
+    skin: np.ndarray  # (n_links,) marker offset along each link's z (< 0: the back)
     abd_sign: float  # +1/-1: abduction is about abd_sign * z
 
     def to_dict(self) -> dict:
@@ -283,7 +297,7 @@ def _initial_finger(f: str, local: np.ndarray) -> FingerSkeleton:
     rot = np.column_stack([x, y, z0])
     n = len(local) - 1
     lengths = np.linalg.norm(np.diff(local, axis=0), axis=1)
-    skin = np.full(n, _SKIN0)
+    skin = _skin0(f, n)
     if f == "thumb":
         sign = 1.0 if y[2] > 0 else -1.0  # positive swing toward the palm normal
     else:
@@ -375,6 +389,8 @@ def calibrate(flat: np.ndarray, motion: np.ndarray, flat_confidence: np.ndarray 
     mot_w = np.sqrt(mw)
     root_n = np.sqrt(max(n, 1))
 
+    skin0 = np.concatenate([_skin0(f, len(init[f].skin)) for f in FINGERS])
+
     def residuals(x: np.ndarray) -> np.ndarray:
         """Batched: x (..., n_sub + n * 25) -> (..., n_residuals)."""
         lead = x.shape[:-1]
@@ -389,7 +405,7 @@ def calibrate(flat: np.ndarray, motion: np.ndarray, flat_confidence: np.ndarray 
         # frame determined (0.1 mm of residual per rad: no measurable bias); skin offsets
         # are seen only through small marker shifts on flexion: a prior at a typical finger
         # radius (1 mm off costs 0.3 mm per frame) keeps them sane
-        skins = np.concatenate([params[f][3] for f in FINGERS], axis=-1) - _SKIN0
+        skins = np.concatenate([params[f][3] for f in FINGERS], axis=-1) - skin0
         return np.concatenate([r_ref.reshape(lead + (-1,)) * root_n, r_mot.reshape(lead + (-1,)),
                                1e-4 * st[..., 6:].reshape(lead + (-1,)), 0.3 * root_n * skins],
                               axis=-1)
@@ -456,6 +472,97 @@ def _kabsch_state(model: np.ndarray, observed: np.ndarray, weight: np.ndarray,
     return np.r_[Rotation.from_matrix(rot).as_rotvec(), cb - rot @ ca]
 
 
+# Priors for joints the camera does not see (weights: m of residual per rad, against the
+# ~25 mm per rad a seen phalanx gives, so they decide only what the markers leave open;
+# each is scaled by how unseen its joint is, so seen joints are not biased):
+# - intra-finger coupling: theta_DIP = 2/3 theta_PIP (J. Lin, Y. Wu, T. S. Huang,
+#   "Modeling the constraints of human hand motion", IEEE Workshop on Human Motion 2000,
+#   after Rijpkema and Girard 1991), the standard constraint of hand tracking, and PIP
+#   with MCP (a finger closing freely flexes its joints together); the ratios start
+#   there and are then the subject's own, learned while the finger is seen
+#   (`CouplingRatios`): a grasp's posture sets them (a precision grasp flexes the MCP
+#   alone), and the hidden finger keeps the posture it was closing with;
+# - neighbour synergy: adjacent fingers flex together (M. Santello, M. Flanders,
+#   J. F. Soechting, "Postural hand synergies for tool use", J. Neurosci. 18, 1998: one
+#   synergy, all fingers closing together, explains most of grasp postures), so a hidden
+#   finger's joint is pulled to its seen neighbour's, fingers chained index to little.
+# - side swing of a flexed finger: the MCP collateral ligaments tighten in flexion and
+#   all but lock the side swing at 90 deg (I. A. Kapandji, "The Physiology of the Joints",
+#   vol. 1, the metacarpophalangeal joints), and there a side swing only rolls the
+#   proximal phalanx about itself, which markers on its back barely show: a flexed
+#   finger's side swing is pulled toward straight, by sin^2 of its MCP flexion.
+DIP_PIP_RATIO = 2.0 / 3.0
+PIP_MCP_RATIO = 1.0
+FLEXED_ABD_WEIGHT = 0.030
+COUPLING_WEIGHT = 0.010
+SYNERGY_WEIGHT = 0.0015
+_NEIGHBOURS = (("index", "middle"), ("middle", "ring"), ("ring", "little"))
+
+
+def _angle_index(name: str) -> int:
+    return FINGER_JOINTS.index(name)
+
+
+class CouplingRatios:
+    """Per finger (not the thumb) the PIP/MCP and DIP/PIP ratios of the subject's current
+    motion: start at the standard ones, follow what is seen (an exponential average over
+    frames where both joints of a pair are seen and flexed), hold while hidden."""
+
+    def __init__(self, rate: float = 0.2, min_flexion: float = 0.35,
+                 seen_threshold: float = 0.3) -> None:
+        self.rate, self.min_flexion, self.seen_threshold = rate, min_flexion, seen_threshold
+        self.ratios = {f: np.array([PIP_MCP_RATIO, DIP_PIP_RATIO]) for f in FINGERS[1:]}
+
+    def update(self, angles: np.ndarray, joint_confidence: np.ndarray) -> None:
+        for f, r in self.ratios.items():
+            idx = [_angle_index(f"{f}_{j}") for j in ("mcp", "pip", "dip")]
+            q, c = np.asarray(angles)[idx], np.asarray(joint_confidence)[idx]
+            for k, (lo, hi) in enumerate(((0.1, 1.6), (0.2, 1.2))):
+                if min(c[k], c[k + 1]) >= self.seen_threshold and q[k] > self.min_flexion:
+                    r[k] += self.rate * (np.clip(q[k + 1] / q[k], lo, hi) - r[k])
+
+
+def hidden_joint_prior(joint_confidence: np.ndarray, angles: np.ndarray | None = None,
+                       ratios: CouplingRatios | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Linear prior rows A (k, 19) with weights w (k,): the residuals w * (A @ angles)
+    pull hidden joints to their coupled and neighbouring joints (zero weight where both
+    ends are seen), and, given the current `angles` (19,), a flexed finger's side swing
+    toward straight. joint_confidence: the 19 finger joints' in [0, 1]."""
+    hidden = 1.0 - np.clip(np.asarray(joint_confidence, float)[:N_ANGLES], 0.0, 1.0)
+    rows, weights = [], []
+    if angles is not None:
+        for f in FINGERS[1:]:
+            row = np.zeros(N_ANGLES)
+            row[_angle_index(f"{f}_abd")] = 1.0
+            rows.append(row)
+            weights.append(FLEXED_ABD_WEIGHT * np.sin(np.clip(
+                angles[_angle_index(f"{f}_mcp")], 0.0, np.pi / 2)) ** 2)
+    for f in FINGERS[1:]:
+        mcp, pip, dip = (_angle_index(f"{f}_{j}") for j in ("mcp", "pip", "dip"))
+        pip_mcp, dip_pip = (ratios.ratios[f] if ratios is not None
+                            else (PIP_MCP_RATIO, DIP_PIP_RATIO))
+        row = np.zeros(N_ANGLES)
+        row[dip], row[pip] = 1.0, -dip_pip
+        rows.append(row)
+        weights.append(COUPLING_WEIGHT * max(hidden[dip], 0.25 * hidden[pip]))
+        row = np.zeros(N_ANGLES)
+        row[pip], row[mcp] = 1.0, -pip_mcp
+        rows.append(row)
+        weights.append(COUPLING_WEIGHT * hidden[pip])
+    for a, b in _NEIGHBOURS:
+        for j in ("mcp", "pip", "dip"):
+            ia, ib = _angle_index(f"{a}_{j}"), _angle_index(f"{b}_{j}")
+            row = np.zeros(N_ANGLES)
+            row[ia], row[ib] = 1.0, -1.0
+            rows.append(row)
+            # pull as far as either of the pair is hidden: a seen finger's markers outweigh
+            # it, and two hidden neighbours (ring and little) stay together, chained to
+            # the nearest seen one
+            weights.append(SYNERGY_WEIGHT * max(hidden[ia], hidden[ib]))
+    return np.array(rows), np.array(weights)
+
+
 @dataclass
 class SkeletonFit:
     """One fitted frame."""
@@ -501,7 +608,11 @@ class SkeletonFitter:
         return np.r_[_kabsch_state(rest, points, confidence), np.zeros(N_ANGLES)]
 
     def fit(self, points: np.ndarray, confidence: np.ndarray, x0: np.ndarray | None = None,
-            prior: np.ndarray | None = None) -> SkeletonFit:
+            prior: np.ndarray | None = None,
+            joint_confidence: np.ndarray | None = None,
+            ratios: CouplingRatios | None = None) -> SkeletonFit:
+        """joint_confidence (19 or 22,): how well each finger joint is seen; hidden ones
+        follow the hand's DIP-PIP coupling and neighbour synergy (`hidden_joint_prior`)."""
         points = np.asarray(points, dtype=float)
         conf = np.clip(np.nan_to_num(np.asarray(confidence, dtype=float)), 0.0, 1.0)
         conf[~np.isfinite(points).all(axis=1)] = 0.0
@@ -513,13 +624,19 @@ class SkeletonFitter:
         lo, hi = self._lo, self._hi
         steps = np.diag(self._step)
         x = np.clip(np.asarray(x0, float), lo, hi)
+        if joint_confidence is None:
+            syn_a, syn_w = np.zeros((0, N_ANGLES)), np.zeros(0)
+        else:
+            syn_a, syn_w = hidden_joint_prior(joint_confidence, prior[6:], ratios)
+        syn_h = (syn_a * syn_w[:, None] ** 2).T @ syn_a  # its normal matrix, (19, 19)
 
         def cost(x: np.ndarray, res: np.ndarray | None = None) -> tuple[float, np.ndarray]:
             res = skel.points(x) - points if res is None else res
             d2 = np.sum(res**2, axis=1)
             # soft-L1 on each marker's distance (robust to a mislabelled point)
             c = np.sum(conf * 2 * sc**2 * (np.sqrt(1 + d2 / sc**2) - 1))
-            return c + np.sum((pw * (x[6:] - prior[6:])) ** 2), res
+            return (c + np.sum((pw * (x[6:] - prior[6:])) ** 2)
+                    + np.sum((syn_w * (syn_a @ x[6:])) ** 2)), res
 
         # Levenberg-Marquardt with iteratively reweighted residuals inside the joint
         # ranges (a projected step): the batched forward kinematics gives the whole
@@ -532,9 +649,9 @@ class SkeletonFitter:
             jm = jac.reshape(N_STATE, -1).T * np.repeat(np.sqrt(w), 3)[:, None]
             rm = (res * np.sqrt(w)[:, None]).ravel()
             a = jm.T @ jm
-            a[6:, 6:] += pw**2 * np.eye(N_ANGLES)
+            a[6:, 6:] += pw**2 * np.eye(N_ANGLES) + syn_h
             g = jm.T @ rm
-            g[6:] += pw**2 * (x[6:] - prior[6:])
+            g[6:] += pw**2 * (x[6:] - prior[6:]) + syn_h @ x[6:]
             improved = False
             for _ in range(6):
                 try:

@@ -32,7 +32,7 @@ def render_pose(demo: Demonstrator, q: np.ndarray):
     return rgb, depth_mm, demo.markers_in_camera()
 
 
-def calibration_sequence(n_flat: int = 6, frames_per_move: int = 5) -> list[np.ndarray]:
+def calibration_sequence(n_flat: int = 6, frames_per_move: int = 8) -> list[np.ndarray]:
     """Joint postures of the calibration protocol: flat, then each finger curls and opens
     in turn, the thumb swings and curls, the fingers spread; smooth moves (min-jerk)."""
     j = JOINT_NAMES.index
@@ -83,12 +83,21 @@ class GraspRun:
     joint_confidence: np.ndarray
     seconds_per_frame: np.ndarray  # tracking + capture, per frame
 
-    def joint_rms_deg(self, min_confidence: float = 0.3) -> float:
-        seen = self.joint_confidence >= min_confidence
-        err = (self.angles - self.truth_angles)[seen]
+    def joint_rms_deg(self, min_confidence: float | None = None) -> float:
+        """RMS joint-angle error over ALL joint-frames (hidden joints as estimated), or,
+        with min_confidence, over those at least that confident only."""
+        err = self.angles - self.truth_angles
+        if min_confidence is not None:
+            err = err[self.joint_confidence >= min_confidence]
         return float(np.rad2deg(np.sqrt(np.mean(err**2))))
 
+    def worst_joint_rms_deg(self) -> tuple[str, float]:
+        """The joint with the largest RMS error over the run, and that error, deg."""
+        rms = np.rad2deg(np.sqrt(np.mean((self.angles - self.truth_angles) ** 2, axis=0)))
+        return JOINT_NAMES[int(np.argmax(rms))], float(rms.max())
+
     def observed_fraction(self, min_confidence: float = 0.3) -> float:
+        """Share of joint-frames whose joint the camera saw (confidence >= this)."""
         return float(np.mean(self.joint_confidence >= min_confidence))
 
     def mean_point_error(self, visible_only: bool = False) -> float:

@@ -51,6 +51,37 @@ def test_core_waits_while_flat_pose_misses_markers_then_recovers():
     assert cap.process(t, *frame(np.zeros(22), rng)) is not None
 
 
+def test_core_refuses_a_bent_or_moving_hand_with_all_markers_seen():
+    """Every marker seen is not enough: the flat frames define all joint angles as zero, so
+    a grasp (fingers curled) or a moving hand is refused with a clear reason, and the
+    calibration goes on once the hand is flat and still."""
+    from hand_skill_capture.capture_pipeline import JOINT_NAMES
+    rng = np.random.default_rng(5)
+    grasp = np.zeros(22)
+    for f in ("index", "middle", "ring", "little"):
+        for j, v in (("mcp", 0.8), ("pip", 0.9), ("dip", 0.6)):
+            grasp[JOINT_NAMES.index(f"{f}_{j}")] = v
+    cap = HandCapture(n_flat=5, n_motion=8, motion_stride=1)
+    t = 0.0
+    for _ in range(12):
+        assert cap.process(t, *frame(grasp, rng)) is None
+        t += 1 / 30
+    problem = cap.calibration_problem
+    assert problem and "flat, open hand" in problem and "index bent" in problem, problem
+    assert "little bent" in problem
+    moving = HandCapture(n_flat=5, n_motion=8, motion_stride=1)
+    for i in range(5):
+        q = np.zeros(22)
+        q[JOINT_NAMES.index("wrist_pitch")] = 0.08 * i  # the hand tips over 20 deg
+        assert moving.process(i / 30, *frame(q, rng)) is None
+    assert "moved" in moving.calibration_problem, moving.calibration_problem
+    # the hand opens flat and holds still: the flat phase completes
+    for _ in range(5):
+        assert cap.process(t, *frame(np.zeros(22), rng)) is None
+        t += 1 / 30
+    assert cap.calibration_problem is None and cap.calibration_progress >= 5 / 13
+
+
 def test_core_restarts_when_the_fit_fails(monkeypatch):
     rng = np.random.default_rng(4)
     cap = HandCapture(n_flat=3, n_motion=4, motion_stride=1)

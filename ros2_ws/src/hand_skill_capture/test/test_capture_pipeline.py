@@ -72,7 +72,8 @@ def test_calibration_phase_then_tracking():
     for i in range(20):
         assert cap.process((5 + i) / RATE, sh.markers(sh.random_pose(rng)), np.ones(22)) is None
     assert cap.calibrated
-    np.testing.assert_allclose(cap.skeleton.fingers["index"].lengths, [0.0434, 0.0271, 0.0242],
+    # seed 003 Table 1's index phalanges; the last segment ends at the nail marker
+    np.testing.assert_allclose(cap.skeleton.fingers["index"].lengths, [0.0434, 0.0271, 0.0207],
                                atol=0.0015)
     frame = cap.process(1.0, sh.markers(np.zeros(22)), np.ones(22))
     assert frame is not None and np.rad2deg(np.max(np.abs(frame.angles))) < 5.0
