@@ -5,8 +5,9 @@ node in its own process, observed from a probe in this one.
 
 The oracle is independent of the images: the demonstrator's ground truth
 (/hand/demonstrator/joint_states) run through the retargeting core here. What the
-capture node published is not used. Both tests are a known, strict xfail for now: the
-capture does not see the closed fingers of this grasp (CAPTURE_LOSES_CLOSED_FINGERS)."""
+capture node published is not used, except by the test of its own targets. The robot's
+final posture is a known, strict xfail: the simulated robot does not settle on the DIP
+targets it is sent (ROBOT_DOES_NOT_HOLD_THE_DIPS)."""
 
 from __future__ import annotations
 
@@ -34,19 +35,18 @@ FRAME_S = 1.0 / 30.0
 # controller's steady tracking error (hand_control's closed-loop test: a step settles to
 # under 0.02 rad).
 POSTURE_TOL = np.deg2rad(5.0) + 0.02
-# Known failure (measured, loaded 2-core machine): the capture loses the closing fingers.
-# In the closed cylindrical grasp the camera does not see the index, ring and little
-# joints (their joint confidence is 0.00-0.06 over the hold, offline at the full 30 Hz as
-# well); the capture holds what it cannot see (never jump) 10-25 deg short of the truth
-# (index_dip 14 vs 38 deg, little_pip 15 vs 41 deg), and its mean joint confidence falls
-# under min_confidence (0.07-0.28), so it stops publishing targets and the controller
-# holds the last, half-closed one: the little finger never covers a quarter of its
-# closing. The capture tests' 5 deg RMS counts seen joint-frames only (49 % of them in
-# this grasp), so they do not show it. strict: this marker goes when the capture is fixed.
-CAPTURE_LOSES_CLOSED_FINGERS = lambda f: f  # TEMP
-_OLD = pytest.mark.xfail(
-    strict=True, raises=AssertionError, reason="issue 11: capture loses the occluded closing fingers of the "
-    "cylindrical grasp (held short of the truth, then no targets below min_confidence)")
+# The capture's part of that: its joint error over the hold (the capture tests hold every
+# grasp under 5 deg RMS over all joints, hidden ones as estimated).
+CAPTURE_TOL = np.deg2rad(5.0)
+# Known failure, outside the capture (measured, loaded 2-core machine): the capture's
+# targets in the hold are within 2.5 deg of the retargeted truth on every flexion joint
+# but the index PIP (5.6 deg before its merged DIP/tip blob was split), yet the simulated
+# robot settles 7-10 deg short on the middle and ring DIPs and 3-4 deg over on the PIPs
+# of what it is sent (hand_control: tendon-space tracking of the DIP under the PIP's
+# tendon; the controller's step test settles single joints, not this coupled posture).
+ROBOT_DOES_NOT_HOLD_THE_DIPS = pytest.mark.xfail(
+    strict=True, raises=AssertionError, reason="hand_control: the simulated robot settles "
+    "7-10 deg short of the DIP targets of the closed cylindrical grasp")
 CLOSES_RAD = 0.3  # a finger whose summed flexion changes less than this does not close
 
 
@@ -161,7 +161,6 @@ def _onset_after(times: np.ndarray, values: np.ndarray, level: float,
     return None if i is None else _crossing(times, values, i, level)
 
 
-@CAPTURE_LOSES_CLOSED_FINGERS
 def test_robot_fingers_close_in_the_demonstrators_order(recorded):
     truth = _closing(*_retargeted_truth(recorded["truth"]))
     robot_t, robot_q = recorded["robot"]
@@ -188,7 +187,30 @@ def test_robot_fingers_close_in_the_demonstrators_order(recorded):
                 assert robot_onset[a] < robot_onset[b], (a, b, truth["onset"], robot_onset)
 
 
-@CAPTURE_LOSES_CLOSED_FINGERS
+def _hold_errors(times, target, hold, series_t, series_q) -> dict:
+    """Per robot flexion joint: mean of a series over the last half second of the hold
+    minus the retargeted truth's mean over the same interval, rad."""
+    in_hold = (series_t >= hold[1] - 0.5) & (series_t <= hold[1])
+    truth_in_hold = (times >= hold[1] - 0.5) & (times <= hold[1])
+    assert in_hold.sum() > 5, in_hold.sum()
+    return {name: float(np.mean(series_q[name][in_hold]) - np.mean(target[name][truth_in_hold]))
+            for name in target
+            if name.split("_", 1)[0] in FINGERS and name.rsplit("_", 1)[1] in ("mcp", "pip", "dip")}
+
+
+def test_capture_targets_match_the_retargeted_grasp(recorded):
+    """What the capture sends the robot while the demonstrator holds the bottle: every
+    flexion joint within the capture's tolerance of the truth through the same core."""
+    times, target = _retargeted_truth(recorded["truth"])
+    hold = _closing(times, target)["hold"]
+    errors = _hold_errors(times, target, hold, *recorded["target_series"])
+    print("capture target error in the hold, deg:",
+          {n: round(np.rad2deg(e), 1) for n, e in errors.items()})
+    bad = {n: round(np.rad2deg(e), 1) for n, e in errors.items() if abs(e) > CAPTURE_TOL}
+    assert not bad, (f"beyond {np.rad2deg(CAPTURE_TOL):.1f} deg", bad)
+
+
+@ROBOT_DOES_NOT_HOLD_THE_DIPS
 def test_robot_final_posture_matches_the_retargeted_grasp(recorded):
     times, target = _retargeted_truth(recorded["truth"])
     hold = _closing(times, target)["hold"]

@@ -58,13 +58,15 @@ class MarkerDetector:
 
     hue_tolerance on OpenCV's 0..255 hue scale; min_saturation / min_value 0..255; areas
     in px; marker_radius m; depth_window m: depths farther than this from the blob median
-    are dropped.
+    are dropped; a blob over max_area_ratio x one ball's area is not a marker, one over
+    merged_ratio x is two touching markers and split in two.
     """
 
     def __init__(self, colours: dict[str, tuple[float, float, float]] | None = None,
                  hue_tolerance: float = 14.0, min_saturation: int = 180, min_value: int = 150,
                  min_area: int = 4, max_area: int = 4000, marker_radius: float = 0.005,
-                 depth_window: float = 0.012, max_area_ratio: float = 2.5) -> None:
+                 depth_window: float = 0.012, max_area_ratio: float = 2.5,
+                 merged_ratio: float = 1.6) -> None:
         self.colours = dict(colours or MARKER_COLOURS)
         self.hues = {c: _hue_full(rgb) for c, rgb in self.colours.items()}
         self.hue_tolerance = hue_tolerance
@@ -73,6 +75,7 @@ class MarkerDetector:
         self.marker_radius = marker_radius
         self.depth_window = depth_window
         self.max_area_ratio = max_area_ratio
+        self.merged_ratio = merged_ratio
 
         # hue -> class index (-1: none), one table lookup per saturated pixel
         self._lut = np.full(256, -1, dtype=np.int16)
@@ -121,8 +124,32 @@ class MarkerDetector:
                     expected = np.pi * (k[0, 0] * self.marker_radius / point[2]) ** 2
                     if area > self.max_area_ratio * expected:
                         continue
+                    if area > self.merged_ratio * expected:
+                        # two markers of one finger touching in the image (a curled
+                        # fingertip against its DIP): split the blob in two
+                        py, px = np.nonzero(sub)
+                        blobs += self._split(c, px + x0 + x, py + y0 + y, depth_m, k,
+                                             distortion)
+                        continue
                 blobs.append(Blob(c, float(u), float(v), area, point, conf))
         return blobs
+
+    def _split(self, cls: str, xs: np.ndarray, ys: np.ndarray, depth_m: np.ndarray,
+               k: np.ndarray, distortion: np.ndarray | None) -> list[Blob]:
+        """Two blobs from the pixels of one (k-means on the pixel positions)."""
+        pix = np.column_stack([xs, ys]).astype(np.float32)
+        criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 0.1)
+        _, labels, centres = cv2.kmeans(pix, 2, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
+        out = []
+        for j in range(2):
+            sel = labels.ravel() == j
+            z = depth_m[ys[sel], xs[sel]]
+            point, conf = self._point(z, float(centres[j][0]), float(centres[j][1]),
+                                      int(sel.sum()), k, distortion)
+            # a half blob's centroid sits off its ball's centre toward the cut
+            out.append(Blob(cls, float(centres[j][0]), float(centres[j][1]), int(sel.sum()),
+                            point, 0.7 * conf))
+        return out
 
     def _point(self, z: np.ndarray, u: float, v: float, area: int, k: np.ndarray,
                distortion: np.ndarray | None) -> tuple[np.ndarray | None, float]:

@@ -21,15 +21,15 @@ from hand_skill_capture.capture_pipeline import HandCapture
 # seed 003 Table 1, index finger, average deviation %: metacarpal, proximal, middle, distal
 PAPER_PCT = dict(zip(("wrist_center-index_mcp", "index_mcp-index_pip", "index_pip-index_dip",
                       "index_dip-index_tip"), dc.TABLE1_AVG_DEV_PCT))
-# the goal: 5 deg RMS over ALL joint-frames (hidden joints as estimated). Lateral
-# does not reach it yet (measured 5.1 deg: the ring and little fingers curl out of sight
-# under the palm, their PIP/DIP estimated from the coupling learned while they were seen)
 # Table 1 rows that miss the paper's value (measured), held at their level: top grasp,
-# metacarpal 1.11 % (the knuckle marker on the back moves with the fully flexed MCP; a
-# -1.1 mm bias of the wrist-to-knuckle distance)
+# metacarpal 0.97 % (the knuckle marker on the back moves with the fully flexed MCP: a
+# ~-1 mm bias of the wrist-to-knuckle distance)
 TABLE1_NOT_MET = {("top", "wrist_center-index_mcp"): 1.3}
+# the goal: 5 deg RMS over ALL joint-frames (hidden joints as estimated; lateral
+# measured 4.8: its ring and little fingers curl out of sight, their PIP/DIP estimated
+# from the coupling learned while they were seen)
 JOINT_RMS_LIMIT = {"cylindrical": 5.0, "top": 5.0, "power": 5.0, "pinch": 5.0,
-                   "precision": 5.0, "lateral": 6.0}
+                   "precision": 5.0, "lateral": 5.0}
 
 
 @pytest.fixture(scope="module")
