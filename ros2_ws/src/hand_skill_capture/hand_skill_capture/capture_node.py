@@ -182,7 +182,9 @@ class CaptureNode(rt.Node):
             self._publish(rgb_msg.header, out)
         elif self.capture.calibrated and not dropped:
             self._warn("lost", "hand not found: fewer than 3 palm markers seen")
-        if self.p["debug_image"]:
+        # the debug image (a copy, drawing and a 0.9 MB message a frame) only when someone
+        # looks at it
+        if self.p["debug_image"] and self.debug_pub.get_subscription_count():
             self._publish_debug(rgb_msg.header, rgb, blobs, out, k)
         self.frame_seconds.append(time.perf_counter() - start)
         del self.frame_seconds[:-300]
