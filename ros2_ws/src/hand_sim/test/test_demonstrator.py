@@ -181,3 +181,33 @@ def test_bad_arguments_are_clear_errors():
         Demonstrator("top", speed=0.0)
     with pytest.raises(ValueError, match="drift"):
         Demonstrator("top", drift=-1.0)
+
+
+def test_grasp_names_are_hand_grasps_with_the_old_alias():
+    from hand_sim.grasp_trajectories import SPHERE_RADIUS, grasp_by_name
+    for name in ("open", "power", "precision", "pinch", "cylindrical", "top", "lateral"):
+        assert grasp_by_name(name).name == name
+    assert grasp_by_name("prehensile") is GRASPS["power"]
+    # seed 004: both sphere grasps close on the 2.75 cm sphere
+    assert GRASPS["precision"].held.size == (SPHERE_RADIUS,) == GRASPS["power"].held.size
+    with pytest.raises(ValueError, match="prehensile"):
+        grasp_by_name("fist")
+
+
+def test_cylindrical_thumb_swings_round_the_bottle_and_closes_on_it():
+    """The thumb opposes and wraps onto the bottle (it used to touch the bottle at rest
+    and stay there): it moves well over the grasp, and ends on the bottle's surface."""
+    with Demonstrator("cylindrical", loop=False) as demo:
+        names = demo.hand.joint_names
+        idx = [names.index(n) for n in ("thumb_abd", "thumb_mcp", "thumb_ip")]
+        q0, _ = demo.trajectory(0.0)
+        q1, _ = demo.trajectory(demo.trajectory.period)
+        assert q1[idx[0]] - q0[idx[0]] > 0.7  # opposition, rad
+        assert q1[idx[1]] + q1[idx[2]] - q0[idx[1]] - q0[idx[2]] > 0.5  # wraps
+        demo.pose(demo.trajectory.period)
+        bottle = mujoco.mj_name2id(demo.model, mujoco.mjtObj.mjOBJ_GEOM, "bottle")
+        thumb = [mujoco.mj_name2id(demo.model, mujoco.mjtObj.mjOBJ_GEOM, f"thumb_{p}_geom")
+                 for p in ("proximal", "distal")]
+        gap = min(mujoco.mj_geomDistance(demo.model, demo.data, g, bottle, 0.1, None)
+                  for g in thumb)
+        assert 0.0 <= gap < 0.002, gap
