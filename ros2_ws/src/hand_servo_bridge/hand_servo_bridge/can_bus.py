@@ -95,8 +95,9 @@ class CanServoBus(ServoBus):
             raise BusUnavailable("CAN bus is closed")
         self._seq = (self._seq + 1) & 0xFF
         pending = {s: packets for s, packets in batches.items() if packets}
-        for segment, packets in pending.items():
-            link.send(segment, gf.encode_request(self._seq, packets))
+        with link.batch():  # every segment's first frames in one write
+            for segment, packets in pending.items():
+                link.send(segment, gf.encode_request(self._seq, packets))
         return self._seq, pending, {s: [] for s in batches}
 
     def collect(self, token: object, timeout: float) -> dict[int, list[Result]]:

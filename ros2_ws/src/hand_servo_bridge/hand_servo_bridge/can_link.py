@@ -11,6 +11,7 @@ single frame.
 from __future__ import annotations
 
 import collections
+import contextlib
 import logging
 import threading
 import time
@@ -46,6 +47,32 @@ def isotp_params(fd: bool) -> dict[str, Any]:
             "rx_consecutive_frame_timeout": 200, "max_frame_size": 4095}
 
 
+def frame_writer(bus: can.BusABC) -> Callable[[list[can.Message], float], None]:
+    """How to put several frames on the bus at once. A socketcand link is TCP: one write
+    per frame costs a syscall and a wake-up of the peer each (measured: the bridge's
+    largest single cost), while the protocol lets one write carry several
+    `< send ... >` commands. Our socketcand server's bus takes a list (`send_frames`);
+    python-can's socketcand client gets them as one write through its own ASCII encoder
+    and writer; any other interface gets frame after frame."""
+    send_frames = getattr(bus, "send_frames", None)
+    if callable(send_frames):
+        return send_frames
+    try:
+        from can.interfaces.socketcand import socketcand as scd
+    except ImportError:  # pragma: no cover - python-can always ships it
+        scd = None
+    encode = getattr(scd, "convert_can_message_to_ascii_message", None)
+    tcp_send = getattr(bus, "_tcp_send", None)
+    if scd is not None and isinstance(bus, scd.SocketCanDaemonBus) and callable(encode) \
+            and callable(tcp_send):
+        return lambda frames, timeout: tcp_send("".join(encode(m) for m in frames))
+
+    def one_by_one(frames: list[can.Message], timeout: float) -> None:
+        for msg in frames:
+            bus.send(msg, timeout=timeout)
+    return one_by_one
+
+
 @dataclass
 class _Endpoint:
     stack: isotp.TransportLayerLogic
@@ -61,6 +88,10 @@ class IsoTpLink:
         self._by_rxid: dict[int, _Endpoint] = {}
         self._by_key: dict[int, _Endpoint] = {}
         self.lock = threading.RLock()  # one thread may poll while another sends
+        self._write = frame_writer(bus)
+        self._outbox: list[can.Message] = []  # frames of this pass, written at its end
+        self._held = 0                        # inside batch(): written when it ends
+        self.writes = 0
         self.error_frames = 0
         self.frames_in = 0
         self.frames_out = 0
@@ -83,18 +114,37 @@ class IsoTpLink:
         self._by_key[key] = endpoint
 
     def _send(self, msg: can.Message) -> None:
+        self._outbox.append(msg)  # in order; written at the end of this pass (_flush)
+
+    def _flush(self) -> None:
+        if self._held or not self._outbox:
+            return
+        frames, self._outbox = self._outbox, []
         try:
             # A full transmit queue for 0.2 s (an adapter that stalls: a USB hiccup, a
             # loaded host) is a failure; a shorter stall is only a late frame.
-            self.bus.send(msg, timeout=SEND_TIMEOUT_S)
-            self.frames_out += 1
+            self._write(frames, SEND_TIMEOUT_S)
+            self.frames_out += len(frames)
+            self.writes += 1
         except (can.CanError, OSError, ValueError) as exc:
             raise BusUnavailable(f"CAN send failed: {exc}") from exc
+
+    @contextlib.contextmanager
+    def batch(self):  # type: ignore[no-untyped-def]
+        """Sends inside go out together when the block ends (one write on socketcand)."""
+        with self.lock:
+            self._held += 1
+            try:
+                yield self
+            finally:
+                self._held -= 1
+                self._flush()
 
     def send(self, key: int, payload: bytes) -> None:
         with self.lock:
             self._by_key[key].stack.send(payload)
             self._process()
+            self._flush()
 
     def recv(self, key: int) -> bytes | None:
         stack = self._by_key[key].stack
@@ -117,6 +167,7 @@ class IsoTpLink:
                     self._dispatch(msg)
                     msg = self.bus.recv(0.0)
                 self._process()
+                self._flush()
         except (can.CanError, OSError, ValueError) as exc:
             raise BusUnavailable(f"CAN receive failed: {exc}") from exc
 

@@ -153,12 +153,20 @@ class SocketcandServerBus(can.BusABC):
                                                 timestamp=time.time()))
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.send_frames([msg], timeout)
+
+    def send_frames(self, frames: list[can.Message], timeout: float | None = None) -> None:
+        """Several frames in one TCP write (socketcand's stream allows it)."""
         client = self._client()
         if client is None:
             return
-        ident = f"{msg.arbitration_id:08X}" if msg.is_extended_id else f"{msg.arbitration_id:03X}"
-        line = f"< frame {ident} {time.time():.6f} {bytes(msg.data).hex().upper()} >"
+        stamp = f"{time.time():.6f}"
+        text = "".join(
+            f"< frame {m.arbitration_id:08X} {stamp} {bytes(m.data).hex().upper()} >"
+            if m.is_extended_id else
+            f"< frame {m.arbitration_id:03X} {stamp} {bytes(m.data).hex().upper()} >"
+            for m in frames)
         try:
-            client.sendall(line.encode("ascii"))
+            client.sendall(text.encode("ascii"))
         except OSError:
             self.server.drop_client()
