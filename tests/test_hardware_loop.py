@@ -90,17 +90,21 @@ def test_index_step_settles_through_the_bridge_on_the_emulators_truth(hardware, 
         abs(m.position[MCP]) > 0.1 for m in probe.messages("/hand/controller/state", stepped)),
         5, interval=0.1), hardware.output[-3000:]
 
-    # Settled: for half a second every estimate within SETTLE_TOL of the target AND the
-    # bridge's estimated rate below REST_RATE. Within the band alone is not settled: the
-    # last centimetres of a step are a slow creep (the loop's gain at a small error on a
+    # Settled: for half a second every estimate within SETTLE_TOL of the target, the
+    # bridge's estimated rate below REST_RATE and the estimates moved less than REST_RATE
+    # would in that time. Within the band alone is not settled: the last few hundredths of
+    # a radian of a step are a slow creep (the loop's gain at a small error on a
     # friction-bound finger), and a finger still creeping is not where its tensions are
-    # meant to be compared (its drums still move, so their drag is in the currents).
+    # meant to be compared (its drums still move, so their drag is in the currents). The
+    # estimated rate alone misses a creep slower than one step of the drums' speed reading
+    # (1 deg/s): the positions' spread catches it.
     def off(m) -> bool:
         return abs(m.position[MCP] - target) >= SETTLE_TOL or abs(m.velocity[MCP]) >= REST_RATE
 
     def settled() -> bool:
         recent = probe.messages("/hand/joint_states", time.monotonic() - 0.5)
-        return len(recent) > 5 and not any(off(m) for m in recent)
+        spread = np.ptp([m.position[MCP] for m in recent]) if recent else np.inf
+        return len(recent) > 5 and not any(off(m) for m in recent) and spread < REST_RATE * 0.5
 
     wait_for(settled, SETTLE_S + 5)
     # the first estimate after which the MCP stayed settled (measured, printed)

@@ -157,7 +157,13 @@ class BridgeCore:
         self.last_cycle_s = 0.0
         self._held = np.full(n, np.nan)
         self._goal_sent = np.full(n, np.nan)  # output angle of each servo's last goal
-        self._inflight: tuple[object, dict[int, list[int | None]], int] | None = None
+        self._inflight: tuple[object, dict[int, list[int | None]], int, float] | None = None
+        # When the readings behind the latest estimate were taken (the clock of cycle()'s
+        # `now`): between their batch's submission and its collection, so the midpoint.
+        # Pipelined, that is half a cycle to a cycle before the estimate is made; stamping
+        # the estimate with it (not with the publish time) lets a consumer compare or
+        # extrapolate it correctly.
+        self.sampled_at = float("nan")
         self._setup_estimator()
 
     # -- inputs ---------------------------------------------------------------------------
@@ -184,16 +190,16 @@ class BridgeCore:
         try:
             token = self.bus.submit(batches)
             if self._inflight is not None:  # the batch before this one: its results
-                previous, previous_plan, previous_cycle = self._inflight
+                previous, previous_plan, previous_cycle, submitted = self._inflight
                 self._inflight = None
                 self._apply(self.bus.collect(previous, self.config.link_timeout_s),
-                            previous_plan, now, previous_cycle)
-            self._inflight = (token, plan, self.cycles)
+                            previous_plan, now, previous_cycle, 0.5 * (submitted + now))
+            self._inflight = (token, plan, self.cycles, now)
             if self.estopped or not self.config.pipeline:
                 # estop is not left in the pipeline: it is on every servo when cycle() returns
                 self._inflight = None
                 self._apply(self.bus.collect(token, self.config.link_timeout_s), plan, now,
-                            self.cycles)
+                            self.cycles, now)
         except BusUnavailable as exc:
             self._inflight = None
             if self._down_since is None:
@@ -323,7 +329,8 @@ class BridgeCore:
         return out
 
     def _apply(self, results: dict[int, list[Result]], plan: dict[int, list[int | None]],
-               now: float, cycle: int) -> None:
+               now: float, cycle: int, sampled: float | None = None) -> None:
+        sampled = now if sampled is None else sampled
         for segment, who in plan.items():
             got = results.get(segment, [])
             if not got:
@@ -354,11 +361,14 @@ class BridgeCore:
             for k, index in enumerate(who):
                 if index is None or k >= len(got):
                     continue
-                self._record(index, got[k], now, cycle)
+                self._record(index, got[k], now, cycle, sampled)
         if now - self._estimated_at >= self.config.estimate_period_s:
             self._estimate(now)
+            self.sampled_at = sampled
 
-    def _record(self, i: int, result: Result, now: float, cycle: int) -> None:
+    def _record(self, i: int, result: Result, now: float, cycle: int,
+                sampled: float | None = None) -> None:
+        sampled = now if sampled is None else sampled
         st, cfg = self.states[i], self.config
         ok = result.outcome == Outcome.OK and isinstance(result.reply, p.Reply)
         st.outcomes.append(ok)
@@ -391,7 +401,7 @@ class BridgeCore:
             self.events.append(("info", f"{self.map.servos[i].name}: answering again after "
                                         f"{now - st.error_since:.1f} s ({reason})"))
         speed = values["present_speed"]
-        dt = now - st.read_at
+        dt = sampled - st.read_at
         # the drum's acceleration over the last poll interval (the motor pays for it)
         paired = st.read_at >= 0 and 1e-4 < dt < 0.1
         st.accel = (speed - st.speed) / dt if paired else 0.0
@@ -399,7 +409,7 @@ class BridgeCore:
         st.accel_resolution = SPEED_RESOLUTION / dt if paired and (st.accel or speed) else 0.0
         st.angle, st.speed = angle, speed
         st.current, st.temperature = values["present_current"], values["present_temperature"]
-        st.voltage, st.flags, st.read_at = values["present_voltage"], result.reply.flags, now
+        st.voltage, st.flags, st.read_at = values["present_voltage"], result.reply.flags, sampled
         st.read_cycle = cycle
         if st.flags & p.ReplyFlag.TEMPERATURE_ERROR:
             st.torque = p.TorqueMode.OFF  # the servo cut its own torque

@@ -201,7 +201,12 @@ class BridgeNode(rt.Node):
         if core.estimates == self._published:
             return  # the bus cycled faster than the estimator runs: nothing new yet
         self._published = core.estimates
-        sec, nanosec = divmod(self.get_clock().now().nanoseconds, 1_000_000_000)
+        # Stamped with when the servos were read (core.sampled_at, monotonic), not now: the
+        # estimate is of the hand as it was then, 1-2 bus cycles ago.
+        age = max(0.0, time.monotonic() - core.sampled_at) if np.isfinite(core.sampled_at) \
+            else 0.0
+        sec, nanosec = divmod(self.get_clock().now().nanoseconds - int(age * 1e9),
+                              1_000_000_000)
         readouts = {
             "joints": (core.q, core.qd, core.joint_efforts),
             "tendons": (core.excursions, core.excursion_rates, core.tensions),
