@@ -8,7 +8,10 @@
     rate: 100.0               # Hz: above the bus rate, so each fresh state is acted on
                               # without extra updates on the same old state in between
     joint_state_timeout: 0.25 # s: a few missed bus cycles are not yet a stale hand
-    frequency: 25.0           # rad/s: the bus's 30-50 Hz states, 1-2 cycles old, carry
-                              # 25 (80 in controller.yaml oscillates through the bus)
+    frequency: 40.0           # rad/s: 80 (controller.yaml) oscillates through the bus's
+                              # 30-50 Hz states, 1-2 cycles old; at 25 the last 0.1 rad
+                              # of a step is a friction-bound creep (0.02-0.07 rad/s for
+                              # 1-4 s, measured against the emulator's truth); 40 closes
+                              # a 0.4 rad index step in ~0.7 s with +-0.03 rad/s dither
     min_tension: 1.0          # N: above the bridge's slack_tension (0.3 N), so every
                               # tendon stays taut and its excursion tells the bridge q
