@@ -7,9 +7,7 @@ step settles, and the bridge's estimates agree with the emulator's MuJoCo truth
 
 from __future__ import annotations
 
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -55,8 +53,8 @@ def probe():
 
 
 @pytest.fixture(scope="module")
-def hardware(probe):
-    link = Path(tempfile.mkdtemp(prefix="hand_hwloop_")) / "can0"
+def hardware(probe, tmp_path_factory):
+    link = tmp_path_factory.mktemp("hwloop") / "can0"
     with NodeProcess([HAND, "launch", "hand_bringup", "hardware.launch.yaml", "emulated:=true",
                       "record:=false", f"link:={link}"]) as launch:
         ok = wait_for(lambda: len(probe.times("/hand/controller/state")) > 20

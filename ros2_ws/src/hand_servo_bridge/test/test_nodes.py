@@ -4,7 +4,6 @@ pseudo-terminal), watched by a probe node over real DDS on loopback."""
 import os
 import signal
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -90,8 +89,8 @@ class Probe:
 
 
 @pytest.fixture
-def hardware():
-    link = os.path.join(tempfile.mkdtemp(prefix="hand_servo_"), "can0")
+def hardware(tmp_path):
+    link = str(tmp_path / "can0")
     emulator = NodeProcess.module("hand_servo_bridge.emulator_node", "--ros-args",
                                   "-p", f"link:={link}", "-p", "thermal_time_constant:=0.5")
     with emulator:
@@ -220,10 +219,9 @@ def test_bad_parameters_are_one_line_errors(module, param, message):
     assert message in proc.output and "Traceback" not in proc.output
 
 
-def test_bridge_over_rs485_ptys(rt_node):
+def test_bridge_over_rs485_ptys(rt_node, tmp_path):
     """transport serial end to end: the emulator's RS-485 lines on ptys, one per segment."""
-    folder = tempfile.mkdtemp(prefix="hand_rs485_")
-    link = os.path.join(folder, "line")
+    link = str(tmp_path / "line")
     segments = range(6)
     ports = ",".join(f"{link}-segment{s}" for s in segments)
     emulator = NodeProcess.module("hand_servo_bridge.emulator_node", "--ros-args",
@@ -248,11 +246,12 @@ def test_bridge_over_rs485_ptys(rt_node):
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
-def test_stopping_hand_run_of_the_emulator_leaves_no_process_and_no_link(rt_node, signum):
+def test_stopping_hand_run_of_the_emulator_leaves_no_process_and_no_link(rt_node, signum,
+                                                                           tmp_path):
     """`hand run hand_servo_bridge emulator_node` stopped (SIGTERM or SIGINT) in the middle
     of an `unplug` fault: the emulator process ends at once, and its pseudo-terminal link
     is gone and stays gone (the pending replug does not bring it back after the exit)."""
-    link = os.path.join(tempfile.mkdtemp(prefix="hand_servo_stop_"), "can0")
+    link = str(tmp_path / "can0")
     run = NodeProcess([sys.executable, "-m", "hand_bringup", "run", "hand_servo_bridge",
                        "emulator_node", "--ros-args", "-p", f"link:={link}"])
     with run:

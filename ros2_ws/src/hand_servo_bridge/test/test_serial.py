@@ -1,8 +1,6 @@
 """The serial (RS-485) transport against the emulated lines on pseudo-terminals."""
 
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -19,8 +17,8 @@ HAND = load_hand("pupin")
 MAP = load_servo_map()
 
 
-def test_serial_lines_with_echo_noise_and_unplug():
-    folder = Path(tempfile.mkdtemp(prefix="hand_rs485_"))
+def test_serial_lines_with_echo_noise_and_unplug(tmp_path):
+    folder = tmp_path
     emulator = HandEmulator(HAND, MAP)
     emulator.start()
     lines = [SerialLineEmulator(emulator, s, folder / f"seg{s}").start() for s in MAP.segments]
