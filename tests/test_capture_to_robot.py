@@ -6,8 +6,8 @@ node in its own process, observed from a probe in this one.
 The oracle is independent of the images: the demonstrator's ground truth
 (/hand/demonstrator/joint_states) run through the retargeting core here. What the
 capture node published is not used, except by the test of its own targets. The robot's
-final posture is a known, strict xfail: the simulated robot does not settle on the DIP
-targets it is sent (ROBOT_DOES_NOT_HOLD_THE_DIPS)."""
+final posture is a known, strict xfail: in free space the simulated robot cannot hold the
+DIP targets it is sent (ROBOT_DOES_NOT_HOLD_THE_DIPS)."""
 
 from __future__ import annotations
 
@@ -38,15 +38,24 @@ POSTURE_TOL = np.deg2rad(5.0) + 0.02
 # The capture's part of that: its joint error over the hold (the capture tests hold every
 # grasp under 5 deg RMS over all joints, hidden ones as estimated).
 CAPTURE_TOL = np.deg2rad(5.0)
-# Known failure, outside the capture (measured, loaded 2-core machine): the capture's
-# targets in the hold are within 2.5 deg of the retargeted truth on every flexion joint
-# but the index PIP (5.6 deg before its merged DIP/tip blob was split), yet the simulated
-# robot settles 7-10 deg short on the middle and ring DIPs and 3-4 deg over on the PIPs
-# of what it is sent (hand_control: tendon-space tracking of the DIP under the PIP's
-# tendon; the controller's step test settles single joints, not this coupled posture).
+# Known failure, outside the capture and outside the controller (measured, loaded 2-core
+# machine): the capture's targets in the hold are within 2.5 deg of the retargeted truth
+# on every flexion joint but the index PIP (5.6 deg before its merged DIP/tip blob was
+# split), yet the simulated robot settles 7-10 deg short on the middle and ring DIPs and
+# 3-4 deg over on the PIPs of what it is sent. The closed cylindrical posture (pip ~0.95,
+# dip ~0.72 rad) cannot be held in free space by this hand: the DIP flexor also crosses
+# the PIP (6.4 mm there against 3.5 mm at the DIP), so the tension that holds the DIP
+# against its return spring already over-flexes the PIP, and the PIP flexor would have to
+# push (-1.0 to -1.3 N on index, middle, ring, from the simulator's own model: hand_control
+# test_closed_postures.py). The nearest holdable posture (PIP flexor at its 0.2 N
+# pretension, the error spread evenly over mcp/pip/dip) is 7.2 / 8.6 / 7.6 deg away on
+# index / middle / ring, beyond POSTURE_TOL whatever the controller does. Holding it needs
+# the object the fingers close on (the robot's scene is empty), or hand_description's
+# springs or routing changed so that the DIP can flex this far relative to the PIP.
 ROBOT_DOES_NOT_HOLD_THE_DIPS = pytest.mark.xfail(
-    strict=True, raises=AssertionError, reason="hand_control: the simulated robot settles "
-    "7-10 deg short of the DIP targets of the closed cylindrical grasp")
+    strict=True, raises=AssertionError, reason="the closed cylindrical grasp is outside "
+    "what the tendons can hold in free space (the PIP flexor would have to push): the "
+    "robot settles 7-10 deg short of the DIP targets")
 CLOSES_RAD = 0.3  # a finger whose summed flexion changes less than this does not close
 
 

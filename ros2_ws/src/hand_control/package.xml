@@ -20,6 +20,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>hand_sim</test_depend>
+  <test_depend>hand_skill_capture</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -10,6 +10,8 @@
     damping_ratio: 1.0
     approach_speed: 8.0       # rad/s, fastest closing of a tracking error
     approach_lead: 0.5        # drums lead by this fraction of that catch-up speed
+    capstan_band: 0.05        # rad: no capstan compensation toward the target inside it
+    friction_band: 0.005      # rad: likewise for the joints' Coulomb friction
     min_tension: 0.2          # N, keeps the cables taut
     max_tension: 0.0          # N, 0: the hand's rated tension (89 N)
     servo_lag: -1.0           # s, -1: from the model's servo gains

@@ -57,7 +57,8 @@ class TendonController:
                  min_tension: float = 0.2, max_tension: float | None = None,
                  servo_lag: float | None = None, compensate_tip_wrench: bool = False,
                  approach_speed: float = 8.0, lookahead: float = 0.0,
-                 approach_lead: float = 0.5) -> None:
+                 approach_lead: float = 0.5, capstan_band: float = 0.05,
+                 friction_band: float = 0.005) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         if not frequency > 0 or not damping_ratio >= 0:
@@ -93,6 +94,9 @@ class TendonController:
         if not 0.0 <= approach_lead <= 1.0:
             raise ValueError("approach_lead must be in [0, 1]")
         self.approach_lead = float(approach_lead)
+        if not (capstan_band >= 0 and friction_band >= 0):
+            raise ValueError("capstan_band and friction_band must be >= 0 rad")
+        self.capstan_band, self.friction_band = float(capstan_band), float(friction_band)
         self.dynamics.update(np.zeros(n), np.zeros(n))
         self.nominal_inertia = np.diag(self.dynamics.mass_matrix()).copy()
         self._previous: np.ndarray | None = None
@@ -137,13 +141,24 @@ class TendonController:
         catch_up = np.clip(self.kp / np.maximum(self.kd, 1e-9) * e, -self.approach_speed,
                            self.approach_speed)
         toward = qd_d + catch_up
+        # which way the cables slide, for the capstan factor e^(+-mu alpha) of eq. (4):
+        # along the trajectory, and toward the target only for the part of the error
+        # beyond capstan_band. The factor is a relay (x1.38 / x0.72 at a 2.3 rad wrap,
+        # a 0.2 rad drum jump on a 10 N flexor); switched by the sign of a small error it
+        # kept a held posture in a +-2 deg limit cycle (drums swinging at the servos'
+        # torque limit) 3 deg off target. Inside the band the cable rests, and the
+        # mean (factor 1) is right for a cable held by static friction. The joints'
+        # Coulomb friction likewise, inside friction_band (smaller: 2 mN m against the
+        # capstan jump of ~30 mN m).
+        slide = qd_d + self._catch_up(e, self.capstan_band)
+        rub = qd_d + self._catch_up(e, self.friction_band)
         dyn = self.dynamics
         if self.mode == "computed_torque":
             # Coriolis at the desired velocity (feed-forward, free of the loop delay);
             # tau_c = return springs at q and joint damping at the measured velocity
             dyn.update(q, qd_d)
             tau = (dyn.mass_matrix() @ (qdd_d + self.kd * (toward - qd)) + dyn.bias()
-                   - dyn.spring() - dyn.damping(qd) + dyn.friction(toward) + tau_ff)
+                   - dyn.spring() - dyn.damping(qd) + dyn.friction(rub) + tau_ff)
         else:
             dyn.update(q, np.zeros(n))  # bias at rest = G(q); passive at rest = springs
             tau = (self.nominal_inertia * (self.kp * e + self.kd * ed) + dyn.bias()
@@ -156,8 +171,14 @@ class TendonController:
         # loses ~1 N of its ~5 N while the joint moves (all of the torque that moves it:
         # with its flexors on the palm side the pip/dip step is spring- and friction-bound)
         lead = qd_d + self.approach_lead * catch_up if self.mode == "computed_torque" else qd_d
-        return self._actuate(q, q_d, lead, toward if self.mode == "computed_torque" else
+        return self._actuate(q, q_d, lead, slide if self.mode == "computed_torque" else
                              qd_d, tau, e, dt)
+
+    def _catch_up(self, e: np.ndarray, band: float) -> np.ndarray:
+        """The catch-up speed of the part of the error e beyond +-band, rad/s."""
+        beyond = np.sign(e) * np.maximum(np.abs(e) - band, 0.0)
+        return np.clip(self.kp / np.maximum(self.kd, 1e-9) * beyond, -self.approach_speed,
+                       self.approach_speed)
 
     def _actuate(self, q: np.ndarray, q_d: np.ndarray, qd_d: np.ndarray, toward: np.ndarray,
                  tau: np.ndarray, e: np.ndarray, dt: float) -> ControlOutput:

@@ -52,6 +52,11 @@ class ControllerNode(rt.Node):
                          "speed, within what the 5 rad/s drums can wind)"),
         rt.ParameterSpec("approach_lead", 0.5, "fraction, 0..1, of that catch-up speed the "
                          "drums lead by (their servo lag times the cable speed it asks for)"),
+        rt.ParameterSpec("capstan_band", 0.05, "tracking error, rad, inside which a resting "
+                         "cable gets no capstan compensation toward the target (a switching "
+                         "e^(+-mu alpha) factor kept held postures in a limit cycle)"),
+        rt.ParameterSpec("friction_band", 0.005, "the same for the joints' Coulomb "
+                         "friction compensation, rad"),
         rt.ParameterSpec("min_tension", 0.2, "least tendon tension, N (keeps cables taut)"),
         rt.ParameterSpec("max_tension", 0.0, "most tendon tension, N (0: the rated tension "
                          "of the hand, 89 N on the Pupin hand; never above it)"),
@@ -82,6 +87,7 @@ class ControllerNode(rt.Node):
             self.hand, mode=self.p["mode"], frequency=self.p["frequency"],
             damping_ratio=self.p["damping_ratio"], min_tension=self.p["min_tension"],
             approach_speed=self.p["approach_speed"], approach_lead=self.p["approach_lead"],
+            capstan_band=self.p["capstan_band"], friction_band=self.p["friction_band"],
             max_tension=self.p["max_tension"] or None, servo_lag=None if lag < 0 else lag,
             compensate_tip_wrench=self.p["compensate_tip_wrench"])
         lo, hi = self.hand.joint_limits.T

@@ -117,3 +117,9 @@ def test_tip_force_torque_is_the_virtual_work_of_a_finite_displacement():
         # tip_positions are in the forearm frame = world here (the forearm is the root)
         dp = (HAND.tip_positions(q + dq)[finger] - HAND.tip_positions(q - dq)[finger]) / (2 * eps)
         assert tau[j] == pytest.approx(force_world @ dp, rel=1e-4, abs=1e-9)
+
+
+@pytest.mark.parametrize("band", ["capstan_band", "friction_band"])
+def test_negative_friction_bands_are_refused(band):
+    with pytest.raises(ValueError, match=band):
+        TendonController(HAND, **{band: -0.01})
