@@ -27,6 +27,7 @@ from hand_control.dynamics import HandDynamics
 from hand_description import HandModel
 
 MODES = ("computed_torque", "pd")
+REST_SPEED = 0.05  # rad/s: a reference slower than this rests (friction bands apply)
 
 
 @dataclass
@@ -150,8 +151,11 @@ class TendonController:
         # mean (factor 1) is right for a cable held by static friction. The joints'
         # Coulomb friction likewise, inside friction_band (smaller: 2 mN m against the
         # capstan jump of ~30 mN m).
-        slide = qd_d + self._catch_up(e, self.capstan_band)
-        rub = qd_d + self._catch_up(e, self.friction_band)
+        # Only where the reference rests (|q'_d| < REST_SPEED): along a trajectory the
+        # cables slide anyway, and there the band made a finger start closing ~50 ms late.
+        resting = np.abs(qd_d) < REST_SPEED
+        slide = qd_d + self._catch_up(e, np.where(resting, self.capstan_band, 0.0))
+        rub = qd_d + self._catch_up(e, np.where(resting, self.friction_band, 0.0))
         dyn = self.dynamics
         if self.mode == "computed_torque":
             # Coriolis at the desired velocity (feed-forward, free of the loop delay);
@@ -174,7 +178,7 @@ class TendonController:
         return self._actuate(q, q_d, lead, slide if self.mode == "computed_torque" else
                              qd_d, tau, e, dt)
 
-    def _catch_up(self, e: np.ndarray, band: float) -> np.ndarray:
+    def _catch_up(self, e: np.ndarray, band: np.ndarray | float) -> np.ndarray:
         """The catch-up speed of the part of the error e beyond +-band, rad/s."""
         beyond = np.sign(e) * np.maximum(np.abs(e) - band, 0.0)
         return np.clip(self.kp / np.maximum(self.kd, 1e-9) * beyond, -self.approach_speed,
