@@ -43,8 +43,19 @@ def validate(obj: SceneObject) -> None:
         raise ValueError(f"object '{obj.name}': mass must be > 0 kg, got {obj.mass}")
 
 
-def add_objects(spec: mujoco.MjSpec, objects: Sequence[SceneObject]) -> None:
-    """Add each object as a free body `<name>` with one geom `<name>_geom`."""
+def presenter_name(obj_name: str) -> str:
+    """The weld equality that holds object `obj_name` in place (see add_objects)."""
+    return f"{obj_name}_presenter"
+
+
+def add_objects(spec: mujoco.MjSpec, objects: Sequence[SceneObject],
+                present: bool = False) -> None:
+    """Add each object as a free body `<name>` with one geom `<name>_geom`.
+
+    present: also weld each object to the world at its start pose (equality
+    `<name>_presenter`, active from the start), as a grasping benchmark's presenter holds
+    the object out to the hand until the grasp has closed; the simulation releases it by
+    deactivating the weld (``HandSimulation.release_objects``)."""
     for obj in objects:
         validate(obj)
         geom_type, _ = _SHAPES[obj.shape]
@@ -53,6 +64,19 @@ def add_objects(spec: mujoco.MjSpec, objects: Sequence[SceneObject]) -> None:
         size = list(obj.size) + [0.0] * (3 - len(obj.size))
         body.add_geom(name=f"{obj.name}_geom", type=geom_type, size=size, mass=obj.mass,
                       friction=list(obj.friction), rgba=list(obj.rgba), condim=4)
+        if present:
+            weld = spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name=presenter_name(obj.name),
+                                     name1=obj.name, name2="world",
+                                     objtype=mujoco.mjtObj.mjOBJ_BODY)
+            data = list(weld.data)
+            # anchor: the object's centre (in body2 = world); a zero relpose quaternion
+            # makes MuJoCo weld the pose the object has at qpos0. An anchor elsewhere lets
+            # the object swing about it: the weld's rotation part is as soft as its
+            # translation (solref 0.02 s), so it pendulums.
+            data[0:3] = list(obj.pos)
+            data[3:10] = [0.0] * 7
+            weld.data = data
+            weld.active = True
 
 
 def parse_objects(specs: Sequence[dict]) -> list[SceneObject]:

@@ -3,7 +3,9 @@
 Runs as node /hand/hand_sim: publishes joint_states, tendon_forces, actuator_states,
 <finger>/tip_wrench (in its namespace, /hand by default), /tf, /clock and /diagnostics;
 subscribes actuator_commands (servo drum angle targets) and estop; serves sim/reset
-(std_srvs/Trigger) and sim/pause (std_srvs/SetBool). `-r __ns:=/left_hand` moves all of
+(std_srvs/Trigger), sim/pause (std_srvs/SetBool) and sim/release_object (std_srvs/Trigger:
+with present:=true the scene's objects are held in place until then, or until
+release_after). `-r __ns:=/left_hand` moves all of
 it to /left_hand/... for a second hand. Stepping runs on the steady clock, so
 use_sim_time:=true (for the node's own ROS time) never waits on the /clock it publishes.
 """
@@ -32,6 +34,12 @@ class SimNode(rt.Node):
                          "tendon and actuator names appear on the topics"),
         rt.ParameterSpec("scene", "empty", f"objects: {', '.join(SCENES)}, or a YAML file "
                          "'objects: [{name, shape, size, pos, mass}]'"),
+        rt.ParameterSpec("present", False, "hold the scene's objects in place (a weld to "
+                         "the world, as a presenter holds an object out to the hand) until "
+                         "sim/release_object is called or release_after; sim/reset holds "
+                         "them again (false: objects are loose from the start)"),
+        rt.ParameterSpec("release_after", 0.0, "with present: release the objects at this "
+                         "sim time, s (0: only when sim/release_object is called)"),
         rt.ParameterSpec("physics_rate", 1000.0, "physics steps per second of sim time, Hz"),
         rt.ParameterSpec("publish_rate", 250.0, "state topics per second of sim time, Hz"),
         rt.ParameterSpec("clock_rate", 0.0, "/clock messages per second of sim time, Hz "
@@ -50,7 +58,7 @@ class SimNode(rt.Node):
         self.p = rt.declare_parameters(self, self.PARAMETERS)
         self.hand = self._load_hand()
         self.sim = HandSimulation(self.hand, scene_objects(self.p["scene"], self.hand),
-                                  scene=not self.p["mjcf"])
+                                  scene=not self.p["mjcf"], present=self.p["present"])
         self._configure_rates()
         self.validator = CommandValidator(self.hand.servo_names, self.sim.ctrl_lower,
                                           self.sim.ctrl_upper)
@@ -97,6 +105,8 @@ class SimNode(rt.Node):
         subscribe_any_durability(self, rt.msg_type("std_msgs/msg/Bool"), "estop", self._on_estop)
         self.create_service(rt.srv_type("std_srvs/srv/Trigger"), "sim/reset", self._on_reset)
         self.create_service(rt.srv_type("std_srvs/srv/SetBool"), "sim/pause", self._on_pause)
+        self.create_service(rt.srv_type("std_srvs/srv/Trigger"), "sim/release_object",
+                            self._on_release)
 
     def _tick_period(self) -> float:
         return 1.0 / self.p["publish_rate"] if self.p["real_time_factor"] > 0 else 1e-6
@@ -144,6 +154,20 @@ class SimNode(rt.Node):
         self._restart_stats()  # sim time jumped back: the achieved factor starts over
         response.success, response.message = True, "simulation reset to its initial state"
         return response
+
+    def _on_release(self, request: Any, response: Any) -> Any:
+        response.success, response.message = self._release("sim/release_object")
+        return response
+
+    def _release(self, why: str) -> tuple[bool, str]:
+        """Let go of the presented objects; (released anything, what happened)."""
+        released = self.sim.release_objects()
+        if not released:
+            return False, ("nothing to release: no object is held (present:=false, or "
+                           "already released)")
+        message = f"released {', '.join(released)} at sim time {self.sim.time:.6f} s ({why})"
+        self.get_logger().info(message)
+        return True, message
 
     def _on_pause(self, request: Any, response: Any) -> Any:
         self.paused = bool(request.data)
@@ -197,6 +221,9 @@ class SimNode(rt.Node):
                 out.publish_state(sim)
             if self.steps_per_tf and self.steps % self.steps_per_tf == 0:
                 out.publish_tf(sim)
+        release_at = self.p["release_after"]
+        if release_at > 0 and sim.time >= release_at - 1e-9 and sim.presented:
+            self._release(f"release_after {release_at:g} s")
 
     def _diagnose(self) -> None:
         now = time.monotonic()

@@ -25,7 +25,7 @@ import numpy as np
 from hand_description import HandModel
 from hand_description.routing import tendon_crossings
 from hand_sim.capstan import CapstanFriction, add_sliding_tendons
-from hand_sim.scene_objects import SceneObject, add_objects
+from hand_sim.scene_objects import SceneObject, add_objects, presenter_name
 
 
 LIMP_DAMPING_FRACTION = 0.02
@@ -46,11 +46,13 @@ class HandSimulation:
     """One MuJoCo model and data of a hand in a scene, plus servo set points."""
 
     def __init__(self, hand: HandModel, objects: Sequence[SceneObject] = (),
-                 scene: bool = True) -> None:
+                 scene: bool = True, present: bool = False) -> None:
+        """present: a presenter holds each object at its start pose (a weld to the world)
+        until ``release_objects``; ``reset`` engages it again. Default: objects are loose."""
         self.hand = hand
         path = hand.scene_path if scene and hand.scene_path else hand.mjcf_path
         spec = mujoco.MjSpec.from_file(str(path))
-        add_objects(spec, objects)
+        add_objects(spec, objects, present)
         plain = spec.compile()
         cables = [mujoco.mj_name2id(plain, mujoco.mjtObj.mjOBJ_TENDON, n)
                   for n in hand.tendon_names]
@@ -59,6 +61,8 @@ class HandSimulation:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.object_names = [o.name for o in objects]
+        self._presenters = np.array([self._id(mujoco.mjtObj.mjOBJ_EQUALITY, presenter_name(n))
+                                     for n in self.object_names] if present else [], dtype=int)
         self._index_model()
         self._rest = self._rest_lengths()
         self.capstan = CapstanFriction(self.model, crossings, self.tendon_ids,
@@ -139,6 +143,20 @@ class HandSimulation:
         self.data.ctrl[self.actuator_ids] = self.targets
         self._slewing = False
         self._friction_age = FRICTION_UPDATE_STEPS  # update before the first step
+
+    def release_objects(self) -> list[str]:
+        """The presenter lets go: every object it still holds is free from the next step
+        on. The names released (none when nothing was held). ``reset`` holds them again
+        (MuJoCo's reset restores each weld's active flag from the model)."""
+        held = self.presented
+        self.data.eq_active[self._presenters] = 0
+        return held
+
+    @property
+    def presented(self) -> list[str]:
+        """Objects the presenter holds in place now."""
+        return [self.object_names[i] for i, e in enumerate(self._presenters)
+                if self.data.eq_active[e]]
 
     def set_targets(self, indices: np.ndarray, values: np.ndarray) -> None:
         """Servo set points (drum angles, rad) for the given servos, clamped to range."""

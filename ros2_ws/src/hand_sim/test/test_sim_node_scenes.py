@@ -86,3 +86,39 @@ def test_says_when_it_cannot_keep_up(rt_node, start_sim):
     stamp = got[-1].header.stamp.sec + 1e-9 * got[-1].header.stamp.nanosec
     assert stamp == pytest.approx(float(values["sim_time"]), abs=1.5e-3)
     assert {f"{f}_tip_self_contact_N" for f in HAND.finger_names} <= set(values)
+
+
+def _sphere_in_world(probe):
+    from hand_sim.grasp_evaluation import tf_transforms, world_poses
+    return world_poses(tf_transforms(probe.latest["/tf"]))["sphere"][0]
+
+
+def test_presented_sphere_is_held_until_sim_release_object(rt_node, start_sim, make_probe):
+    """present:=true: the sphere stays on the open hand until /hand/sim/release_object,
+    then falls off it; a second release says there is nothing to release."""
+    trigger = rt.srv_type("std_srvs/srv/Trigger")
+    with start_sim("scene:=sphere", "present:=true") as proc:
+        probe = make_probe(rt_node)
+        release = rt_node.create_client(trigger, "/hand/sim/release_object")
+        assert spin_until(rt_node, lambda: "/tf" in probe.latest, 30), proc.output
+        start = _sphere_in_world(probe)
+        t0 = _sim_time(probe)
+        assert spin_until(rt_node, lambda: _sim_time(probe) > t0 + 1.5, 60), proc.output
+        assert np.linalg.norm(_sphere_in_world(probe) - start) < 0.001  # loose: ~60 mm
+        assert release.wait_for_service(10)
+        first = release.call(trigger.Request(), 10)
+        assert first.success and "released sphere at sim time" in first.message, first
+        held_at, t1 = _sphere_in_world(probe), _sim_time(probe)
+        assert spin_until(rt_node, lambda: _sim_time(probe) > t1 + 1.0, 60), proc.output
+        probe.wait(0.1)
+        assert np.linalg.norm(_sphere_in_world(probe) - held_at) > 0.02
+        again = release.call(trigger.Request(), 10)
+        assert not again.success and "nothing to release" in again.message
+
+
+def test_release_after_lets_go_at_that_sim_time(rt_node, start_sim, make_probe):
+    with start_sim("scene:=sphere", "present:=true", "release_after:=1.0") as proc:
+        probe = make_probe(rt_node)
+        assert spin_until(rt_node, lambda: "released sphere at sim time 1.0" in proc.output,
+                          60), proc.output
+        assert "(release_after 1 s)" in proc.output
