@@ -28,7 +28,10 @@ from launch_system import HAND, Probe
 DEMO_LIMIT_S = 180.0  # issue 14: the demo ends by itself in under 3 minutes
 GRASPS = ("cylindrical", "precision")
 SCENES = {"cylindrical": "cylinder", "precision": "sphere"}
-ROW = re.compile(r"^(\w+)\s+(\w+)\s+(\S+)\s+(\S+)\s+(\d+)\s+(\S+)\s+(\S+) \((\d+)\)\s+(YES|no|n/a)$")
+ROW = re.compile(r"^(\w+)\s+(\w+)\s+(\S+)\s+(\S+)\s+(\d+)\s+(\S+)\s+(\S+) \((\d+)\)\s+(YES|no|n/a)"
+                 r"\s+(\S+)$")
+RELEASED = re.compile(r"^  presenter released the (\w+) at sim t = ([0-9.]+) s", re.M)
+HOLD_MOTION = 0.005  # m, the issue's "held": moved less than 5 mm relative to the palm
 
 
 @pytest.fixture(scope="module")
@@ -101,31 +104,62 @@ def _assert_picture(path: Path) -> None:
 
 @pytest.mark.slow
 @pytest.mark.timeout(DEMO_LIMIT_S + 120)  # the demo itself runs in whichever test is first
-def test_demo_sphere_verdict_agrees_with_mujoco_contacts_in_the_recorded_state(demo):
-    """Independent of the demo's evaluation (tip wrench topics over a window): pose the
-    sim's model at the last recorded state of the sphere grasp and ask MuJoCo which
-    fingertips touch the sphere, and how far it has moved in the palm since the start."""
-    held = demo["rows"]["precision"][8] == "YES"
+def test_demo_sphere_verdict_agrees_with_mujoco_contacts_after_the_release(demo):
+    """Independent of the demo's evaluation (tip wrench topics over a window): from the
+    bag read with mcap, the sphere stayed put while the presenter held it, the release
+    came after the demonstrator had closed its grasp, and the bag covers the 2 s after
+    it; then pose the sim's model at the recorded state at the end of those 2 s and ask
+    MuJoCo which fingertips touch the sphere, and how far it moved since the release."""
+    row = demo["rows"]["precision"]
+    held = row[8] == "YES"
+    released = dict(RELEASED.findall(demo["stdout"]))
+    assert "sphere" in released, demo["stdout"][-3000:]
+    release = float(released["sphere"])
     topics = _decoded(demo["out"] / "bags" / "02_precision")
+    # the sim is paused until the demonstrator's first frame (whose stamps are wall time),
+    # so the first recorded joint state marks when the demonstration began
+    began = min(_t(m.header.stamp) for _, m in topics["/hand/joint_states"])
+    assert release - began >= 2.4 - 0.05  # the demonstrated grasp had closed
+
+    def palm_relative(poses):
+        return in_frame(poses["sphere"][0], *poses["palm"])
+
+    poses = [(_t(m.transforms[0].header.stamp), world_poses(tf_transforms(m)))
+             for _, m in topics["/tf"] if m.transforms]
+    poses = [(t, p) for t, p in poses if "sphere" in p and "palm" in p]
+    before = [p for t, p in poses if t < release]
+    after = [t for t, _ in poses if t >= release]
+    assert after, "no /tf after the release"
+    # the 2 s from the first sample at or after the release
+    window = [(t, p) for t, p in poses if after[0] <= t <= after[0] + 2.0 + 1e-6]
+    assert before and window[-1][0] >= release + 2.0 - 0.05, "the bag ends too early"
+    held_still = max(np.linalg.norm(palm_relative(p) - palm_relative(before[0]))
+                     for p in before)
+    assert held_still < HOLD_MOTION, f"the presented sphere moved {held_still * 1000:.1f} mm"
+    moved = max(np.linalg.norm(palm_relative(p) - palm_relative(window[0][1]))
+                for _, p in window)
+    assert float(row[9]) == pytest.approx(1000 * moved, abs=0.051), (row, moved)
+
+    end, pose = window[-1]
     hand = load_hand("pupin")
     sim = HandSimulation(hand, scene_objects("sphere", hand))
-    js = topics["/hand/joint_states"][-1][1]
+    js = [m for _, m in topics["/hand/joint_states"] if _t(m.header.stamp) <= end + 1e-6][-1]
     q = dict(zip(js.name, js.position))
     for i, name in enumerate(hand.joint_names):
         sim.data.qpos[sim.joint_qpos[i]] = q[name]
-    poses = [world_poses(tf_transforms(m)) for _, m in topics["/tf"] if m.transforms]
-    poses = [p for p in poses if "sphere" in p and "palm" in p]
-    pos, rot = poses[-1]["sphere"]
+    pos, rot = pose["sphere"]
     x, y, z, w = _quat(rot)
     adr = sim.model.jnt_qposadr[mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_JOINT,
                                                   "sphere_free")]
     sim.data.qpos[adr:adr + 7] = [*pos, w, x, y, z]
     mujoco.mj_forward(sim.model, sim.data)
     touching = [f for f, v in zip(hand.finger_names, sim.tip_object_forces("sphere")) if v > 0]
-    moved = np.linalg.norm(in_frame(poses[-1]["sphere"][0], *poses[-1]["palm"])
-                           - in_frame(poses[0]["sphere"][0], *poses[0]["palm"]))
-    mujoco_says_held = len(touching) >= 3 and "thumb" in touching and moved < 0.02
+    mujoco_says_held = len(touching) >= 3 and "thumb" in touching and moved < HOLD_MOTION
     assert held == mujoco_says_held, (held, touching, moved)
+
+
+def _t(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
 
 
 def _quat(rot: np.ndarray) -> tuple[float, float, float, float]:

@@ -12,8 +12,9 @@ simulator starts, and the two grasps need different objects in the palm).
 Afterwards it reads each phase's bag back and prints a summary table: capture error
 against the demonstrator's ground truth (joints and markers), joint tracking RMS (robot
 joint states against the targets the controller received), peak tendon tension against
-the 89 N rating, and whether the object was held (hand_sim's grasp evaluation over /tf and
-the fingertip wrenches, and MuJoCo's contacts in the recorded state). It writes, under
+the 89 N rating, and whether the object was held after the release and how far it moved
+(hand_sim's grasp evaluation over /tf and the fingertip wrenches for the 2 s after the
+release, and MuJoCo's contacts in the recorded state at the end of them). It writes, under
 --out: one bag per phase (bags/NN_<grasp>), a plot per phase (joints vs targets, tendon
 tensions), hold.png (the robot hand at the end of the sphere grasp, rendered offscreen
 with MuJoCo on EGL from the recorded state), summary.txt and each launch's log (logs/).
@@ -33,12 +34,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering, before mujoco is imported
 
@@ -47,7 +50,9 @@ import numpy as np  # noqa: E402
 import hand_runtime as rt  # noqa: E402
 from hand_description import load_hand  # noqa: E402
 from hand_runtime.testing import spin_until  # noqa: E402
-from hand_sim.grasp_trajectories import GRASPS  # noqa: E402  (the demonstrator's grasps)
+from hand_sim.grasp_trajectories import GRASPS, PHASES  # noqa: E402  (the demonstrator's)
+
+from hand_bringup.demo_analysis import RELEASE_WINDOW_S  # noqa: E402
 
 # The object the robot finds in its palm for each demonstrated grasp (hand_sim scenes);
 # a grasp the demonstrator gains later runs on the empty scene until it is listed here.
@@ -57,6 +62,13 @@ GRASP_SCENES = {"cylindrical": "cylinder", "top": "box", "lateral": "box",
 DEFAULT_GRASPS = ("cylindrical", "precision")
 TIME_LIMIT_S = 180.0  # issue 14: the demo ends by itself in under 3 minutes
 PROGRESS_S = 3.0  # wall seconds between progress lines
+# The demonstrator (speed 1) has closed its grasp this long after its first frame: rest,
+# preshape and close segments of hand_sim.grasp_trajectories.PHASES.
+DEMO_CLOSED_S = sum(d for name, d in PHASES[:3])
+SETTLED_SPEED = 0.1  # rad/s: every robot joint slower than this ...
+SETTLED_FOR = 0.3  # s of sim time: ... for this long, and the robot holds its grasp
+RELEASE_LATEST_S = 5.0  # s after the demonstrator began: release even if still moving
+RELEASED = re.compile(r"at sim time ([0-9.]+) s")  # hand_sim's release_object reply
 
 
 def scene_for(grasp: str) -> str:
@@ -74,9 +86,11 @@ def _parser() -> argparse.ArgumentParser:
                         help="output folder (default out/demo; its bags/ and logs/ are "
                         "replaced)")
     parser.add_argument("--phase-time", type=float, default=9.0,
-                        help="seconds of SIM time each grasp runs (default 9: the "
-                        "demonstrator closes within 2.4 s and the grasp evaluation needs "
-                        "3 s after the first fingertip contact)")
+                        help="seconds of SIM time each grasp may run at most (default 9); "
+                        f"it ends {RELEASE_WINDOW_S:g} s after the release (the "
+                        f"demonstrator has closed {DEMO_CLOSED_S:g} s after its first "
+                        "frame; the release follows once the robot's joints settle, by "
+                        f"{RELEASE_LATEST_S:g} s at the latest)")
     parser.add_argument("--max-wall", type=float, default=45.0,
                         help="wall seconds a grasp may take at most, whatever the sim "
                         "reached (default 45)")
@@ -115,14 +129,14 @@ def main(argv: list[str] | None = None) -> int:
               f"demonstrator, capture, sim, controller, recorder (hand launch hand_bringup "
               f"demo.launch.yaml grasp:={grasp} scene:={scene_for(grasp)})", flush=True)
         try:
-            ok = run_phase(grasp, bag, subject, out / "logs" / f"{i:02d}_{grasp}.log", args,
-                           notes)
+            ok, released = run_phase(grasp, bag, subject, out / "logs" / f"{i:02d}_{grasp}.log",
+                                     args, notes)
         except KeyboardInterrupt:  # run_phase has stopped its nodes
             print("demo: interrupted", file=sys.stderr)
             return 130
         if not ok:
             return 1
-        bags.append((grasp, bag))
+        bags.append((grasp, bag, released))
     print(f"demo [{steps}/{steps}]: reading the bags back, plotting, rendering", flush=True)
     from hand_bringup.demo_report import report
     return report(hand, bags, out, started, TIME_LIMIT_S, notes)
@@ -151,6 +165,10 @@ class PhaseWatch:
         self.sim_time: float | None = None
         self.demo_start: float | None = None  # sim time of the first ground-truth frame
         self.targets, self.captured, self.truth_frames, self.peak = 0, 0, 0, 0.0
+        self.moving_at: float | None = None  # sim time a robot joint last moved fast
+        self.released: float | None = None  # sim time the presenter let go
+        self.release_failed = False
+        self.scene_object = True  # there is an object to release
         js = rt.msg_type("sensor_msgs/msg/JointState")
         node.create_subscription(js, "/hand/joint_states", self._joints, 10)
         node.create_subscription(js, "/hand/tendon_forces", self._tendons, 10)
@@ -166,6 +184,27 @@ class PhaseWatch:
         self.sim_time = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         if self.demo_start is None and self.truth_frames:  # the first step after resuming
             self.demo_start = self.sim_time
+        if self.moving_at is None or np.max(np.abs(msg.velocity), initial=0.0) > SETTLED_SPEED:
+            self.moving_at = self.sim_time
+
+    def settled(self) -> bool:
+        """Every robot joint has been slower than SETTLED_SPEED for SETTLED_FOR s."""
+        return (self.sim_time is not None and self.moving_at is not None
+                and self.sim_time - self.moving_at >= SETTLED_FOR)
+
+    def release_due(self, latest: float) -> bool:
+        """Time to let go: the demonstrated grasp has closed and the robot holds still, or
+        `latest` s have passed since the demonstrator began."""
+        t = self.demonstrated()
+        return (self.released is None and not self.release_failed and t >= DEMO_CLOSED_S
+                and (self.settled() or t >= latest))
+
+    def done(self, phase_time: float) -> bool:
+        """The hold window after the release has been seen, or the phase time is up."""
+        if (self.released is not None and self.sim_time is not None
+                and self.sim_time >= self.released + RELEASE_WINDOW_S + 0.2):
+            return True
+        return self.demonstrated() >= phase_time
 
     def _tendons(self, msg) -> None:
         self.peak = max(self.peak, float(np.max(msg.effort, initial=0.0)))
@@ -183,9 +222,11 @@ class PhaseWatch:
         return self.sim_time - self.demo_start
 
     def line(self, grasp: str, until: float) -> str:
+        released = ("" if self.released is None or self.demo_start is None else
+                    f" | released at {self.released - self.demo_start:.1f} s")
         return (f"  {grasp}: sim {self.demonstrated():4.1f}/{until:.0f} s since the "
                 f"demonstrator began | capture {self.captured} frames, {self.targets} joint "
-                f"targets | peak tendon tension {self.peak:.1f} N")
+                f"targets | peak tendon tension {self.peak:.1f} N{released}")
 
 
 # The recorder logs "recording <topic> [<type>]" once it has subscribed to a topic.
@@ -195,24 +236,44 @@ RECORDING = ("recording /hand/joint_states ", "recording /hand/joint_targets ",
 
 def _call(node: rt.Node, type_name: str, name: str, **fields) -> bool:
     """Call a service of the simulator; True when it answered with success."""
+    reply = _reply(node, type_name, name, **fields)
+    return bool(reply is not None and reply.success)
+
+
+def _reply(node: rt.Node, type_name: str, name: str, **fields) -> Any:
+    """A service's response (None when it did not answer)."""
     from hand_runtime import convert, messages
 
     client = node.create_client(rt.srv_type(type_name), name)
     if not client.wait_for_service(timeout_sec=30):
-        return False
-    reply = convert.call(node, client, messages.srv_type(type_name).Request(**fields), 10)
-    return bool(reply is not None and reply.success)
+        return None
+    return convert.call(node, client, messages.srv_type(type_name).Request(**fields), 10)
+
+
+def release(node: rt.Node, watch: PhaseWatch, grasp: str, notes: list[str]) -> None:
+    """Ask the sim's presenter to let go; note the sim time it did (from its reply)."""
+    reply = _reply(node, "std_srvs/srv/Trigger", "/hand/sim/release_object")
+    found = RELEASED.search(reply.message) if reply is not None and reply.success else None
+    if found is None:
+        notes.append(f"{grasp}: the sim did not release the object ("
+                     f"{'no answer' if reply is None else reply.message}): 'held' is not "
+                     "judged")
+        watch.release_failed = True  # no window to wait for: run out the phase time
+        return
+    watch.released = float(found.group(1))
 
 
 def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args,
-              notes: list[str]) -> bool:
-    """One phase. The object lies loose on the open hand and rolls off it within a couple
-    of seconds of sim time, so the robot's world waits for the demonstration: the sim,
-    controller and capture start (demo.launch.yaml without the demonstrator and its
-    recorder); the sim is paused and reset (object back on the palm, sim time 0); the
-    recorder starts and, once it records the hand's and the capture's topics, the
-    demonstrator; the sim runs on from its first frame, for --phase-time s of sim time.
-    True if it ran and left a bag; what went wrong on the way goes into ``notes``."""
+              notes: list[str]) -> tuple[bool, float | None]:
+    """One phase. The sim, controller and capture start (demo.launch.yaml without the
+    demonstrator and its recorder; the sim's presenter holds the object); the sim is
+    paused and reset (sim time 0, nothing recorded yet has moved); the recorder starts
+    and, once it records the hand's and the capture's topics, the demonstrator; the sim
+    runs on from its first frame. Once the demonstrated grasp has closed and the robot's
+    joints have settled, the presenter releases the object; the phase ends
+    RELEASE_WINDOW_S later (or after --phase-time s of sim time).
+    (True if it ran and left a bag, the sim time of the release or None); what went
+    wrong on the way goes into ``notes``."""
     from hand_bringup.executables import package_share_directory
 
     config = package_share_directory("hand_bringup") / "config"
@@ -242,29 +303,34 @@ def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args,
     rt.init(args=[])
     node = rt.Node("demo_watch")
     watch = PhaseWatch(node)
+    watch.scene_object = scene_for(grasp) != "empty"
     try:
         if not (spin_until(node, lambda: watch.sim_time is not None or not alive(), 60)
                 and alive() and _call(node, "std_srvs/srv/SetBool", "/hand/sim/pause", data=True)
                 and _call(node, "std_srvs/srv/Trigger", "/hand/sim/reset")):
             print(f"demo: error: the simulator did not come up, pause and reset within "
                   f"60 s (log: {logs['launch']})", file=sys.stderr)
-            return False
+            return False, None
         watch.sim_time = None  # sim time starts over
         start("recorder", recorder_cmd)
         if not spin_until(node, lambda: all(r in logs["recorder"].read_text()
                                             for r in RECORDING) or not alive(), 60):
             print(f"demo: error: the recorder did not record the hand within 60 s (log: "
                   f"{logs['recorder']})", file=sys.stderr)
-            return False
+            return False, None
         start("demonstrator", demo_cmd)
         spin_until(node, lambda: watch.truth_frames > 0 or not alive(), 60)
         if not _call(node, "std_srvs/srv/SetBool", "/hand/sim/pause", data=False):
             print("demo: error: the simulator did not resume", file=sys.stderr)
-            return False
+            return False, None
         begun = next_line = time.monotonic()
+        latest = min(RELEASE_LATEST_S, args.phase_time - RELEASE_WINDOW_S - 0.2)
         while alive():
-            if watch.demonstrated() >= args.phase_time:
+            if watch.done(args.phase_time):
                 break
+            if watch.scene_object and watch.release_due(latest):
+                release(node, watch, grasp, notes)
+                print(watch.line(grasp, args.phase_time), flush=True)
             if time.monotonic() - begun > args.max_wall:
                 print(f"  {grasp}: stopped after {args.max_wall:.0f} s of wall time, at "
                       f"{watch.demonstrated():.1f} s of sim time (this machine is "
@@ -304,12 +370,12 @@ def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args,
             print(f"demo: error: the {name} ended with code {proc.returncode}; last lines of "
                   f"{logs[name]}:\n" + "\n".join(logs[name].read_text().splitlines()[-15:]),
                   file=sys.stderr)
-            return False
+            return False, None
     if not (bag / "metadata.yaml").is_file():
         print(f"demo: error: the recorder left no finished bag in {bag} (log: "
               f"{logs['recorder']})", file=sys.stderr)
-        return False
-    return True
+        return False, None
+    return True, watch.released
 
 
 if __name__ == "__main__":

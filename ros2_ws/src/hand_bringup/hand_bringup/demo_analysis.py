@@ -10,8 +10,10 @@ middleware. Every number comes from the recorded messages:
   the controller had received (bag time), clamped to the joint limits as the controller
   clamps them;
 * peak tendon tension on /hand/tendon_forces against the hand's rated tension;
-* the grasp: hand_sim.grasp_evaluation over /tf and the fingertip wrenches, and the
-  state at the end of its hold window (for the render and MuJoCo's own contact check).
+* the grasp: hand_sim.grasp_evaluation over /tf and the fingertip wrenches for the
+  RELEASE_WINDOW_S after the sim's presenter let the object go (held: it moved < 5 mm
+  relative to the palm, >= 3 fingertips with the thumb on it at the end), and the state
+  at the end of that window (for the render and MuJoCo's own contact check).
 """
 
 from __future__ import annotations
@@ -26,6 +28,10 @@ from hand_sim.grasp_evaluation import (GraspResult, evaluate_messages, tf_transf
                                        world_poses)
 
 NS = "/hand"
+# s of sim time after the presenter's release over which "held" is judged (chosen: a
+# dropped or slipping object is well past 5 mm by then; the open hand drops the sphere
+# ~13 mm in 0.5 s and ~350 mm in 2 s).
+RELEASE_WINDOW_S = 2.0
 
 
 @dataclass
@@ -54,6 +60,7 @@ class PhaseReport:
     peak_tension: float | None = None
     peak_tendon: str = ""
     rated_tension: float = 0.0
+    release_time: float | None = None  # s, sim time the presenter let the object go
     grasp_result: GraspResult | None = None
     hold: HoldState | None = None
     notes: list[str] = field(default_factory=list)
@@ -149,13 +156,15 @@ def hold_state(t: float, js_times: np.ndarray, states: list[Any], tf_times: np.n
                      None if quat is None else np.asarray(quat, float))
 
 
-def analyse(bag: Path, grasp: str, scene: str, object_frame: str | None, hand: Any
-            ) -> PhaseReport:
-    """Read one phase's bag and work out its report."""
+def analyse(bag: Path, grasp: str, scene: str, object_frame: str | None, hand: Any,
+            release_time: float | None = None) -> PhaseReport:
+    """Read one phase's bag and work out its report; `release_time`: sim time the
+    presenter let the object go (None: it never did, and "held" is not judged)."""
     from hand_bag.bag_plot import BagSeries
 
     series = BagSeries(bag)
-    report = PhaseReport(grasp, scene, bag, rated_tension=float(hand.rated_tension))
+    report = PhaseReport(grasp, scene, bag, rated_tension=float(hand.rated_tension),
+                         release_time=release_time)
     topics = set(series.reader.topics)
 
     def read(topic: str) -> tuple[np.ndarray, list[Any]]:
@@ -195,12 +204,14 @@ def analyse(bag: Path, grasp: str, scene: str, object_frame: str | None, hand: A
         report.peak_tendon = str(tendons[i].name[j])
 
     tf_t, tfs = read("/tf")
-    if object_frame and states:
+    if object_frame and states and release_time is None:
+        report.notes.append(f"the sim never released the {scene}: 'held' is not judged")
+    if object_frame and states and release_time is not None:
         wrenches = {f: read(f"{NS}/{f}/tip_wrench")[1] for f in hand.finger_names}
-        result = evaluate_messages(tfs, wrenches, hand.finger_names, object_frame=object_frame)
+        result = evaluate_messages(tfs, wrenches, hand.finger_names, object_frame=object_frame,
+                                   start=release_time, window=RELEASE_WINDOW_S)
         report.grasp_result = result
-        # the state the verdict was reached in: the end of the hold window after the first
-        # contact, or the end of the recording when nothing touched the object
+        # the state the verdict was reached in: the end of the window after the release
         when = (result.first_contact + result.covered if result.first_contact is not None
                 else None)
         stamps = np.array([_stamp(m) * 1e-9 for m in states])

@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hand_bringup.demo_analysis import PhaseReport, analyse
+from hand_bringup.demo_analysis import RELEASE_WINDOW_S, PhaseReport, analyse
 
 OBJECT_FRAMES = {"sphere": "sphere", "cylinder": "cylinder", "box": "box"}  # hand_sim scenes
 # The capture stops sending targets below its min_confidence; when it sends fewer than this
@@ -20,17 +20,22 @@ def _fmt(value: float | None, spec: str, missing: str = "n/a") -> str:
 
 def table(reports: list[PhaseReport]) -> list[str]:
     head = (f"{'grasp':<12} {'scene':<9} {'capture joints':>15} {'capture markers':>16} "
-            f"{'targets':>8} {'tracking RMS':>13} {'peak tension':>19} {'held':>5}")
+            f"{'targets':>8} {'tracking RMS':>13} {'peak tension':>19} {'held':>5} "
+            f"{'moved':>8}")
     units = (f"{'':<12} {'':<9} {'RMS, deg':>15} {'mean error, mm':>16} {'(msgs)':>8} "
-             f"{'rad':>13} {'N (rated)':>19} {'':>5}")
+             f"{'rad':>13} {'N (rated)':>19} {'':>5} {'mm':>8}")
     lines = [head, units, "-" * len(head)]
     for r in reports:
         held = "n/a" if r.grasp_result is None else ("YES" if r.grasp_result.holds else "no")
+        # the object's largest displacement relative to the palm after the release
+        moved = (None if r.grasp_result is None or r.grasp_result.first_contact is None
+                 else 1000.0 * r.grasp_result.moved)
         tension = ("n/a" if r.peak_tension is None else
                    f"{r.peak_tension:.1f} ({r.rated_tension:.0f})")
         lines.append(f"{r.grasp:<12} {r.scene:<9} {_fmt(r.capture_joint_rms_deg, '.1f'):>15} "
                      f"{_fmt(r.capture_marker_mm, '.1f'):>16} {r.targets:>8} "
-                     f"{_fmt(r.tracking_rms_rad, '.3f'):>13} {tension:>19} {held:>5}")
+                     f"{_fmt(r.tracking_rms_rad, '.3f'):>13} {tension:>19} {held:>5} "
+                     f"{_fmt(moved, '.1f'):>8}")
     return lines
 
 
@@ -45,6 +50,10 @@ def details(r: PhaseReport, contacts: dict[str, float] | None) -> list[str]:
         out.append(f"  peak tendon tension {r.peak_tension:.1f} N on {r.peak_tendon}: "
                    f"{100 * r.peak_tension / r.rated_tension:.0f} % of the "
                    f"{r.rated_tension:.0f} N rating")
+    if r.release_time is not None:
+        out.append(f"  presenter released the {r.scene} at sim t = {r.release_time:.3f} s "
+                   "(/hand/sim/release_object); held = it stays in the hand for the "
+                   f"{RELEASE_WINDOW_S:g} s after")
     if r.grasp_result is not None:
         out += [f"  {line}" for line in r.grasp_result.lines()]
     if contacts is not None and r.hold is not None and r.scene != "empty":
@@ -64,11 +73,12 @@ def missing(reports: list[PhaseReport]) -> list[str]:
                        f"{r.capture_frames} frames (it withholds them while it sees the hand "
                        "too poorly): the robot held the last target it got")
         if r.grasp_result is not None and not r.grasp_result.holds:
-            out.append(f"{r.grasp}: the robot did not hold the {r.scene}")
+            out.append(f"{r.grasp}: the robot did not hold the {r.scene} once it was "
+                       "released")
     return out
 
 
-def report(hand: Any, bags: list[tuple[str, Path]], out: Path, started: float,
+def report(hand: Any, bags: list[tuple[str, Path, float | None]], out: Path, started: float,
            limit_s: float, notes: list[str] = ()) -> int:
     from hand_bag.bag_plot import plot
 
@@ -76,9 +86,9 @@ def report(hand: Any, bags: list[tuple[str, Path]], out: Path, started: float,
     from hand_bringup.demo_render import RecordedScene
 
     reports, plots = [], []
-    for grasp, bag in bags:
+    for grasp, bag, released in bags:
         scene = scene_for(grasp)
-        reports.append(analyse(bag, grasp, scene, OBJECT_FRAMES.get(scene), hand))
+        reports.append(analyse(bag, grasp, scene, OBJECT_FRAMES.get(scene), hand, released))
         png = out / f"{bag.name}_plot.png"
         plot(bag, png)
         plots.append(png)

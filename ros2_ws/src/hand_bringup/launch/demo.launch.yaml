@@ -3,7 +3,9 @@
 # the simulated hand with the object in its palm follows (sim.launch.yaml), and a recorder
 # writes every topic but the images to an MCAP bag. make demo runs it once per grasp with
 # demonstrator:=false record:=false and starts those two itself, after pausing and
-# resetting the sim (the object rolls off the open hand in about a second).
+# resetting the sim. The sim's presenter holds the object where the grasp closes on it
+# (present:=true) until make demo calls /hand/sim/release_object once the robot's grasp
+# has closed; by hand: hand service call /hand/sim/release_object std_srvs/srv/Trigger
 #   hand launch hand_bringup demo.launch.yaml grasp:=precision scene:=sphere subject:=out/demo/subject.yaml bag:=/tmp/demo_bag
 # (out/demo/subject.yaml: the demonstrator's skeleton, written by make demo)
 launch:
@@ -19,6 +21,10 @@ launch:
       name: subject
       default: ""
       description: the demonstrator's skeleton YAML for the capture node (empty - calibrate at start, which the demonstrator does not support)
+  - arg:
+      name: present
+      default: "true"
+      description: the sim holds the object in place until /hand/sim/release_object (false - loose from the start; it rolls off the open hand within a second or two)
   - arg:
       name: demonstrator
       default: "true"
@@ -68,5 +74,6 @@ launch:
       file: $(find-pkg-share hand_bringup)/launch/sim.launch.yaml
       arg:
         - {name: scene, value: $(var scene)}
+        - {name: present, value: $(var present)}
         - {name: record, value: "false"}
         - {name: log_level, value: $(var log_level)}

@@ -15,6 +15,10 @@ launch:
       default: empty
       description: what lies in the palm (empty, sphere, cylinder, box) or a scene YAML file
   - arg:
+      name: present
+      default: "false"
+      description: hold the scene's object in place until /hand/sim/release_object is called (true) or leave it loose (false)
+  - arg:
       name: record
       default: "true"
       description: record every topic but the camera images to an MCAP bag
@@ -45,6 +49,8 @@ launch:
           value: $(var preset)
         - name: scene
           value: $(var scene)
+        - name: present
+          value: $(var present)
         - name: real_time_factor
           value: $(var real_time_factor)
       ros_args: --log-level $(var log_level)

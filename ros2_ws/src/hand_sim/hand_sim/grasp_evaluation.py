@@ -20,13 +20,14 @@ SAMPLE_SLACK = 0.05  # s: the window counts as observed if samples reach within 
 
 @dataclass
 class GraspResult:
-    first_contact: float | None  # s, first fingertip pressing on the object
+    first_contact: float | None  # s, first fingertip pressing on the object (window start)
     covered: float  # s of the window after first contact that was observed
     moved: float  # m, largest object displacement relative to the palm in that window
     tip_forces: dict[str, float]  # finger -> N at the last sample
     window: float = HOLD_WINDOW
     motion_limit: float = HOLD_MOTION
     touching: list[str] = field(default_factory=list)  # fingers pressing at the end
+    since: str = ""  # what started the window: "" the first fingertip contact, or an event
 
     @property
     def holds(self) -> bool:
@@ -38,24 +39,35 @@ class GraspResult:
 
     def lines(self) -> list[str]:
         if self.first_contact is None:
-            return ["no fingertip touched the object"]
+            return ([f"no sample of the object after the {self.since}"] if self.since
+                    else ["no fingertip touched the object"])
         forces = ", ".join(f"{f} {self.tip_forces[f]:.1f} N" for f in self.touching) or "none"
-        return [f"first fingertip contact at t = {self.first_contact:.2f} s; over the next "
+        began = (f"{self.since} at t = {self.first_contact:.2f} s" if self.since else
+                 f"first fingertip contact at t = {self.first_contact:.2f} s")
+        return [f"{began}; over the next "
                 f"{self.covered:.1f} s the object moved {1000 * self.moved:.1f} mm relative to "
                 f"the palm (held: < {1000 * self.motion_limit:.0f} mm)",
                 f"fingertips pressing on it at the end: {forces}",
                 f"grasp {'HOLDS' if self.holds else 'does NOT hold'} (>= 3 fingertips with "
-                f"the thumb, < {1000 * self.motion_limit:.0f} mm for {self.window:.0f} s)"]
+                f"the thumb, < {1000 * self.motion_limit:.0f} mm for {self.window:g} s"
+                f"{' after the ' + self.since if self.since else ''})"]
 
 
 class GraspEvaluation:
-    """Feed samples in time order: ``add(t, object position in the palm frame, forces)``."""
+    """Feed samples in time order: ``add(t, object position in the palm frame, forces)``.
+
+    The window starts at the first fingertip contact; or, given ``start`` (an event such
+    as the presenter's release, named by ``since``), at the first sample at or after it,
+    touched or not: "does it stay in the hand once it is let go"."""
 
     def __init__(self, finger_names: list[str], window: float = HOLD_WINDOW,
-                 touch_force: float = TOUCH_FORCE) -> None:
+                 touch_force: float = TOUCH_FORCE, start: float | None = None,
+                 since: str = "release") -> None:
         self.fingers = list(finger_names)
         self.window = window
         self.touch_force = touch_force
+        self.start = start
+        self.since = since if start is not None else ""
         self.first_contact: float | None = None
         self._ref: np.ndarray | None = None
         self._moved = 0.0
@@ -66,7 +78,11 @@ class GraspEvaluation:
         forces = np.asarray(tip_forces, dtype=float)
         pos = np.asarray(object_in_palm, dtype=float)
         if self.first_contact is None:
-            if np.any(forces > self.touch_force):
+            if self.start is not None:
+                if t < self.start - 1e-9:
+                    return
+                self.first_contact, self._ref = t, pos.copy()
+            elif np.any(forces > self.touch_force):
                 self.first_contact, self._ref = t, pos.copy()
             else:
                 return
@@ -81,7 +97,7 @@ class GraspEvaluation:
         forces = {f: float(v) for f, v in zip(self.fingers, self._forces)}
         touching = [f for f, v in forces.items() if v > self.touch_force]
         return GraspResult(self.first_contact, covered, self._moved, forces, self.window,
-                           touching=touching)
+                           touching=touching, since=self.since)
 
 
 def in_frame(position: np.ndarray, frame_pos: np.ndarray, frame_rot: np.ndarray) -> np.ndarray:
@@ -137,12 +153,15 @@ def tf_transforms(msg: Any) -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
 
 def evaluate_messages(tf_messages: Sequence[Any], wrenches: dict[str, Sequence[Any]],
                       finger_names: Sequence[str], object_frame: str = "sphere",
-                      palm_frame: str = "palm") -> GraspResult:
+                      palm_frame: str = "palm", start: float | None = None,
+                      window: float = HOLD_WINDOW, since: str = "release") -> GraspResult:
     """GraspResult from recorded /tf and /<finger>/tip_wrench messages (any order).
 
     The object's position relative to the palm comes from chaining /tf; the fingertip
     forces are the tip_wrench force magnitudes at the same stamp (tip_wrench is contact
-    with anything but the hand; near the object that is the object).
+    with anything but the hand; near the object that is the object). ``start``: judge
+    the ``window`` s from that sim time (e.g. the presenter's release) instead of from
+    the first fingertip contact.
     """
     by_stamp: dict[int, dict[str, float]] = {}
     for finger, msgs in wrenches.items():
@@ -150,7 +169,7 @@ def evaluate_messages(tf_messages: Sequence[Any], wrenches: dict[str, Sequence[A
             f = m.wrench.force
             key = round(_seconds(m.header.stamp) * 1e6)
             by_stamp.setdefault(key, {})[finger] = float(np.linalg.norm([f.x, f.y, f.z]))
-    ev = GraspEvaluation(list(finger_names))
+    ev = GraspEvaluation(list(finger_names), window=window, start=start, since=since)
     samples = []
     for msg in tf_messages:
         if not msg.transforms:

@@ -71,3 +71,34 @@ def test_without_a_presenter_release_does_nothing():
     sim = HandSimulation(HAND, scene_objects("sphere", HAND))
     assert sim.presented == [] and sim.release_objects() == []
     assert sim.model.neq == 0  # the default scene model is as it was: no welds at all
+
+
+@pytest.mark.parametrize("close", [True, False])
+def test_grasp_evaluation_from_the_release_agrees_with_the_physics(close):
+    """GraspEvaluation(start=release) judges the 2 s after the presenter lets go: held
+    for the closed scripted grasp, not held when the open hand drops the sphere."""
+    from hand_sim.grasp_evaluation import GraspEvaluation, in_frame
+
+    sim = HandSimulation(HAND, scene_objects("sphere", HAND), present=True)
+    if close:
+        sim.set_targets(np.arange(len(HAND.servo_names)), closing_targets(HAND))
+    ev = GraspEvaluation(HAND.finger_names, window=2.0, start=3.0)
+
+    def sample():
+        palm = sim.body_pose("palm")
+        ev.add(sim.time, in_frame(sim.object_position("sphere"), *palm),
+               sim.tip_object_forces("sphere"))
+
+    for _ in range(300):  # before the release: ignored, whatever touches
+        sim.step(10)
+        sample()
+    sim.release_objects()
+    for _ in range(210):
+        sim.step(10)
+        sample()
+    result = ev.result()
+    assert result.first_contact == pytest.approx(3.0)
+    assert "release at t = 3.00 s" in result.lines()[0]
+    assert result.holds is close, result.lines()
+    if not close:
+        assert result.moved > 0.02
