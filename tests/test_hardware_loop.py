@@ -62,22 +62,22 @@ def _nearest(messages, stamp):
     return min(messages, key=lambda m: abs(_t(m) - stamp))
 
 
-# Known defect, measured (issue 13): the loop through the bridge does not settle. The bridge
-# estimates tension from the servo's current, and the emulated servo's current is its whole
-# drum torque (MuJoCo position actuator effort: tendon tension plus the torque that moves the
-# drum), so each change of a drum goal reads as a tension spike of up to the 89 N stall;
-# through f / k (k = 3236 N/m) that is up to 27 mm of false tendon excursion, the estimated
-# joint angles jump (index_mcp read 0.0 while true 0.1-0.6 rad), the controller answers with
-# new drum goals and so on: in computed_torque at 8, 20 and 80 rad/s and in pd alike.
-# With the emulator's current made the tendon torque alone (an experiment, not committed),
-# the step settled within 0.05 rad in 0.45-1.06 s (4 runs) and index_mcp agreed with the
-# truth within 0.006 rad, but the test still failed: one DIP estimate (index, middle or
-# little) ran to its 1.22 rad limit against a true 0.36 rad, or index_mcp's true speed was
-# >= 0.05 rad/s at the end: a second defect, in the estimator or the loop, behind the first.
-# strict: the day the estimator copes, this XPASSes and must be unmarked.
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="bridge tension estimate from servo current includes drum-motion "
-                   "torque: closed loop through the bridge does not settle")
+# Known limit, measured (issue 13): the loop through the bridge settles, but not every time.
+# The bridge used to take the servo current for tension; the emulated servo's current is
+# its whole drum torque (MuJoCo position actuator force), so every drum goal change read as
+# a spike of up to the 89 N stall and the estimates ran to their limits. The bridge now
+# subtracts the drum's own torque and, while drums move, leans on each finger's quasi-static
+# torque balance and the last posture (bridge.py `_estimate`,
+# test_estimates_follow_the_emulators_truth_while_the_drums_move); controller_hardware.yaml
+# runs the controller at 25 rad/s for the bus. Measured on a loaded 2-core machine (load
+# average 5-8): 9 passes in 14 runs; the step settles in 0.6-1.3 s, joint estimates within
+# 0.01-0.04 rad of the truth. The failures, right after the settle is declared: a ~1 N
+# tendon's estimate 0.2 N off (15 % is 0.15 N there: the 1 deg/s speed step alone is 0.3 N
+# of drum drag while a drum still creeps), or the finger still creeping at 0.05-0.07 rad/s.
+# Not strict: it passes more often than not, and a strict xfail would fail CI at random.
+@pytest.mark.xfail(strict=False, raises=AssertionError,
+                   reason="settles in most runs; a ~1 N tendon's tension estimate can be 0.2 N "
+                   "off, or the finger still creeping, when the settle is first declared")
 def test_index_step_settles_through_the_bridge_on_the_emulators_truth(hardware, probe):
     time.sleep(1.0)  # the controller holds the start posture
     start = probe.messages("/hand/joint_states")[-1]
@@ -136,4 +136,6 @@ def test_index_step_settles_through_the_bridge_on_the_emulators_truth(hardware, 
     assert taut.sum() >= 4, f_true  # at least the index finger's own tendons
     rel = np.abs(f_est[taut] - f_true[taut]) / f_true[taut]
     print(f"tensions: {taut.sum()} taut tendons, max relative error {rel.max():.3f}")
-    assert rel.max() < TENSION_TOL, dict(zip(np.array(MODEL.tendon_names)[taut], rel.round(3)))
+    assert rel.max() < TENSION_TOL, {
+        n: f"estimate {e:.2f} N, true {t:.2f} N" for n, e, t, r in zip(
+            np.array(MODEL.tendon_names)[taut], f_est[taut], f_true[taut], rel) if r >= TENSION_TOL}

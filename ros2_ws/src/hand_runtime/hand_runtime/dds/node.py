@@ -357,11 +357,13 @@ class Node:
 
     def get_publishers_info_by_topic(self, topic: str) -> list[Any]:
         from hand_runtime.dds.graph import endpoints_info
-        return endpoints_info(self.context.participant, self.resolve_topic_name(topic), True)
+        return endpoints_info(self.context.participant, self.resolve_topic_name(topic), True,
+                              self.context.graph_reader())
 
     def get_subscriptions_info_by_topic(self, topic: str) -> list[Any]:
         from hand_runtime.dds.graph import endpoints_info
-        return endpoints_info(self.context.participant, self.resolve_topic_name(topic), False)
+        return endpoints_info(self.context.participant, self.resolve_topic_name(topic), False,
+                              self.context.graph_reader())
 
     def count_publishers(self, topic: str) -> int:
         from hand_runtime.dds.graph import count_endpoints
@@ -442,7 +444,9 @@ class Node:
             return SetParametersResult(False, f"parameter '{param.name}' is not declared")
         declared = self._params.get(param.name)
         if getattr(self._descriptors.get(param.name), "read_only", False):
-            return SetParametersResult(False, f"parameter '{param.name}' is read-only")
+            # rclpy's words (Node._apply_descriptor), checked before type and callbacks
+            return SetParametersResult(
+                False, f"Trying to set a read-only parameter: {param.name}.")
         try:
             value = coerce(param.name, declared.type_, param.value) if declared else param.value
         except ParameterError as exc:
