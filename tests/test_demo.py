@@ -83,7 +83,7 @@ def test_demo_runs_both_grasps_in_time_and_its_table_matches_the_bags(demo):
         assert int(row[4]) == len(topics.get("/hand/joint_targets", []))
         # the capture and the ground truth were both recorded, and the capture's error is a
         # number where the capture produced estimates
-        assert len(topics["/hand/demonstrator/joint_states"]) > 100
+        assert len(topics["/hand/demonstrator/joint_states"]) > 30  # ~2 s at >= 15 Hz
         if topics.get("/hand/capture/human_joint_states"):
             assert 0.0 < float(row[2]) < 90.0
         if int(row[4]):
@@ -133,8 +133,8 @@ def test_demo_sphere_verdict_agrees_with_mujoco_contacts_after_the_release(demo)
     # the 2 s from the first sample at or after the release
     window = [(t, p) for t, p in poses if after[0] <= t <= after[0] + 2.0 + 1e-6]
     assert before and window[-1][0] >= release + 2.0 - 0.05, "the bag ends too early"
-    held_still = max(np.linalg.norm(palm_relative(p) - palm_relative(before[0]))
-                     for p in before)
+    # the presenter holds it in the world (the palm itself moves with the wrist joints)
+    held_still = max(np.linalg.norm(p["sphere"][0] - before[0]["sphere"][0]) for p in before)
     assert held_still < HOLD_MOTION, f"the presented sphere moved {held_still * 1000:.1f} mm"
     moved = max(np.linalg.norm(palm_relative(p) - palm_relative(window[0][1]))
                 for _, p in window)

@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     hand = load_hand("pupin")
     out = args.out
-    for sub in ("bags", "logs"):
+    for sub in ("bags", "logs", "scenes"):
         shutil.rmtree(out / sub, ignore_errors=True)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     steps = len(grasps) + 2
@@ -125,12 +125,20 @@ def main(argv: list[str] | None = None) -> int:
     bags, notes = [], []
     for i, grasp in enumerate(grasps, 1):
         bag = out / "bags" / f"{i:02d}_{grasp}"
-        print(f"demo [{i + 1}/{steps}]: '{grasp}' grasp, scene '{scene_for(grasp)}': "
+        scene, where = scene_for(grasp), ""
+        if scene == "sphere":  # presented where the demonstrated grasp closes
+            from hand_bringup.demo_presenter import write_presented_sphere
+            path, centre, misfit = write_presented_sphere(grasp, hand,
+                                                          out / "scenes" / f"{grasp}.yaml")
+            scene = str(path)
+            where = (f", presented at ({', '.join(f'{1000 * v:.0f}' for v in centre)}) mm "
+                     f"where the grasp's fingertips meet ({1000 * misfit:.1f} mm RMS misfit)")
+        print(f"demo [{i + 1}/{steps}]: '{grasp}' grasp, scene '{scene_for(grasp)}'{where}: "
               f"demonstrator, capture, sim, controller, recorder (hand launch hand_bringup "
-              f"demo.launch.yaml grasp:={grasp} scene:={scene_for(grasp)})", flush=True)
+              f"demo.launch.yaml grasp:={grasp} scene:={scene})", flush=True)
         try:
-            ok, released = run_phase(grasp, bag, subject, out / "logs" / f"{i:02d}_{grasp}.log",
-                                     args, notes)
+            ok, released = run_phase(grasp, scene, bag, subject,
+                                     out / "logs" / f"{i:02d}_{grasp}.log", args, notes)
         except KeyboardInterrupt:  # run_phase has stopped its nodes
             print("demo: interrupted", file=sys.stderr)
             return 130
@@ -263,7 +271,7 @@ def release(node: rt.Node, watch: PhaseWatch, grasp: str, notes: list[str]) -> N
     watch.released = float(found.group(1))
 
 
-def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args,
+def run_phase(grasp: str, scene: str, bag: Path, subject: Path, log: Path, args,
               notes: list[str]) -> tuple[bool, float | None]:
     """One phase. The sim, controller and capture start (demo.launch.yaml without the
     demonstrator and its recorder; the sim's presenter holds the object); the sim is
@@ -279,7 +287,7 @@ def run_phase(grasp: str, bag: Path, subject: Path, log: Path, args,
     config = package_share_directory("hand_bringup") / "config"
     here = [sys.executable, "-m", "hand_bringup"]
     launch_cmd = here + ["launch", "hand_bringup", "demo.launch.yaml", f"grasp:={grasp}",
-                         f"scene:={scene_for(grasp)}", f"subject:={subject}",
+                         f"scene:={scene}", f"subject:={subject}",
                          "demonstrator:=false", "record:=false"]
     recorder_cmd = here + ["run", "hand_bag", "recorder_node", "--ros-args", "-r",
                            "__node:=hand_bag_recorder", "--params-file",

@@ -9,6 +9,7 @@ import mujoco
 
 # seed 004_e10886e0809e0078: prehensile and precision grasps of a sphere of radius 2.75 cm.
 SEED_SPHERE_RADIUS = 0.0275
+PRESENTER_TIMECONST = 0.005  # s, solref of the presenter's weld (chosen, see add_objects)
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,10 @@ def add_objects(spec: mujoco.MjSpec, objects: Sequence[SceneObject],
             data[0:3] = list(obj.pos)
             data[3:10] = [0.0] * 7
             weld.data = data
+            # stiff, as a presenting arm is: fingers pressing a few N on the held object
+            # move it < 1 mm (MuJoCo's default 0.02 s lets a bad grasp push it ~1 cm);
+            # MuJoCo keeps the time constant >= 2 timesteps (refsafe) at any physics rate
+            weld.solref = [PRESENTER_TIMECONST, 1.0]
             weld.active = True
 
 
