@@ -25,8 +25,10 @@ Examples:
   make demo ARGS="--grasp prehensile --phase-time 12"
   python -m hand_bringup.demo --help
 
-Grasps and the object the robot finds in its palm: cylindrical -> cylinder, top and
-lateral -> box, prehensile and precision -> sphere, pinch and open_close -> none.
+Grasps and the object presented to the robot: cylindrical -> cylinder (across the palm),
+top and lateral -> box (on the palm), prehensile and precision -> sphere (where the
+robot's fingertips meet in the demonstrated closed posture, retargeted:
+demo_presenter.py), pinch and open_close -> none.
 The demo refuses to run while another hand is on this ROS_DOMAIN_ID.
 """
 
@@ -54,7 +56,7 @@ from hand_sim.grasp_trajectories import GRASPS, PHASES  # noqa: E402  (the demon
 
 from hand_bringup.demo_analysis import RELEASE_WINDOW_S  # noqa: E402
 
-# The object the robot finds in its palm for each demonstrated grasp (hand_sim scenes);
+# The object presented to the robot for each demonstrated grasp (hand_sim scenes);
 # a grasp the demonstrator gains later runs on the empty scene until it is listed here.
 GRASP_SCENES = {"cylindrical": "cylinder", "top": "box", "lateral": "box",
                 "prehensile": "sphere", "precision": "sphere", "pinch": "empty",
