@@ -73,6 +73,12 @@ class SimNode(rt.Node):
         self._steady = rt.steady_clock()
         self.p = rt.declare_parameters(self, self.PARAMETERS)
         self.hand = self._load_hand()
+        if not self.p["release_after"] >= 0:
+            raise ValueError("parameter release_after must be >= 0 s of sim time (0: only "
+                             f"on sim/release_object), got {self.p['release_after']}")
+        if self.p["release_after"] > 0 and not self.p["present"]:
+            self.get_logger().warning("release_after has no effect without present:=true "
+                                      "(the objects are loose from the start)")
         self.sim = HandSimulation(self.hand, scene_objects(self.p["scene"], self.hand),
                                   scene=not self.p["mjcf"], present=self.p["present"])
         self._configure_rates()

@@ -7,7 +7,7 @@ import pytest
 
 import hand_runtime as rt
 
-from hand_runtime.testing import spin_until
+from hand_runtime.testing import spin_until, wait_for
 from hand_description import load_hand
 from hand_sim.grasp_evaluation import evaluate_messages
 from hand_sim.scripted_grasp import closing_targets
@@ -122,3 +122,11 @@ def test_release_after_lets_go_at_that_sim_time(rt_node, start_sim, make_probe):
         assert spin_until(rt_node, lambda: "released sphere at sim time 1.0" in proc.output,
                           60), proc.output
         assert "(release_after 1 s)" in proc.output
+
+
+def test_negative_release_after_is_refused_clearly(start_sim):
+    with start_sim("scene:=sphere", "present:=true", "release_after:=-1.0") as proc:
+        assert wait_for(lambda: proc.proc.poll() is not None, 60), proc.output
+    assert "release_after must be >= 0" in proc.output, proc.output[-2000:]
+    assert "Traceback" not in proc.output
+
