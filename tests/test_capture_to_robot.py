@@ -5,9 +5,7 @@ node in its own process, observed from a probe in this one.
 
 The oracle is independent of the images: the demonstrator's ground truth
 (/hand/demonstrator/joint_states) run through the retargeting core here. What the
-capture node published is not used, except by the test of its own targets. The robot's
-final posture is a known, strict xfail: in free space the simulated robot cannot hold the
-DIP targets it is sent (ROBOT_DOES_NOT_HOLD_THE_DIPS)."""
+capture node published is not used, except by the test of its own targets."""
 
 from __future__ import annotations
 
@@ -38,24 +36,10 @@ POSTURE_TOL = np.deg2rad(5.0) + 0.02
 # The capture's part of that: its joint error over the hold (the capture tests hold every
 # grasp under 5 deg RMS over all joints, hidden ones as estimated).
 CAPTURE_TOL = np.deg2rad(5.0)
-# Known failure, outside the capture and outside the controller (measured, loaded 2-core
-# machine): the capture's targets in the hold are within 2.5 deg of the retargeted truth
-# on every flexion joint but the index PIP (5.6 deg before its merged DIP/tip blob was
-# split), yet the simulated robot settles 7-10 deg short on the middle and ring DIPs and
-# 3-4 deg over on the PIPs of what it is sent. The closed cylindrical posture (pip ~0.95,
-# dip ~0.72 rad) cannot be held in free space by this hand: the DIP flexor also crosses
-# the PIP (6.4 mm there against 3.5 mm at the DIP), so the tension that holds the DIP
-# against its return spring already over-flexes the PIP, and the PIP flexor would have to
-# push (-1.0 to -1.3 N on index, middle, ring, from the simulator's own model: hand_control
-# test_closed_postures.py). The nearest holdable posture (PIP flexor at its 0.2 N
-# pretension, the error spread evenly over mcp/pip/dip) is 7.2 / 8.6 / 7.6 deg away on
-# index / middle / ring, beyond POSTURE_TOL whatever the controller does. Holding it needs
-# the object the fingers close on (the robot's scene is empty), or hand_description's
-# springs or routing changed so that the DIP can flex this far relative to the PIP.
-ROBOT_DOES_NOT_HOLD_THE_DIPS = pytest.mark.xfail(
-    strict=True, raises=AssertionError, reason="the closed cylindrical grasp is outside "
-    "what the tendons can hold in free space (the PIP flexor would have to push): the "
-    "robot settles 7-10 deg short of the DIP targets")
+# The robot can hold this posture because the retargeting's DIP scale (0.6, in
+# hand_bringup/config/retarget_pupin.yaml) keeps it within what pull-only cables can hold;
+# at scale 1.0 the PIP flexor would have to push and the robot settled 7-10 deg short on
+# the DIPs (hand_control's test_closed_postures solves the tensions from the sim's model).
 CLOSES_RAD = 0.3  # a finger whose summed flexion changes less than this does not close
 
 
@@ -219,7 +203,6 @@ def test_capture_targets_match_the_retargeted_grasp(recorded):
     assert not bad, (f"beyond {np.rad2deg(CAPTURE_TOL):.1f} deg", bad)
 
 
-@ROBOT_DOES_NOT_HOLD_THE_DIPS
 def test_robot_final_posture_matches_the_retargeted_grasp(recorded):
     times, target = _retargeted_truth(recorded["truth"])
     hold = _closing(times, target)["hold"]

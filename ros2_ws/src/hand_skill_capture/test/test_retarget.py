@@ -35,7 +35,7 @@ def test_robot_order_and_finger_by_finger(retarget):
     j = PUPIN.joint_names.index
     assert out[j("index_mcp")] == pytest.approx(0.8)
     assert out[j("middle_pip")] == pytest.approx(1.0)
-    assert out[j("ring_dip")] == pytest.approx(0.5)
+    assert out[j("ring_dip")] == pytest.approx(0.5 * 0.6)  # the config's DIP scale
     assert out[j("little_abd")] == pytest.approx(0.2)
     assert out[j("wrist_pitch")] == pytest.approx(0.3)
     assert out[j("index_pip")] == 0.0  # nothing leaks across joints
