@@ -82,6 +82,8 @@ class GraspRun:
     angles: np.ndarray
     joint_confidence: np.ndarray
     seconds_per_frame: np.ndarray  # tracking + capture, per frame
+    raw_points: np.ndarray  # (n, 22, 3) the labelled markers' 3-D positions, before the fit
+    raw_confidence: np.ndarray  # (n, 22), 0 where unseen
 
     def joint_rms_deg(self, min_confidence: float | None = None) -> float:
         """RMS joint-angle error over ALL joint-frames (hidden joints as estimated), or,
@@ -106,27 +108,64 @@ class GraspRun:
             e = e[self.point_confidence >= 0.3]
         return float(np.mean(e))
 
-    def index_table1(self) -> list[dict]:
-        """Seed 003 Table 1 for the index finger: segment lengths between our points against
-        the true lengths between the true points, frames where both ends were seen."""
-        rows = []
-        for a, b in INDEX_SEGMENTS:
-            i, j = sk.MARKERS.index(a), sk.MARKERS.index(b)
-            ok = (self.point_confidence[:, i] >= 0.3) & (self.point_confidence[:, j] >= 0.3)
-            est = np.linalg.norm(self.points[ok, i] - self.points[ok, j], axis=1)
-            true = np.linalg.norm(self.truth_points[ok, i] - self.truth_points[ok, j], axis=1)
-            dev = np.abs(est - true)
-            rows.append({"segment": f"{a[7:]}-{b[7:]}", "frames": int(ok.sum()),
-                         "average_cm": float(est.mean() * 100) if ok.any() else float("nan"),
-                         "max_dev_mm": float(dev.max() * 1000) if ok.any() else float("nan"),
-                         "avg_dev_mm": float(dev.mean() * 1000) if ok.any() else float("nan"),
-                         "avg_dev_pct": float(100 * dev.mean() / true.mean()) if ok.any()
-                         else float("nan")})
-        return rows
+    def index_table1(self, min_confidence: float = 0.3) -> list[dict]:
+        """Seed 003 Table 1 for the index finger, from the TRACKED markers: per frame, the
+        length between the raw 3-D marker positions (the labeller's output, before the
+        skeleton fit, whose segment lengths are fixed by construction and so cannot show a
+        tracking error), over frames where both markers of the segment were seen.
+
+        Columns as the paper's Table 1 ("Measured lengths of the index finger segments",
+        seed 003_9124894946db046b, section 5): average value; maximum and average deviation
+        of the measured length from that average, mm; the average deviation in % of the
+        average value (the paper has no ground truth: its 0.75 mm / 8.99 cm = 0.84 %).
+        Against the demonstrator's ground truth as well: max / average |measured - true|
+        (the true distance between the true markers in the same frame), mm and % of the
+        mean true length, which also counts a constant bias the spread cannot see; and
+        true_avg_dev_mm, the spread of the TRUE distances (the markers sit on the back of
+        the fingers, 13-17 mm off the bone axis, so their distance changes as a joint flexes:
+        the paper's spread then holds real geometry, not only tracking noise)."""
+        return _segment_table(self.raw_points, self.raw_confidence, self.truth_points,
+                              min_confidence)
+
+    def fitted_index_segments(self) -> list[dict]:
+        """The same table between the FITTED skeleton's points: a calibration check only
+        (the fit holds the subject's segment lengths, so its spread is ~0 by construction)."""
+        return _segment_table(self.points, self.point_confidence, self.truth_points, 0.3)
+
+
+def _segment_table(points: np.ndarray, conf: np.ndarray, truth: np.ndarray,
+                   min_confidence: float) -> list[dict]:
+    nan = float("nan")
+    rows = []
+    for a, b in INDEX_SEGMENTS:
+        i, j = sk.MARKERS.index(a), sk.MARKERS.index(b)
+        ok = ((conf[:, i] >= min_confidence) & (conf[:, j] >= min_confidence)
+              & np.all(np.isfinite(points[:, i]), axis=1) & np.all(np.isfinite(points[:, j]), axis=1))
+        est = np.linalg.norm(points[ok, i] - points[ok, j], axis=1)
+        true = np.linalg.norm(truth[ok, i] - truth[ok, j], axis=1)
+        row = {"segment": f"{a[7:]}-{b[7:]}", "frames": int(ok.sum())}
+        if ok.any():
+            dev, err = np.abs(est - est.mean()), np.abs(est - true)
+            true_dev = np.abs(true - true.mean())
+            row.update(average_cm=float(est.mean() * 100), true_cm=float(true.mean() * 100),
+                       true_avg_dev_mm=float(true_dev.mean() * 1000),
+                       max_dev_mm=float(dev.max() * 1000), avg_dev_mm=float(dev.mean() * 1000),
+                       avg_dev_pct=float(100 * dev.mean() / est.mean()),
+                       max_err_mm=float(err.max() * 1000), avg_err_mm=float(err.mean() * 1000),
+                       avg_err_pct=float(100 * err.mean() / true.mean()))
+        else:
+            row.update({k: nan for k in ("average_cm", "true_cm", "true_avg_dev_mm", "max_dev_mm", "avg_dev_mm",
+                                         "avg_dev_pct", "max_err_mm", "avg_err_mm",
+                                         "avg_err_pct")})
+        rows.append(row)
+    return rows
 
 
 def run_grasp(demo: Demonstrator, capture: HandCapture, rate: float = 30.0, stride: int = 1,
-              detector: MarkerDetector | None = None, duration: float | None = None) -> GraspRun:
+              detector: MarkerDetector | None = None, duration: float | None = None,
+              perturb=None) -> GraspRun:
+    """perturb(points, conf) -> points: a defect injected into the tracked markers before
+    the capture sees them (tests prove the Table 1 check catches a tracking error)."""
     import time
     detector = detector or MarkerDetector()
     labeller = MarkerLabeller()
@@ -140,12 +179,15 @@ def run_grasp(demo: Demonstrator, capture: HandCapture, rate: float = 30.0, stri
         predicted = capture.predicted_points(t + 10.0)
         pts, conf = labeller.label(detector.detect(frame.rgb, frame.depth_mm / 1000.0, k),
                                    predicted)
+        if perturb is not None:
+            pts = perturb(pts, conf)
+        raw, raw_conf = pts.copy(), conf.copy()
         out = capture.process(t + 10.0, pts, conf)
         dt = time.perf_counter() - t0
         if out is None:
             continue
         rows.append((frame.markers, out.points, out.point_confidence, frame.joint_positions,
-                     out.angles, out.joint_confidence, dt))
+                     out.angles, out.joint_confidence, dt, raw, raw_conf))
     if not rows:
         raise RuntimeError("the capture never started: no frame showed 3 palm markers")
     cols = list(zip(*rows))

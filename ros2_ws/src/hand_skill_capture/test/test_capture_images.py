@@ -19,12 +19,11 @@ from hand_skill_capture import skeleton as sk
 from hand_skill_capture.capture_pipeline import HandCapture
 
 # seed 003 Table 1, index finger, average deviation %: metacarpal, proximal, middle, distal
-PAPER_PCT = dict(zip(("wrist_center-index_mcp", "index_mcp-index_pip", "index_pip-index_dip",
-                      "index_dip-index_tip"), dc.TABLE1_AVG_DEV_PCT))
-# Table 1 rows that miss the paper's value (measured), held at their level: top grasp,
-# metacarpal 0.97 % (the knuckle marker on the back moves with the fully flexed MCP: a
-# ~-1 mm bias of the wrist-to-knuckle distance)
-TABLE1_NOT_MET = {("top", "wrist_center-index_mcp"): 1.3}
+# (and mm: 0.75, 1.32, 3.45, 3.90)
+SEGMENTS = ("wrist_center-index_mcp", "index_mcp-index_pip", "index_pip-index_dip",
+            "index_dip-index_tip")
+PAPER_PCT = dict(zip(SEGMENTS, dc.TABLE1_AVG_DEV_PCT))
+PAPER_MM = dict(zip(SEGMENTS, (0.75, 1.32, 3.45, 3.90)))
 # the issue's goal: 5 deg RMS over ALL joint-frames (hidden joints as estimated; lateral
 # measured 4.8: its ring and little fingers curl out of sight, their PIP/DIP estimated
 # from the coupling learned while they were seen)
@@ -63,11 +62,45 @@ def test_grasp_against_ground_truth(subject, grasp):
           f"mean 3-D error {1000 * seen_err:.1f} mm seen, {1000 * all_err:.1f} mm all 22")
     assert rms < JOINT_RMS_LIMIT[grasp]
     assert seen_err < 0.010 and all_err < 0.020
+    # Table 1 from the TRACKED markers (before the skeleton fit), frames where both ends
+    # were seen. The paper (no ground truth) scores the deviation from the mean measured
+    # length, which stands in for the constant true length; with the true length in each
+    # frame known, we score |measured - true| against the paper's % (stricter: a bias
+    # counts too), and check the paper's spread-about-the-mean against the spread the true
+    # marker distances have themselves (they change with flexion), within the paper's mm.
     for row in run.index_table1():
-        print("   ", row)
-        if row["frames"] >= 10:
-            limit = TABLE1_NOT_MET.get((grasp, row["segment"]), PAPER_PCT[row["segment"]])
-            assert row["avg_dev_pct"] < limit, row
+        print("   ", {k: round(v, 2) if isinstance(v, float) else v for k, v in row.items()})
+        assert row["frames"] >= 50, row
+        assert row["avg_err_pct"] < PAPER_PCT[row["segment"]], row
+        assert abs(row["avg_dev_mm"] - row["true_avg_dev_mm"]) < PAPER_MM[row["segment"]], row
+    print("    fitted skeleton (segment lengths fixed by the fit, a calibration check only):",
+          [round(r["avg_err_pct"], 2) for r in run.fitted_index_segments()])
+
+
+def test_table1_catches_a_noisy_distal_marker(subject):
+    """The Table 1 check is not circular: 5 mm (per axis, Gaussian) of tracking noise on
+    the raw index-nail marker lifts the distal row past the paper's 16.11 %, while the
+    fitted skeleton's distal length (fixed by the fit) does not move at all."""
+    rng = np.random.default_rng(0)
+    tip = sk.MARKERS.index("marker_index_tip")
+
+    def noisy_tip(points: np.ndarray, conf: np.ndarray) -> np.ndarray:
+        points = points.copy()
+        points[tip] += rng.normal(0.0, 0.005, 3)
+        return points
+
+    with Demonstrator("cylindrical", loop=False) as demo:
+        clean = dc.run_grasp(demo, HandCapture(subject))
+    with Demonstrator("cylindrical", loop=False) as demo:
+        noisy = dc.run_grasp(demo, HandCapture(subject), perturb=noisy_tip)
+    distal_clean, distal = clean.index_table1()[3], noisy.index_table1()[3]
+    print("distal row clean", distal_clean, "\nwith 5 mm tip noise", distal)
+    assert distal_clean["avg_err_pct"] < PAPER_PCT["index_dip-index_tip"]
+    assert distal["avg_err_pct"] > PAPER_PCT["index_dip-index_tip"]
+    assert distal["max_err_mm"] > 10.0
+    # the old, fitted-point table is blind to it
+    assert (noisy.fitted_index_segments()[3]["avg_err_pct"]
+            == pytest.approx(clean.fitted_index_segments()[3]["avg_err_pct"], abs=0.05))
 
 
 def test_open_hand_markers_detected_labelled_and_placed():
