@@ -154,8 +154,8 @@ def _segment_table(points: np.ndarray, conf: np.ndarray, truth: np.ndarray,
                        max_err_mm=float(err.max() * 1000), avg_err_mm=float(err.mean() * 1000),
                        avg_err_pct=float(100 * err.mean() / true.mean()))
         else:
-            row.update({k: nan for k in ("average_cm", "true_cm", "true_avg_dev_mm", "max_dev_mm", "avg_dev_mm",
-                                         "avg_dev_pct", "max_err_mm", "avg_err_mm",
+            row.update({k: nan for k in ("average_cm", "true_cm", "true_avg_dev_mm", "max_dev_mm",
+                                         "avg_dev_mm", "avg_dev_pct", "max_err_mm", "avg_err_mm",
                                          "avg_err_pct")})
         rows.append(row)
     return rows
