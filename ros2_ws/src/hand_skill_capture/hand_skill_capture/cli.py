@@ -39,6 +39,14 @@ def _plane(text: str) -> tuple[str, float]:
     return path, value
 
 
+def _grasp_name(text: str) -> str:
+    from .grasp_library import check_name
+    try:
+        return check_name(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="hand-capture", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -68,9 +76,13 @@ def _parser() -> argparse.ArgumentParser:
         help="record a captured grasp (human joints and robot targets) into the library",
         description="Listens to <namespace>/capture/human_joint_states and "
                     "<namespace>/joint_targets (run capture_node with retarget:=true) for "
-                    "--duration seconds, pairs them by stamp and writes <library>/<name>.yaml; "
+                    "--duration seconds, pairs each target with the joint states of its frame "
+                    "(the last one published before it) and writes <library>/<name>.yaml; "
                     "grasp_player_node plays it back.", epilog=_EPILOG)
-    s.add_argument("--name", required=True, help="grasp name (letters, digits, _ and -)")
+    s.add_argument("--name", required=True, type=_grasp_name,
+                   help="grasp name (letters, digits, _ and -), the file <library>/<name>.yaml")
+    s.add_argument("--out", default="", metavar="PATH",
+                   help="write the grasp to this .yaml path instead of the library")
     s.add_argument("--duration", type=float, default=5.0, help="seconds to record")
     s.add_argument("--namespace", default="/hand", help="the capture node's namespace")
     s.add_argument("--library", default="", help="directory (default $HAND_GRASP_LIBRARY or "
@@ -126,35 +138,74 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def pair_targets_with_joints(human: list[tuple], robot: list[tuple]
+                             ) -> list[tuple[tuple, tuple]]:
+    """Each joint_targets message with the human_joint_states of the same frame.
+
+    capture_node publishes a frame's joint states, then (when the tracking is confident)
+    its targets, back to back from one thread; the targets carry stamp 0 ("start on
+    arrival"), so they cannot be matched by stamp. A targets message belongs to the last
+    joint states its writer sent before it: ordered by the writers' source timestamps
+    (one clock, one process), else by arrival. Each joint state is used at most once and
+    the image stamps of the kept ones must increase (a restarted capture's old frames
+    are dropped).
+    """
+    use_source = all(h[0] > 0 for h in human) and all(r[0] > 0 for r in robot)
+    order = (lambda e: (e[0], e[1])) if use_source else (lambda e: e[1])
+    events = sorted([(order(h), 0, h) for h in human] + [(order(r), 1, r) for r in robot],
+                    key=lambda e: (e[0], e[1]))
+    pairs: list[tuple[tuple, tuple]] = []
+    last: tuple | None = None
+    for _, kind, entry in events:
+        if kind == 0:
+            last = entry
+        elif last is not None:
+            if not pairs or last[2] > pairs[-1][0][2]:
+                pairs.append((last, entry))
+            last = None
+    return pairs
+
+
 def _save(args: argparse.Namespace) -> int:
     import time
 
     import hand_runtime as rt
     from hand_runtime.testing import spin_until
 
-    from .grasp_library import GraspRecording, grasp_path
+    from .grasp_library import GraspRecording, check_name, library_dir
 
     if args.duration <= 0:
         raise ValueError("--duration must be > 0 s")
-    path = grasp_path(args.name, args.library or None)
+    name = check_name(args.name)
+    path = (Path(args.out) if args.out
+            else Path(args.library or library_dir()) / f"{name}.yaml")
     ns = "/" + args.namespace.strip("/")
-    human: dict[tuple[int, int], tuple[list[str], list[float]]] = {}
-    robot: dict[tuple[int, int], tuple[list[str], list[float]]] = {}
+    # (writer's source timestamp ns, arrival index, stamp s or None, names, positions)
+    human: list[tuple[int, int, float, list[str], list[float]]] = []
+    robot: list[tuple[int, int, float, list[str], list[float]]] = []
+    arrivals = iter(range(1 << 62))
 
-    def key(msg: object) -> tuple[int, int]:
-        return (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    def source_ns(info: object) -> int:
+        get = info.get if isinstance(info, dict) else lambda k, d=0: getattr(info, k, d)
+        return int(get("source_timestamp", 0) or 0)
+
+    def on_human(m: object, info: object) -> None:
+        human.append((source_ns(info), next(arrivals),
+                      m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec,
+                      list(m.name), list(m.position)))
+
+    def on_robot(m: object, info: object) -> None:
+        if m.points:
+            robot.append((source_ns(info), next(arrivals), 0.0, list(m.joint_names),
+                          list(m.points[0].positions)))
 
     rt.init(args=[])
     node = rt.Node("grasp_recorder")
     try:
         node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
-                                 f"{ns}/capture/human_joint_states",
-                                 lambda m: human.__setitem__(key(m), (list(m.name), list(m.position))), 50)
+                                 f"{ns}/capture/human_joint_states", on_human, 50)
         node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
-                                 f"{ns}/joint_targets",
-                                 lambda m: robot.__setitem__(key(m), (list(m.joint_names),
-                                                                      list(m.points[0].positions)))
-                                 if m.points else None, 50)
+                                 f"{ns}/joint_targets", on_robot, 50)
         if not spin_until(node, lambda: bool(robot), args.wait):
             raise ValueError(f"nothing on {ns}/joint_targets within {args.wait:g} s: is "
                              "capture_node running with retarget:=true?")
@@ -164,15 +215,14 @@ def _save(args: argparse.Namespace) -> int:
     finally:
         node.destroy_node()
         rt.shutdown()
-    stamps = sorted(set(human) & set(robot))
-    if len(stamps) < 2:
-        raise ValueError(f"only {len(stamps)} frames had both human joints and robot targets")
-    t0 = stamps[0][0] + 1e-9 * stamps[0][1]
-    rec = GraspRecording(args.name, [s[0] + 1e-9 * s[1] - t0 for s in stamps],
-                         human[stamps[0]][0], [human[s][1] for s in stamps],
-                         robot[stamps[0]][0], [robot[s][1] for s in stamps])
+    pairs = pair_targets_with_joints(human, robot)
+    if len(pairs) < 2:
+        raise ValueError(f"only {len(pairs)} frames had both human joints and robot targets")
+    t0 = pairs[0][0][2]
+    rec = GraspRecording(args.name, [h[2] - t0 for h, _ in pairs], pairs[0][0][3],
+                         [h[4] for h, _ in pairs], pairs[0][1][3], [r[4] for _, r in pairs])
     rec.save(path)
-    print(f"wrote {path}: {len(stamps)} samples over {rec.duration:.2f} s")
+    print(f"wrote {path}: {len(pairs)} samples over {rec.duration:.2f} s")
     return 0
 
 

@@ -23,13 +23,19 @@ def library_dir() -> Path:
     return Path(env) if env else Path.home() / ".local/share/hand_skill_capture/grasps"
 
 
+def check_name(name: str) -> str:
+    """A grasp name: letters, digits, '_' and '-' only (never a path: no '/', no '..')."""
+    if not _NAME.match(name):
+        raise ValueError(f"grasp name {name!r}: use letters, digits, '_' and '-' (a path "
+                         "is not a name)")
+    return name
+
+
 def grasp_path(name_or_path: str, directory: str | Path | None = None) -> Path:
     """A grasp name in the library (or an explicit .yaml path)."""
     if name_or_path.endswith((".yaml", ".yml")) or "/" in name_or_path:
         return Path(name_or_path)
-    if not _NAME.match(name_or_path):
-        raise ValueError(f"grasp name {name_or_path!r}: use letters, digits, '_' and '-'")
-    return Path(directory or library_dir()) / f"{name_or_path}.yaml"
+    return Path(directory or library_dir()) / f"{check_name(name_or_path)}.yaml"
 
 
 @dataclass

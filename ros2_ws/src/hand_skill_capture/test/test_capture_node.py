@@ -71,6 +71,42 @@ def test_demonstrator_to_capture_to_joint_targets(subject_file, rt_node):
     assert np.rad2deg(np.median(np.abs(errs))) < 5.0
 
 
+def test_save_records_the_real_capture(subject_file, rt_node, tmp_path):
+    """`hand-capture save` against the real capture_node (fed by the demonstrator), whose
+    joint_targets carry stamp 0: each saved row is the pair that node published for one
+    frame (the targets are the retargeted human joints of that frame)."""
+    import subprocess
+    from hand_skill_capture.grasp_library import GraspRecording
+    from hand_skill_capture.retarget import Retargeter
+    human: dict = {}
+    rt_node.create_subscription(
+        rt.msg_type("sensor_msgs/msg/JointState"), "/hand/capture/human_joint_states",
+        lambda m: human.__setitem__(round(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, 6),
+                                    np.array(m.position)), 50)
+    demo = NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node", "--ros-args",
+                        "-p", "grasp:=open_close", "-p", "rate:=15.0"])
+    with demo, capture(f"subject_file:={subject_file}", "retarget:=true") as cap:
+        save = subprocess.run([sys.executable, "-m", "hand_skill_capture.cli", "save", "--name",
+                               "real", "--duration", "3", "--wait", "60", "--out",
+                               str(tmp_path / "sub" / "real.yaml")], capture_output=True, text=True, timeout=90)
+        spin_until(rt_node, lambda: False, 0.2)
+    assert save.returncode == 0, (save.stderr, cap.output[-2000:])
+    rec = GraspRecording.load(tmp_path / "sub" / "real.yaml")
+    assert len(rec.times) >= 10 and rec.robot_joints == PUPIN.joint_names
+    assert list(rec.human_joints) == list(JOINT_NAMES)
+    retarget = Retargeter.from_yaml(None)
+    for h, r in zip(rec.human, rec.robot):
+        # the row's robot targets are what the node computed from the row's human joints
+        np.testing.assert_allclose(retarget(h).positions, r, atol=2e-4)
+    # the human rows are the node's joint states, with their image stamps' spacing
+    stamps = np.array(sorted(human))
+    t0 = stamps[np.argmin([np.abs(human[s] - rec.human[0]).max() for s in stamps])]
+    for t, h in zip(rec.times, rec.human):
+        near = stamps[np.argmin(np.abs(stamps - (t0 + t)))]
+        assert abs(near - (t0 + t)) < 1e-3
+        np.testing.assert_allclose(human[near], h, atol=1e-4)
+
+
 def image(encoding, width, height, data, stamp=(1, 0)):
     msg = rt.msg_type("sensor_msgs/msg/Image")()
     msg.header.stamp.sec, msg.header.stamp.nanosec = stamp

@@ -58,14 +58,17 @@ def test_save_records_what_the_capture_publishes(tmp_path, rt_node):
             js = rt.msg_type("sensor_msgs/msg/JointState")()
             js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
             js.name, js.position = list(JOINT_NAMES), rec.human[i].tolist()
+            # as capture_node publishes: the joint states with the image stamp, then the
+            # targets with stamp 0 ("start on arrival"), and no targets at all for a
+            # frame tracked too poorly (every 7th here)
             jt = rt.msg_type("trajectory_msgs/msg/JointTrajectory")()
-            jt.header.stamp.sec, jt.header.stamp.nanosec = sec, nsec
             jt.joint_names = PUPIN.joint_names
             point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")()
             point.positions = rec.robot[i].tolist()
             jt.points = [point]
             js_pub.publish(js)
-            jt_pub.publish(jt)
+            if i % 7 != 3:
+                jt_pub.publish(jt)
             spin_until(rt_node, lambda: False, 1 / 30)
         out, err = proc.communicate(timeout=60)
     finally:
@@ -107,3 +110,12 @@ def test_player_plays_the_grasp_on_joint_targets(tmp_path, rt_node):
                               "--ros-args", "-p", "grasp:=nothing", "-p", f"library:={tmp_path}"],
                              capture_output=True, text=True, timeout=60)
     assert missing.returncode == 2 and "no recorded grasp" in missing.stderr
+
+
+@pytest.mark.parametrize("name", ["../evil", "a/b", "/tmp/x", "x.yaml", "", "a b", ".."])
+def test_save_refuses_a_name_that_is_not_a_name(tmp_path, name):
+    r = subprocess.run([sys.executable, "-m", "hand_skill_capture.cli", "save", "--name", name,
+                        "--wait", "0.1", "--library", str(tmp_path / "lib")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "grasp name" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "lib").exists() and not (tmp_path / "evil.yaml").exists()
