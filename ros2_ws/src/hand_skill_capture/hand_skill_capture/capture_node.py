@@ -39,6 +39,23 @@ from hand_skill_capture.retarget import Retargeter
 _WARN_PERIOD = 5.0  # s between repeats of one warning
 
 
+def _check_parameters(p: dict[str, Any]) -> None:
+    """Refuse, at start and with the parameter's name, values the capture cannot run on."""
+    problems = []
+    for name in ("calibration_flat_frames", "calibration_motion_frames"):
+        if p[name] < 1:
+            problems.append(f"{name} must be >= 1 frame, got {p[name]}")
+    for name, unit in (("sync_slop", "s"), ("marker_radius", "m"), ("min_cutoff", "Hz")):
+        if not (np.isfinite(p[name]) and p[name] > 0):
+            problems.append(f"{name} must be > 0 {unit}, got {p[name]}")
+    if not (np.isfinite(p["beta"]) and p["beta"] >= 0):
+        problems.append(f"beta must be >= 0 s/rad, got {p['beta']}")
+    if not (0.0 <= p["min_confidence"] <= 1.0):
+        problems.append(f"min_confidence must be in [0, 1], got {p['min_confidence']}")
+    if problems:
+        raise ValueError("; ".join(problems))
+
+
 class CaptureNode(rt.Node):
     PARAMETERS = [
         rt.ParameterSpec("retarget", False, "also publish joint_targets for the robot hand"),
@@ -66,6 +83,7 @@ class CaptureNode(rt.Node):
         kwargs.setdefault("namespace", "/hand")
         super().__init__("hand_capture", **kwargs)
         self.p = rt.declare_parameters(self, self.PARAMETERS)
+        _check_parameters(self.p)
         self.calibration = (CameraCalibration.from_yaml(self.p["calibration_file"])
                             if self.p["calibration_file"] else None)
         self.depth_model = self.calibration.depth if self.calibration else DepthModel()

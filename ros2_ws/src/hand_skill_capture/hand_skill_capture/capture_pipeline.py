@@ -110,6 +110,10 @@ class HandCapture:
     def __init__(self, skeleton: sk.HandSkeleton | None = None, n_flat: int = 15,
                  n_motion: int = 60, motion_stride: int = 2, min_cutoff: float = 1.5,
                  beta: float = 0.3) -> None:
+        for what, n in (("n_flat", n_flat), ("n_motion", n_motion),
+                        ("motion_stride", motion_stride)):
+            if int(n) != n or n < 1:
+                raise ValueError(f"{what} must be a whole number >= 1, got {n!r}")
         self.skeleton = skeleton
         self.n_flat, self.n_motion, self.motion_stride = n_flat, n_motion, motion_stride
         self._flat: list[tuple[np.ndarray, np.ndarray]] = []
@@ -121,6 +125,7 @@ class HandCapture:
         self._cutoff = (min_cutoff, beta)
         self._state: np.ndarray | None = None
         self._tracking: sk.HandSkeleton | None = None
+        self._tracker_fitter: sk.SkeletonFitter | None = None
         self.fitter = None
         if skeleton is not None:
             self._track_with(skeleton)
@@ -232,7 +237,8 @@ class HandCapture:
     def _track(self, stamp: float, points: np.ndarray, conf: np.ndarray
                ) -> tuple[CaptureFrame, np.ndarray] | None:
         fitter, skeleton = self._tracker_fitter, self._tracking
-        assert fitter is not None and skeleton is not None
+        if fitter is None or skeleton is None:
+            return None  # no skeleton to track with yet (calibration restarted)
         if np.count_nonzero(conf[_PALM] > 0) < 3 and self._state is None:
             return None  # nothing to anchor the first fit on
         predicted = self.filter.predict(stamp)

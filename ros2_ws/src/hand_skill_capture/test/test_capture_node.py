@@ -107,6 +107,21 @@ def test_save_records_the_real_capture(subject_file, rt_node, tmp_path):
         np.testing.assert_allclose(human[near], h, atol=1e-4)
 
 
+@pytest.mark.parametrize("params, says", [
+    (("calibration_flat_frames:=0", "calibration_motion_frames:=0", "retarget:=true"),
+     "calibration_flat_frames must be >= 1"),
+    (("min_confidence:=1.5",), "min_confidence must be in [0, 1]"),
+    (("sync_slop:=0.0",), "sync_slop must be > 0"),
+    (("marker_radius:=-0.005",), "marker_radius must be > 0"),
+])
+def test_bad_parameters_are_refused_at_start(params, says):
+    import subprocess
+    args = [a for p in params for a in ("-p", p)]
+    r = subprocess.run([sys.executable, "-m", "hand_skill_capture.capture_node", "--ros-args",
+                        *args], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
 def image(encoding, width, height, data, stamp=(1, 0)):
     msg = rt.msg_type("sensor_msgs/msg/Image")()
     msg.header.stamp.sec, msg.header.stamp.nanosec = stamp

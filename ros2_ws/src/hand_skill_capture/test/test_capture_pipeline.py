@@ -1,6 +1,7 @@
 """The capture core over a grasp: MuJoCo truth, noisy markers, occlusion."""
 
 import numpy as np
+import pytest
 import synthetic_hand as sh
 
 from hand_skill_capture import skeleton as sk
@@ -85,3 +86,18 @@ def test_joint_confidence_follows_the_markers():
     jc = joint_confidence(c)
     assert jc[JOINT_NAMES.index("ring_dip")] == 0
     assert jc[JOINT_NAMES.index("ring_pip")] == 1
+
+
+@pytest.mark.parametrize("kwargs", [{"n_flat": 0}, {"n_motion": 0}, {"n_flat": 0, "n_motion": 0},
+                                    {"motion_stride": 0}, {"n_flat": 2.5}])
+def test_frame_counts_below_one_are_refused(kwargs):
+    with pytest.raises(ValueError, match="must be a whole number >= 1"):
+        HandCapture(None, **kwargs)
+
+
+def test_frames_before_any_skeleton_give_nothing_not_a_crash():
+    capture = HandCapture(None, n_flat=3, n_motion=3)
+    nothing = np.full((sk.N_MARKERS, 3), np.nan)
+    for i in range(5):  # no markers at all: the flat window never fills with a hand
+        assert capture.process(i / 30, nothing, np.zeros(sk.N_MARKERS)) is None
+    assert capture.predicted_points(1.0) is None and not capture.calibrated
