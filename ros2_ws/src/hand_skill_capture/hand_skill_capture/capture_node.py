@@ -84,7 +84,7 @@ class CaptureNode(rt.Node):
         super().__init__("hand_capture", **kwargs)
         self.p = rt.declare_parameters(self, self.PARAMETERS)
         _check_parameters(self.p)
-        self.calibration = (CameraCalibration.from_yaml(self.p["calibration_file"])
+        self.calibration = (CameraCalibration.from_yaml_checked(self.p["calibration_file"])
                             if self.p["calibration_file"] else None)
         self.depth_model = self.calibration.depth if self.calibration else DepthModel()
         subject = (sk.HandSkeleton.from_yaml(self.p["subject_file"])

@@ -33,9 +33,11 @@ def _plane(text: str) -> tuple[str, float]:
     try:
         value = float(dist)
     except ValueError:
-        value = -1.0
-    if not sep or value <= 0:
+        value = float("nan")
+    if not sep or not path or not np.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected DEPTH_IMAGE=DISTANCE_M, got {text!r}")
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: the distance must be > 0 (m)")
     return path, value
 
 
@@ -71,6 +73,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="a depth image (16UC1 PNG, mm) of a wall facing the camera at this "
                         "distance; give two or more to fit the depth model")
     c.add_argument("--out", required=True, help="output YAML")
+    c.add_argument("--force", action="store_true",
+                   help="write the file even when the sanity checks fail (reprojection RMS "
+                        "> 1 px, fx/fy far from 1, absurd distortion, a depth wall that is "
+                        "tilted, not flat or whose distance is swapped with another's); "
+                        "capture_node still refuses values out of physical range")
     s = sub.add_parser(
         "save", formatter_class=argparse.RawDescriptionHelpFormatter,
         help="record a captured grasp (human joints and robot targets) into the library",
@@ -105,7 +112,9 @@ def _images(spec: str) -> list[Path]:
 def _calibrate(args: argparse.Namespace) -> int:
     import cv2
 
-    from .camera_calibration import CalibrationError, calibrate_intrinsics, fit_depth_model
+    from .camera_calibration import (
+        CalibrationError, calibrate_intrinsics, depth_model_problems, fit_depth_model, fit_plane,
+        intrinsics_problems, plane_problems)
 
     if args.square <= 0:
         raise CalibrationError("--square must be > 0 (m)")
@@ -124,15 +133,30 @@ def _calibrate(args: argparse.Namespace) -> int:
     k = cal.camera_matrix
     print(f"fx {k[0, 0]:.2f} fy {k[1, 1]:.2f} cx {k[0, 2]:.2f} cy {k[1, 2]:.2f} px; "
           f"distortion {np.round(cal.distortion, 5).tolist()}")
+    problems = intrinsics_problems(cal)
     if args.plane:
-        depths = []
+        depths, fits = [], []
+        names = [f for f, _ in args.plane]
         for f, _ in args.plane:
             d = cv2.imread(f, cv2.IMREAD_UNCHANGED)
             if d is None or d.dtype != np.uint16 or d.ndim != 2:
                 raise CalibrationError(f"{f}: expected a 16-bit single-channel depth PNG (mm)")
             depths.append(d.astype(float) / 1000.0)
+            fits.append(fit_plane(depths[-1], k, (cal.width, cal.height)))
+            print(f"plane {f}: given {dict(args.plane)[f]:g} m, measured "
+                  f"{fits[-1].distance:.3f} m, tilt {fits[-1].tilt_deg:.1f} deg, fit residual "
+                  f"{1000 * fits[-1].rms:.1f} mm RMS ({100 * fits[-1].inliers:.0f} % of pixels)")
+        problems += plane_problems(fits, [z for _, z in args.plane], names)
         cal.depth = fit_depth_model(depths, [z for _, z in args.plane])
         print(f"depth model: 1/z = {cal.depth.a:.5f}/z_measured + {cal.depth.b:.5f} (1/m)")
+        problems += depth_model_problems(cal.depth)
+    if problems:
+        for p in problems:
+            print(f"hand-capture calibrate: {'WARNING' if args.force else 'error'}: {p}",
+                  file=sys.stderr)
+        if not args.force:
+            raise CalibrationError(f"{len(problems)} sanity check(s) failed, {args.out} not "
+                                   "written (--force writes it anyway)")
     cal.to_yaml(args.out)
     print(f"wrote {args.out}")
     return 0

@@ -6,7 +6,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hand_skill_capture.camera_calibration import (
-    CalibrationError, CameraCalibration, DepthModel, calibrate_intrinsics, fit_depth_model)
+    CalibrationError, CameraCalibration, DepthModel, calibrate_intrinsics, calibration_problems,
+    fit_depth_model, fit_plane, intrinsics_problems, plane_problems)
 
 W, H = 640, 480
 # the oracle: a Kinect-like colour camera with mild barrel distortion
@@ -141,3 +142,80 @@ def test_cli_calibrate_end_to_end(tmp_path):
                           str(tmp_path / "none_*.png"), "--pattern", "8x6", "--square", "0.03",
                           "--out", str(out)], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "no images match" in bad.stderr
+
+    def calibrate(*extra, out):
+        return subprocess.run([sys.executable, "-m", "hand_skill_capture.cli", "calibrate",
+                               "--images", str(tmp_path / "board_*.png"), "--pattern", "8x6",
+                               "--square", "0.03", *extra, "--out", str(out)],
+                              capture_output=True, text=True, timeout=120)
+
+    # the two walls' distances swapped: refused, nothing written; --force writes it, loudly
+    swapped = [f"{tmp_path}/wall_0.6.png=1.0", f"{tmp_path}/wall_1.0.png=0.6"]
+    r = calibrate("--plane", swapped[0], "--plane", swapped[1], out=tmp_path / "swapped.yaml")
+    assert r.returncode == 2 and "swapped" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not (tmp_path / "swapped.yaml").exists()
+    r = calibrate("--plane", swapped[0], "--plane", swapped[1], "--force",
+                  out=tmp_path / "swapped.yaml")
+    assert r.returncode == 0 and "WARNING" in r.stderr and (tmp_path / "swapped.yaml").exists()
+    # a wall tilted 30 deg: one distance does not describe it
+    cal = CameraCalibration.from_yaml(out)
+    cv2.imwrite(str(tmp_path / "tilted.png"), np.round(1000 * wall_depth(
+        cal.camera_matrix, 0.8, 30.0, (60, 80), (W, H))).astype(np.uint16))
+    r = calibrate("--plane", f"{tmp_path}/wall_0.6.png=0.6", "--plane",
+                  f"{tmp_path}/tilted.png=0.8", out=tmp_path / "tilted.yaml")
+    assert r.returncode == 2 and "tilted" in r.stderr and "residual" in r.stdout, (r.stdout, r.stderr)
+    assert not (tmp_path / "tilted.yaml").exists()
+    r = calibrate("--plane", f"{tmp_path}/wall_0.6.png=0", out=tmp_path / "zero.yaml")
+    assert r.returncode == 2 and "the distance must be > 0" in r.stderr
+
+
+def wall_depth(k, distance, tilt_deg, shape, size):
+    """Depth image (m) of a wall at `distance` along the optical axis, turned `tilt_deg`
+    about the camera's vertical axis (analytic: the ray through each pixel meets the plane
+    n . X = d, n = (sin t, 0, cos t))."""
+    h, w = shape
+    k = np.asarray(k, float).copy()
+    k[0] *= w / size[0]
+    k[1] *= h / size[1]
+    u = np.arange(w)[None, :].repeat(h, 0)
+    x = (u - k[0, 2]) / k[0, 0]
+    t = np.radians(tilt_deg)
+    d = distance * np.cos(t)
+    return d / (np.sin(t) * x + np.cos(t))
+
+
+def test_plane_fit_measures_tilt_and_flatness():
+    rng = np.random.default_rng(4)
+    flat = wall_depth(K, 0.8, 0.0, (120, 160), (W, H)) + rng.normal(0, 0.002, (120, 160))
+    tilted = wall_depth(K, 0.8, 25.0, (120, 160), (W, H))
+    step = wall_depth(K, 0.8, 0.0, (120, 160), (W, H))
+    step[:, 80:] = 1.0  # half the view is another, farther wall
+    f, t, s = (fit_plane(z, K, (W, H)) for z in (flat, tilted, step))
+    assert f.tilt_deg < 1.0 and f.rms < 0.003 and f.distance == pytest.approx(0.8, abs=0.002)
+    assert t.tilt_deg == pytest.approx(25.0, abs=0.5) and t.rms < 1e-3
+    assert plane_problems([f], [0.8], ["flat"]) == []
+    assert "tilted" in plane_problems([t], [0.8], ["t"])[0]
+    assert any("not a flat wall" in p for p in plane_problems([s], [0.8], ["s"]))
+    near = fit_plane(wall_depth(K, 0.6, 0.0, (120, 160), (W, H)), K, (W, H))
+    assert plane_problems([near, f], [0.6, 0.8], ["a", "b"]) == []
+    assert "swapped" in plane_problems([near, f], [0.8, 0.6], ["a", "b"])[0]
+
+
+def test_implausible_intrinsics_and_depth_models_are_named(calibration):
+    cal, _ = calibration
+    assert calibration_problems(cal) == []
+
+    def with_(k=None, d=None, rms=0.2, depth=DepthModel()):
+        return CameraCalibration(W, H, K if k is None else k, D if d is None else d, rms, depth)
+
+    squashed = K.copy()
+    squashed[1, 1] = 1.4 * K[0, 0]
+    assert "fx/fy" in intrinsics_problems(with_(k=squashed))[0]
+    assert "k1" in intrinsics_problems(with_(d=np.array([4.0, 0, 0, 0, 0])))[0]
+    assert "reprojection RMS" in intrinsics_problems(with_(rms=2.5))[0]
+    assert intrinsics_problems(with_(rms=2.5), check_rms=False) == []
+    off = K.copy()
+    off[0, 2] = -50.0
+    assert "principal point" in intrinsics_problems(with_(k=off))[0]
+    assert "a must be" in calibration_problems(with_(depth=DepthModel(-1.0, 0.0)))[0]
+    assert "changes depths" in calibration_problems(with_(depth=DepthModel(1.0, 0.5)))[0]

@@ -122,6 +122,23 @@ def test_bad_parameters_are_refused_at_start(params, says):
     assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
+def test_a_calibration_file_out_of_physical_range_is_refused(tmp_path):
+    import subprocess
+    from hand_skill_capture.camera_calibration import CameraCalibration, DepthModel
+    k = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])
+    good = CameraCalibration(640, 480, k, np.zeros(5), 0.2, DepthModel(0.98, 0.02))
+    good.to_yaml(tmp_path / "good.yaml")
+    assert CameraCalibration.from_yaml_checked(tmp_path / "good.yaml").width == 640
+    k_bad = k.copy()
+    k_bad[1, 1] = 2 * k[0, 0]  # fy twice fx: no such camera
+    CameraCalibration(640, 480, k_bad, np.zeros(5), 0.2).to_yaml(tmp_path / "bad.yaml")
+    r = subprocess.run([sys.executable, "-m", "hand_skill_capture.capture_node", "--ros-args",
+                        "-p", f"calibration_file:={tmp_path / 'bad.yaml'}"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "out of physical range" in r.stderr and "fx/fy" in r.stderr
+    assert "Traceback" not in r.stderr, r.stderr
+
+
 def image(encoding, width, height, data, stamp=(1, 0)):
     msg = rt.msg_type("sensor_msgs/msg/Image")()
     msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
