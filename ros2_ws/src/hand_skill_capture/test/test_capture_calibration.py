@@ -109,13 +109,15 @@ def test_node_on_cylindrical_grasp_warns_and_publishes_nothing(rt_node):
     cap = NodeProcess([sys.executable, "-m", "hand_skill_capture.capture_node", "--ros-args",
                        "-p", "retarget:=true", "-p", "calibration_flat_frames:=5"])
     with demo, cap:
-        ok = spin_until(rt_node, lambda: "markers seen" in cap.output, 60)
+        # refused either way: markers hidden by the grasp, or all seen but the fingers bent
+        # (which one depends on the demonstrator's rendering of the grasp)
+        ok = spin_until(rt_node, lambda: "calibration needs a flat, open hand" in cap.output, 60)
         assert ok, (cap.output[-3000:], demo.output[-2000:])
         n = len(seen)
         spin_until(rt_node, lambda: len(seen) >= n + 30, 10)  # two more seconds of frames
         assert cap.proc.poll() is None, cap.output[-3000:]
     assert "Traceback" not in cap.output and "failed" not in cap.output, cap.output[-3000:]
     assert "calibration needs a flat, open hand facing the camera" in cap.output
-    assert cap.output.count("markers seen") <= 2  # rate limited
+    assert cap.output.count("calibration needs a flat, open hand") <= 2  # rate limited
     assert cap.proc.returncode == 0, cap.output[-3000:]
     assert published == []
