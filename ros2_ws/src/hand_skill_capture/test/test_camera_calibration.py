@@ -152,7 +152,7 @@ def test_cli_calibrate_end_to_end(tmp_path):
     # the two walls' distances swapped: refused, nothing written; --force writes it, loudly
     swapped = [f"{tmp_path}/wall_0.6.png=1.0", f"{tmp_path}/wall_1.0.png=0.6"]
     r = calibrate("--plane", swapped[0], "--plane", swapped[1], out=tmp_path / "swapped.yaml")
-    assert r.returncode == 2 and "swapped" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert r.returncode == 2 and "opposite order" in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not (tmp_path / "swapped.yaml").exists()
     r = calibrate("--plane", swapped[0], "--plane", swapped[1], "--force",
                   out=tmp_path / "swapped.yaml")
