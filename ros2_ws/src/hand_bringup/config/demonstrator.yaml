@@ -11,3 +11,4 @@
     rate: 30.0           # Hz, frames per second (Kinect v1: 30)
     depth_noise: true    # the Kinect depth model; false: exact depth in mm
     seed: 0              # depth noise seed
+    calibration_s: 6.0   # s, flat hand then finger motion before the grasp (0: none, for a capture given subject_file)

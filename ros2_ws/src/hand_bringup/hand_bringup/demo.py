@@ -297,7 +297,7 @@ def run_phase(grasp: str, scene: str, bag: Path, subject: Path, log: Path, args,
                            str(config / "demo_recorder.yaml"), "-p", f"output:={bag}"]
     demo_cmd = here + ["run", "hand_sim", "demonstrator_node", "--ros-args", "-r",
                        "__node:=demonstrator", "--params-file", str(config / "demonstrator.yaml"),
-                       "-p", f"grasp:={grasp}", "-p", "loop:=false"]
+                       "-p", f"grasp:={grasp}", "-p", "loop:=false", "-p", "calibration_s:=0.0"]
     logs = {name: log.with_name(f"{log.stem}_{name}.log")
             for name in ("launch", "recorder", "demonstrator")}
     files = {name: path.open("w") for name, path in logs.items()}

@@ -4,8 +4,11 @@
 # /hand/joint_targets, and the simulated hand with its controller and recorder
 # (sim.launch.yaml; sim:=false for none, e.g. with hardware.launch.yaml running).
 # Without subject:=<skeleton.yaml> the capture node calibrates the subject at start (hold
-# the hand flat, then move the fingers); the demonstrator does not do that, so give it one.
-#   hand launch hand_bringup capture.launch.yaml grasp:=precision subject:=subject.yaml
+# the hand flat, then move the fingers): the demonstrator does that first, for
+# calibration_s (6 s), then grasps; targets follow some 5 s after the start. With a subject,
+# pass calibration_s:=0 too (the demonstrator then grasps at once).
+#   hand launch hand_bringup capture.launch.yaml grasp:=cylindrical
+#   hand launch hand_bringup capture.launch.yaml grasp:=precision subject:=subject.yaml calibration_s:=0
 #   hand launch hand_bringup capture.launch.yaml demonstrator:=false   (a real camera)
 #   ros2 launch hand_bringup capture.launch.yaml record:=false   (after colcon build)
 launch:
@@ -17,6 +20,10 @@ launch:
       name: subject
       default: ""
       description: the subject's skeleton YAML (empty - calibrate at start - hold the hand flat, then move the fingers)
+  - arg:
+      name: calibration_s
+      default: "6.0"
+      description: the demonstrator's calibration phase before the grasp, s (flat hand, then finger motion); 0 - none, when subject is given
   - arg:
       name: demonstrator
       default: "true"
@@ -65,6 +72,8 @@ launch:
           value: $(var grasp)
         - name: loop
           value: $(var loop)
+        - name: calibration_s
+          value: $(var calibration_s)
       ros_args: --log-level $(var log_level)
   - node:
       pkg: hand_skill_capture

@@ -6,7 +6,7 @@
 # resetting the sim. The sim's presenter holds the object where the grasp closes on it
 # (present:=true) until make demo calls /hand/sim/release_object once the robot's grasp
 # has closed; by hand: hand service call /hand/sim/release_object std_srvs/srv/Trigger
-#   hand launch hand_bringup demo.launch.yaml grasp:=precision scene:=sphere subject:=out/demo/subject.yaml bag:=/tmp/demo_bag
+#   hand launch hand_bringup demo.launch.yaml grasp:=precision scene:=sphere subject:=out/demo/subject.yaml calibration_s:=0 bag:=/tmp/demo_bag
 # (out/demo/subject.yaml: the demonstrator's skeleton, written by make demo)
 launch:
   - arg:
@@ -20,7 +20,11 @@ launch:
   - arg:
       name: subject
       default: ""
-      description: the demonstrator's skeleton YAML for the capture node (empty - calibrate at start, which the demonstrator does not support)
+      description: the demonstrator's skeleton YAML for the capture node (empty - calibrate at start, during the demonstrator's calibration phase)
+  - arg:
+      name: calibration_s
+      default: "6.0"
+      description: the demonstrator's calibration phase before the grasp, s; 0 - none, when subject is given
   - arg:
       name: present
       default: "true"
@@ -68,6 +72,7 @@ launch:
         - {name: subject, value: $(var subject)}
         - {name: demonstrator, value: $(var demonstrator)}
         - {name: loop, value: $(var loop)}
+        - {name: calibration_s, value: $(var calibration_s)}
         - {name: sim, value: "false"}
         - {name: log_level, value: $(var log_level)}
   - include:

@@ -15,7 +15,8 @@ import numpy as np
 
 from hand_description import HandModel, load_hand
 from hand_sim.demonstrator_scene import MARKER_GROUP, STATIC_GROUP, HeldObject, build_scene
-from hand_sim.grasp_trajectories import REST, Grasp, GraspTrajectory, grasp_by_name, posture
+from hand_sim.grasp_trajectories import (REST, CalibrationTrajectory, Grasp, GraspTrajectory,
+                                         grasp_by_name, posture)
 from hand_sim.kinect import KinectDepthNoise, KinectIntrinsics, SimulatedKinect, camera_pose
 
 # seed 003_9124894946db046b: "distance approximately 70 to 80 cm from Kinect sensor".
@@ -84,12 +85,14 @@ class Demonstrator:
     def __init__(self, grasp: str = "cylindrical", distance: float = DEFAULT_DISTANCE,
                  speed: float = 1.0, loop: bool = True, drift: float = 0.0, seed: int = 0,
                  intrinsics: KinectIntrinsics | None = None,
-                 noise: KinectDepthNoise | None = None) -> None:
+                 noise: KinectDepthNoise | None = None, calibration_s: float = 0.0) -> None:
         if not 0.5 <= distance <= 3.0:
             raise ValueError(f"distance must be within 0.5-3.0 m (the Kinect sees from "
                              f"0.5 m), got {distance}")
         if not 0.0 <= drift <= 0.3:
             raise ValueError(f"drift must be within 0-0.3 m, got {drift}")
+        if not 0.0 <= calibration_s <= 120.0:
+            raise ValueError(f"calibration_s must be within 0-120 s, got {calibration_s}")
         self.hand = load_hand("human22")
         self.grasp: Grasp = grasp_by_name(grasp)
         self.intrinsics = intrinsics or KinectIntrinsics()
@@ -117,6 +120,14 @@ class Demonstrator:
                                      fingers)
         self.closed_posture = closed
         self.trajectory = GraspTrajectory(names, limits, rest, pre, closed, speed, loop)
+        # The calibration phase first (0: none), ending on the grasp's first posture.
+        self.calibration_s = float(calibration_s)
+        self.calibration = (CalibrationTrajectory(names, limits, self.trajectory(0.0)[0],
+                                                  self.calibration_s)
+                            if self.calibration_s > 0 else None)
+        self._object = (mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, held.name)
+                        if held is not None else -1)
+        self._object_pos = self.model.geom_pos[self._object].copy() if held is not None else None
         self._forearm = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "forearm")
         self._forearm_pos0 = self.model.body_pos[self._forearm].copy()
         self._marker_sites = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, n)
@@ -151,8 +162,18 @@ class Demonstrator:
         return list(self.hand.marker_names)
 
     def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Pose the scene at time t: joints from the trajectory, the hand drifted."""
-        q, qd = self.trajectory(t)
+        """Pose the scene at time t: joints from the calibration phase (t below
+        calibration_s), then from the grasp trajectory; the hand drifted."""
+        calibrating = self.calibration is not None and t < self.calibration_s
+        if calibrating:
+            q, qd = self.calibration(t)
+        else:
+            q, qd = self.trajectory(t - self.calibration_s)
+        if self._object >= 0:
+            # The subject calibrates with the empty hand and picks the object up after: far
+            # behind the camera's far plane meanwhile (the fingers' moves would cross it).
+            self.model.geom_pos[self._object] = (self._object_pos + (0.0, 0.0, -100.0)
+                                                 if calibrating else self._object_pos)
         self.data.qpos[self.hand.qpos_index] = q
         if self.drift > 0:
             phase = 2 * np.pi * t / DRIFT_PERIOD

@@ -6,7 +6,9 @@ Publishes, every frame and with one stamp: /camera/rgb/image_raw (rgb8),
 default) demonstrator/joint_states (the 22 human joints, rad, rad/s) and
 demonstrator/markers (visualization_msgs/MarkerArray: the 22 true marker points in
 frame camera_rgb_optical_frame, id = index in the marker order, text = marker name,
-colour = the marker's colour). Renders offscreen with MuJoCo on Mesa (MUJOCO_GL=egl by
+colour = the marker's colour). First (calibration_s > 0, from the first camera
+subscriber on) the calibration phase a capture node without a subject skeleton needs:
+the flat, open hand held still, then finger motion; then the grasp. Renders offscreen with MuJoCo on Mesa (MUJOCO_GL=egl by
 default, no GPU or display needed), and only while the colour or depth image has a
 subscriber.
 """
@@ -60,6 +62,12 @@ class DemonstratorNode(rt.Node):
         rt.ParameterSpec("depth_noise", True, "apply the Kinect depth model (false: exact "
                          "depth, still in mm and 0 beyond range)"),
         rt.ParameterSpec("seed", 0, "random seed of the depth noise"),
+        rt.ParameterSpec("calibration_s", 6.0, "calibration phase before the grasp, s, as a "
+                         "capture session starts (seed 003: segment lengths measured first): "
+                         "the flat, open hand still for a quarter of it, then each finger "
+                         "curls, the thumb swings, the fingers spread; the object appears "
+                         "after it. Its clock starts with the first camera subscriber. 0: "
+                         "none (the capture node was given subject_file)"),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
@@ -71,7 +79,7 @@ class DemonstratorNode(rt.Node):
         noise = KinectDepthNoise(enabled=bool(self.p["depth_noise"]))
         self.demo = Demonstrator(self.p["grasp"], self.p["distance"], self.p["speed"],
                                  self.p["loop"], self.p["drift"], int(self.p["seed"]),
-                                 noise=noise)
+                                 noise=noise, calibration_s=float(self.p["calibration_s"]))
         intr = self.demo.intrinsics
         image = rt.msg_type("sensor_msgs/msg/Image")
         qos = rt.QoSProfile(depth=2)  # reliable, shallow: a slow viewer never queues frames
@@ -89,6 +97,9 @@ class DemonstratorNode(rt.Node):
             rt.msg_type("visualization_msgs/msg/MarkerArray"), "demonstrator/markers", 10)
         self._marker_array = self._marker_template()
         self._t0 = self._now()
+        # With a calibration phase, the subject starts it once someone watches the camera
+        # (a capture node started after this one would miss the flat hand otherwise).
+        self._waiting_for_viewer = self.demo.calibration_s > 0
         self._frames, self._late, self._last_report = 0, 0, time.monotonic()
         self.create_timer(1.0 / self.p["rate"], self._tick)
         self.get_logger().info(
@@ -117,10 +128,17 @@ class DemonstratorNode(rt.Node):
         start = time.monotonic()
         stamp = self.get_clock().now().nanoseconds
         sec, nanosec = divmod(stamp, 1_000_000_000)
-        t = stamp * 1e-9 - self._t0
+        watched = any(pub.get_subscription_count() for pub in (self._rgb[0], self._depth[0]))
+        if self._waiting_for_viewer and watched:
+            self._waiting_for_viewer = False
+            self._t0 = stamp * 1e-9
+            self.get_logger().info(
+                f"calibration phase: flat, open hand for {self.demo.calibration.flat_s:.1f} s, "
+                f"then finger motion; the grasp starts at {self.demo.calibration_s:g} s")
+        t = 0.0 if self._waiting_for_viewer else stamp * 1e-9 - self._t0
         # Rendering is most of the CPU: skip it while no one watches the camera (the
         # ground truth is still published; it costs next to nothing).
-        if any(pub.get_subscription_count() for pub in (self._rgb[0], self._depth[0])):
+        if watched:
             frame = self.demo.frame(t)
             q, qd, markers = frame.joint_positions, frame.joint_velocities, frame.markers
             self._rgb[0].publish(self._rgb[1].encode(sec, nanosec, frame.rgb))

@@ -223,3 +223,55 @@ class GraspTrajectory:
         if not self.loop:
             qd = np.where(np.full_like(tj, float(t)) - self._lag >= self.period, 0.0, qd)
         return np.clip(q, self.limits[:, 0], self.limits[:, 1]), qd
+
+
+# The calibration phase a capture session starts with (seed 003_9124894946db046b section 5
+# measures the subject's segment lengths in a short calibration): the flat, open hand held
+# still facing the camera for CALIBRATION_FLAT_SHARE of it, then the fingers move (each
+# finger curls and opens in turn, the thumb swings and curls, the fingers spread), then the
+# hand relaxes into the grasp's rest posture. Chosen: a capture node's default wants
+# 15 still frames and 40 motion frames taken every other frame (~0.5 s + ~2.7 s at 30 Hz);
+# the hold and the moves are several times that, so a loaded consumer that drops frames
+# still sees enough of both.
+CALIBRATION_FLAT_SHARE = 0.25
+_CALIBRATION_MOVES = (
+    *[(dict(**{f: (0.0, 0.9, 1.0, 0.6)}), {}) for f in ("index", "middle", "ring", "little")],
+    (dict(thumb=(0.9, 0.0, 0.0)),), (dict(thumb=(0.9, 0.7, 0.9)),), (dict(thumb=(0.3, 0.6, 0.9)),),
+    (dict(index=(0.2, 0.0, 0.0, 0.0), middle=(0.1, 0.0, 0.0, 0.0), ring=(0.15, 0.0, 0.0, 0.0),
+          little=(0.2, 0.0, 0.0, 0.0)), {}),
+)
+
+
+class CalibrationTrajectory:
+    """q(t), q'(t) of the calibration phase, t in [0, duration]: flat and still, finger
+    motion, then a min-jerk move onto `end` (the grasp's first posture); zero (flat) before
+    0, `end` after `duration`."""
+
+    def __init__(self, joint_names: list[str], limits: np.ndarray, end: np.ndarray,
+                 duration: float) -> None:
+        if not duration > 0:
+            raise ValueError(f"calibration duration must be > 0 s, got {duration}")
+        limits = np.asarray(limits, dtype=float)
+        flat = np.clip(np.zeros(len(joint_names)), limits[:, 0], limits[:, 1])
+        keys = [flat, flat]
+        for move in _CALIBRATION_MOVES:
+            keys += [np.clip(posture(joint_names, **m), limits[:, 0], limits[:, 1])
+                     for m in move]
+        keys.append(np.asarray(end, dtype=float))
+        self.flat = flat
+        self.duration = float(duration)
+        self.flat_s = CALIBRATION_FLAT_SHARE * self.duration
+        step = (self.duration - self.flat_s) / (len(keys) - 2)
+        self._keys = np.array(keys)
+        self._starts = np.concatenate([[0.0], self.flat_s + step * np.arange(len(keys) - 1)])
+        self._step = step
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        t = float(np.clip(t, 0.0, self.duration))
+        seg = int(np.clip(np.searchsorted(self._starts, t, side="right") - 1, 0,
+                          len(self._keys) - 2))
+        dur = self.flat_s if seg == 0 else self._step
+        a, b = self._keys[seg], self._keys[seg + 1]
+        shape, rate = _min_jerk(np.array((t - self._starts[seg]) / dur))
+        qd = (b - a) * rate / dur if t < self.duration else np.zeros_like(a)
+        return a + (b - a) * shape, qd
