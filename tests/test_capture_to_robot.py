@@ -56,7 +56,7 @@ def recorded(tmp_path_factory):
     try:
         with NodeProcess([HAND, "launch", "hand_bringup", "capture.launch.yaml",
                           "grasp:=cylindrical", "record:=false",
-                          f"subject:={subject}", "calibration_s:=0"]) as launch:
+                          f"subject:={subject}", "calibration_s:=0.0"]) as launch:
             ok = wait_for(lambda: len(probe.times("/hand/joint_targets")) > 10
                           and len(probe.times("/hand/joint_states")) > 50
                           or launch.proc.poll() is not None, 60)

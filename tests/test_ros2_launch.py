@@ -122,7 +122,7 @@ def test_capture_launch_under_ros2_launch_retargets_the_demonstrator(ros2_env, p
 
     since = time.monotonic()
     with _ros2_launch(ros2_env, "capture.launch.yaml", "record:=false", "grasp:=open_close",
-                      f"subject:={subject_file}", "calibration_s:=0") as launch:
+                      f"subject:={subject_file}", "calibration_s:=0.0") as launch:
         _publishing(probe, launch, ["/hand/demonstrator/joint_states", "/hand/capture/markers",
                                     "/hand/capture/human_joint_states", "/hand/joint_targets",
                                     "/hand/joint_states", "/hand/controller/state"], since)
@@ -140,7 +140,7 @@ def test_demo_launch_under_ros2_launch_records_without_images(ros2_env, probe, s
     bag = tmp_path / "bag"
     since = time.monotonic()
     with _ros2_launch(ros2_env, "demo.launch.yaml", f"subject:={subject_file}",
-                      "calibration_s:=0", f"bag:={bag}") as launch:
+                      "calibration_s:=0.0", f"bag:={bag}") as launch:
         _publishing(probe, launch, ["/hand/demonstrator/joint_states",
                                     "/hand/capture/human_joint_states", "/hand/joint_states"],
                     since)

@@ -6,7 +6,7 @@
 # resetting the sim. The sim's presenter holds the object where the grasp closes on it
 # (present:=true) until make demo calls /hand/sim/release_object once the robot's grasp
 # has closed; by hand: hand service call /hand/sim/release_object std_srvs/srv/Trigger
-#   hand launch hand_bringup demo.launch.yaml grasp:=precision scene:=sphere subject:=out/demo/subject.yaml calibration_s:=0 bag:=/tmp/demo_bag
+#   hand launch hand_bringup demo.launch.yaml grasp:=precision scene:=sphere subject:=out/demo/subject.yaml calibration_s:=0.0 bag:=/tmp/demo_bag
 # (out/demo/subject.yaml: the demonstrator's skeleton, written by make demo)
 launch:
   - arg:

@@ -8,7 +8,8 @@ demonstrator/markers (visualization_msgs/MarkerArray: the 22 true marker points 
 frame camera_rgb_optical_frame, id = index in the marker order, text = marker name,
 colour = the marker's colour). First (calibration_s > 0, from the first camera
 subscriber on) the calibration phase a capture node without a subject skeleton needs:
-the flat, open hand held still, then finger motion; then the grasp. Renders offscreen with MuJoCo on Mesa (MUJOCO_GL=egl by
+the flat, open hand held still, then finger motion; then the grasp.
+Renders offscreen with MuJoCo on Mesa (MUJOCO_GL=egl by
 default, no GPU or display needed), and only while the colour or depth image has a
 subscriber.
 """
@@ -62,12 +63,16 @@ class DemonstratorNode(rt.Node):
         rt.ParameterSpec("depth_noise", True, "apply the Kinect depth model (false: exact "
                          "depth, still in mm and 0 beyond range)"),
         rt.ParameterSpec("seed", 0, "random seed of the depth noise"),
-        rt.ParameterSpec("calibration_s", 6.0, "calibration phase before the grasp, s, as a "
+        # 0 by default so that a bare node still grasps at once (as before); the config
+        # file and capture.launch.yaml, which a capture without a subject follows, say 6 s.
+        rt.ParameterSpec("calibration_s", 0.0, "calibration phase before the grasp, s, as a "
                          "capture session starts (seed 003: segment lengths measured first): "
                          "the flat, open hand still for a quarter of it, then each finger "
                          "curls, the thumb swings, the fingers spread; the object appears "
-                         "after it. Its clock starts with the first camera subscriber. 0: "
-                         "none (the capture node was given subject_file)"),
+                         "after it. Its clock starts with the first camera subscriber. 6 s "
+                         "covers capture_node's default calibration (config/demonstrator."
+                         "yaml, capture.launch.yaml); 0: none (the capture node was given "
+                         "subject_file)"),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
