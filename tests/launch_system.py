@@ -79,9 +79,9 @@ def started_pid(output: str, label: str) -> int | None:
 
 def demonstrator_subject(path: Path) -> Path:
     """The demonstrator's subject skeleton, calibrated from its true marker points (flat,
-    then the calibration motion), written to ``path``: the demonstrator never holds the
-    flat pose that capture_node's calibration at start needs (as hand_skill_capture's own
-    node test builds it)."""
+    then the calibration motion), written to ``path`` (as hand_skill_capture's own node
+    test builds it): with it, and the demonstrator's calibration_s:=0.0, a test starts
+    with the grasp instead of the demonstrator's calibration phase."""
     sys.path.insert(0, str(ROOT / "ros2_ws/src/hand_skill_capture/test"))
     import demonstrator_capture as dc
     import numpy as np

@@ -176,7 +176,8 @@ class Demonstrator:
                                                  if calibrating else self._object_pos)
         self.data.qpos[self.hand.qpos_index] = q
         if self.drift > 0:
-            phase = 2 * np.pi * t / DRIFT_PERIOD
+            # still during the calibration (its flat frames must not move), from 0 after it
+            phase = 2 * np.pi * max(t - self.calibration_s, 0.0) / DRIFT_PERIOD
             offset = self.drift * np.array([np.sin(phase), 0.3 * np.sin(0.7 * phase),
                                             0.5 * np.sin(2 * phase)])
             self.model.body_pos[self._forearm] = self._forearm_pos0 + offset

@@ -69,3 +69,16 @@ def test_the_grasp_after_it_is_the_grasp_without_it_and_the_object_comes_back(de
 def test_a_bad_calibration_duration_is_refused():
     with pytest.raises(ValueError, match="calibration_s"):
         Demonstrator("open", calibration_s=-1.0)
+
+
+@pytest.mark.parametrize("grasp", ["pinch", "open", "top"])
+def test_every_kind_of_grasp_takes_a_calibration_phase_and_a_drifting_hand_holds_still(grasp):
+    with Demonstrator(grasp, calibration_s=3.0, drift=0.05) as demo:
+        demo.pose(0.0)
+        flat = demo.markers_in_camera()
+        demo.pose(0.7)  # still in the flat hold (a quarter of 3 s)
+        np.testing.assert_allclose(demo.markers_in_camera(), flat, atol=1e-12)
+        q_end, _ = demo.pose(3.0)
+        np.testing.assert_allclose(q_end, demo.trajectory(0.0)[0], atol=1e-12)
+        demo.pose(3.0 + 2.0)
+        assert np.linalg.norm(demo.markers_in_camera() - flat, axis=1).min() > 0.005  # drifts
