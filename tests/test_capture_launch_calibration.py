@@ -48,6 +48,9 @@ def test_capture_launch_without_subject_calibrates_then_tracks_the_truth():
             time.sleep(SETTLE_S + WINDOW_S)
             launch.stop(timeout=20)
         assert "Traceback" not in launch.output, launch.output[-4000:]
+        # the frame that completes the calibration has no estimate: not a lost hand
+        after = launch.output.split("subject calibrated", 1)[-1].splitlines()[:3]
+        assert not any("hand not found" in line for line in after), after
     finally:
         probe.close()
     to_target = first_target - first_truth

@@ -5,7 +5,7 @@
 # (sim.launch.yaml; sim:=false for none, e.g. with hardware.launch.yaml running).
 # Without subject:=<skeleton.yaml> the capture node calibrates the subject at start (hold
 # the hand flat, then move the fingers): the demonstrator does that first, for
-# calibration_s (6 s), then grasps; targets follow some 5 s after the start. With a subject,
+# calibration_s (6 s), then grasps; targets follow 5-9 s after the start. With a subject,
 # pass calibration_s:=0.0 too (the demonstrator then grasps at once).
 #   hand launch hand_bringup capture.launch.yaml grasp:=cylindrical
 #   hand launch hand_bringup capture.launch.yaml grasp:=precision subject:=subject.yaml calibration_s:=0.0

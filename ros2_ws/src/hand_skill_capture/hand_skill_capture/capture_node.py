@@ -172,7 +172,7 @@ class CaptureNode(rt.Node):
         stamp = rgb_msg.header.stamp.sec + 1e-9 * rgb_msg.header.stamp.nanosec
         blobs = self.detector.detect(rgb, depth, k, dist)
         points, conf = self.labeller.label(blobs, self.capture.predicted_points(stamp))
-        dropped = False
+        dropped, was_calibrated = False, self.capture.calibrated
         try:
             out = self.capture.process(stamp, points, conf)
         except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
@@ -198,7 +198,7 @@ class CaptureNode(rt.Node):
                 self.get_logger().info(f"subject written to {self.p['subject_save']}")
         if out is not None:
             self._publish(rgb_msg.header, out)
-        elif self.capture.calibrated and not dropped:
+        elif was_calibrated and not dropped:  # the frame that completes calibration has none
             self._warn("lost", "hand not found: fewer than 3 palm markers seen")
         # the debug image (a copy, drawing and a 0.9 MB message a frame) only when someone
         # looks at it
