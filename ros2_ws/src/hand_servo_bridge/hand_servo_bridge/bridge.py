@@ -1,9 +1,12 @@
 """The bridge's core: one bus cycle writes every goal and polls servos; the servo readings
 become drum angles, tensions, tendon excursions and joint angles. No middleware here.
 
-Pipelined: each cycle submits its batch, then collects the batch before it, so the gateway
-always has the next batch queued and its lines never wait for CAN or for this process.
-An estop batch is not left in the pipeline: cycle() returns once it is on every servo.
+Pipelined: each cycle submits its batch, then collects the oldest batch in flight, so the
+gateway always has the next batches queued and its lines never wait for CAN or for this
+process. How many are kept queued (`pipeline`) is chosen from the line time by default:
+enough to cover PIPELINE_AHEAD_S, so fast lines (460800 bit/s: 3.8 ms a batch) get three,
+slow ones one (each batch queued adds its line time to a command's latency). An estop
+batch is not left in the pipeline: cycle() returns once it is on every servo.
 
 Per cycle and segment, in this order on the line: the goal long packet (address 1Eh, one
 entry per powered servo), a torque long packet when something must change (enable after
@@ -20,6 +23,7 @@ d delta_h / dq = P(q)^T (see `_estimate`).
 from __future__ import annotations
 
 import collections
+import math
 import time
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -29,7 +33,9 @@ import numpy as np
 
 from hand_description import HandModel
 from hand_servo_bridge import protocol as p
-from hand_servo_bridge.bus import BusUnavailable, Outcome, Result, ServoBus
+from hand_servo_bridge.bus import (
+    BusUnavailable, Outcome, Result, ServoBus, full_update_line_time_s,
+)
 from hand_servo_bridge.servo_map import SERVO_RANGE, ServoMap
 
 
@@ -41,6 +47,10 @@ PROCESS_SIGMA = 0.015       # rad: how far a joint may drift in a cycle with its
 SPRING_TENSION_SIGMA = 0.3  # N: the spring's tension at the estimated posture (~0.02 rad
                             # of posture on a 5 mm arm through k = 3236 N/m)
 BALANCE_SIGMA = 0.008       # N*m: a finger joint's torque balance, 4x its 2 mN*m friction
+# Line time to keep queued at the gateway (pipeline=None): what the host and the link need
+# to turn an answer into the next request (measured over socketcand on a 2-core machine:
+# at 460800 bit/s one batch queued gave 0.56 of the line rate, two 0.82, three 0.86).
+PIPELINE_AHEAD_S = 0.008
 
 
 class Level(IntEnum):  # diagnostic_msgs/DiagnosticStatus levels
@@ -76,7 +86,8 @@ class BridgeConfig:
     estimator_iterations: int = 3
     estimate_period_s: float = 0.01     # at most this often (the bus may cycle faster:
                                         # polling is not held back by estimating)
-    pipeline: bool = True               # submit the next batch before collecting this one
+    pipeline: int | None = None         # batches queued behind the one on the line (0: no
+                                        # pipelining; None: cover PIPELINE_AHEAD_S)
 
     def __post_init__(self) -> None:
         if self.estop_mode not in ("off", "brake") or self.watchdog_mode not in ("hold", "brake"):
@@ -85,6 +96,8 @@ class BridgeConfig:
             raise ValueError("torque_per_amp, watchdog_s and link_lost_after_s must be > 0")
         if min(self.drum_inertia, self.drum_damping, self.drum_friction) < 0:
             raise ValueError("drum_inertia, drum_damping and drum_friction must be >= 0")
+        if self.pipeline is not None and self.pipeline < 0:
+            raise ValueError("pipeline must be >= 0 (or None: chosen from the line time)")
 
 
 @dataclass
@@ -157,7 +170,10 @@ class BridgeCore:
         self.last_cycle_s = 0.0
         self._held = np.full(n, np.nan)
         self._goal_sent = np.full(n, np.nan)  # output angle of each servo's last goal
-        self._inflight: tuple[object, dict[int, list[int | None]], int, float] | None = None
+        # Submitted, not yet collected, oldest first: (token, plan, cycle, submitted at).
+        self._inflight: collections.deque[tuple[object, dict[int, list[int | None]], int,
+                                                float]] = collections.deque()
+        self.pipeline = self._pipeline_depth()
         # When the readings behind the latest estimate were taken (the clock of cycle()'s
         # `now`): between their batch's submission and its collection, so the midpoint.
         # Pipelined, that is half a cycle to a cycle before the estimate is made; stamping
@@ -188,20 +204,15 @@ class BridgeCore:
             return False
         batches, plan = self._plan(now)
         try:
-            token = self.bus.submit(batches)
-            if self._inflight is not None:  # the batch before this one: its results
-                previous, previous_plan, previous_cycle, submitted = self._inflight
-                self._inflight = None
-                self._apply(self.bus.collect(previous, self.config.link_timeout_s),
-                            previous_plan, now, previous_cycle, 0.5 * (submitted + now))
-            self._inflight = (token, plan, self.cycles, now)
-            if self.estopped or not self.config.pipeline:
-                # estop is not left in the pipeline: it is on every servo when cycle() returns
-                self._inflight = None
-                self._apply(self.bus.collect(token, self.config.link_timeout_s), plan, now,
-                            self.cycles, now)
+            self._inflight.append((self.bus.submit(batches), plan, self.cycles, now))
+            # estop is not left in the pipeline: it is on every servo when cycle() returns
+            depth = 0 if self.estopped else self.pipeline
+            while len(self._inflight) > depth:  # the oldest batches: their results
+                token, sent_plan, sent_cycle, submitted = self._inflight.popleft()
+                self._apply(self.bus.collect(token, self.config.link_timeout_s), sent_plan,
+                            now, sent_cycle, 0.5 * (submitted + now))
         except BusUnavailable as exc:
-            self._inflight = None
+            self._inflight.clear()
             if self._down_since is None:
                 self._down_since = now
             self.bus_state, self.bus_error = "down", str(exc)
@@ -212,6 +223,12 @@ class BridgeCore:
         self.cycles += 1
         self.last_cycle_s = time.monotonic() - start
         return True
+
+    def _pipeline_depth(self) -> int:
+        wanted = self.config.pipeline
+        if wanted is None:
+            wanted = math.ceil(PIPELINE_AHEAD_S / full_update_line_time_s(self.map))
+        return min(max(wanted, 0), self.bus.max_pipeline if self.bus is not None else 0)
 
     def _reopen(self, now: float) -> bool:
         if now < self._next_reopen:

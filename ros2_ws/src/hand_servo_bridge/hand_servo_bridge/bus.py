@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 from hand_servo_bridge import protocol as p
+from hand_servo_bridge.servo_map import ServoMap
 
 
 class BusUnavailable(RuntimeError):
@@ -54,6 +55,21 @@ def interpret(packet: bytes, raw: bytes) -> Result:
     return Result(command, Outcome.CORRUPT)
 
 
+def full_update_line_time_s(servo_map: ServoMap) -> float:
+    """RS-485 time of one full-hand update, the busiest segment's: its goal long packet
+    (VID + 2 goal bytes per servo), then per servo the 8-byte status request (42-59),
+    the return delay and the 26-byte reply, at 10 bits a byte. Segments run in parallel,
+    so 1 / this is the fastest full-hand rate the lines allow."""
+    status = p.FIXED_BYTES + p.REPLY_SECTIONS[p.ReplyRequest.MEMORY_42_59][1]
+    worst = 0.0
+    for segment in servo_map.segments:
+        n = len(servo_map.on_segment(segment))
+        wire = p.FIXED_BYTES + 3 * n + n * (p.FIXED_BYTES + status)
+        worst = max(worst, p.wire_time_s(wire, servo_map.baud)
+                    + n * p.return_delay_s(servo_map.return_delay_index))
+    return worst
+
+
 def reply_time_s(command: p.Command, baud: int, return_delay_index: int) -> float:
     """Line time from the end of the request to the end of its reply."""
     if not command.wants_reply():
@@ -68,6 +84,9 @@ class ServoBus(abc.ABC):
     one at a time, each waiting for its reply (the protocol allows one outstanding)."""
 
     n_segments: int
+    # Batches that may wait behind the one on the line (submit() before collect()): a
+    # transport that only runs a batch when it is collected gains nothing from more.
+    max_pipeline: int = 1
 
     @abc.abstractmethod
     def transact(self, batches: dict[int, list[bytes]], timeout: float) -> dict[int, list[Result]]:

@@ -20,6 +20,8 @@ from hand_servo_bridge.can_link import (
 
 
 class CanServoBus(ServoBus):
+    max_pipeline = 3  # the gateway queues three requests behind the one on its line
+
     def __init__(self, segments: list[int], open_bus: Callable[[], can.BusABC],
                  fd: bool = False, request_id_base: int = REQUEST_ID_BASE,
                  response_id_base: int = RESPONSE_ID_BASE, name: str = "can") -> None:

@@ -17,6 +17,7 @@ import random
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -81,6 +82,7 @@ class EmulatedServo:
         self.mode_changed = True
         self.goal_changed = False
         self.packets = 0
+        self.on_read: Callable[[EmulatedServo], None] | None = None  # set by HandEmulator
 
     @property
     def servo_id(self) -> int:
@@ -156,6 +158,8 @@ class EmulatedServo:
         start, length = section
         if start + length > p.MEMORY_SIZE:
             return None
+        if self.on_read is not None:
+            self.on_read(self)  # present values as of the plant's last step
         reply_flags = self.flags() | (0 if ok else p.ReplyFlag.PACKET_ERROR)
         return p.Reply(self.servo_id, reply_flags, start,
                        bytes(self.memory[start:start + length])).encode()
@@ -171,6 +175,8 @@ class HandEmulator:
         self.map = servo_map.ordered_as(hand.servo_names)
         self.sim = HandSimulation(hand, scene=False)
         self.servos = [EmulatedServo(m, i) for i, m in enumerate(self.map.servos)]
+        for servo in self.servos:
+            servo.on_read = self.refresh
         self.faults = Faults()
         self.thermal_time_constant = thermal_time_constant
         self.ambient = ambient
@@ -186,6 +192,7 @@ class HandEmulator:
         self._sim0 = self.sim.time
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
+        self._readings: tuple | None = None
         with self.lock:
             self._apply_modes()
             self._refresh_memory()
@@ -207,7 +214,7 @@ class HandEmulator:
             self._apply_commands()
             self.sim.step(steps)
             self._heat(steps * self.sim.timestep)
-            self._refresh_memory()
+            self._readings = None  # the servos' present values are refreshed when read
 
     def start(self, period: float = 0.002) -> None:
         """Keep the plant in step with the wall clock from a thread."""
@@ -268,18 +275,30 @@ class HandEmulator:
                 s.memory[0x24] = 0
         self._apply_modes()
 
+    def refresh(self, servo: EmulatedServo) -> None:
+        """Bring one servo's present values (42h-59h) up to the plant's last step. Done
+        when a packet is about to read them, not after every step: encoding 23 servos'
+        fields 500 times a second was most of the emulator's idle load."""
+        if self._readings is None:
+            self._readings = (self.sim.actuator_positions(), self.sim.actuator_velocities(),
+                              self._currents(), {})
+        pos, vel, current, fresh = self._readings
+        if servo.index in fresh:
+            return
+        fresh[servo.index] = True
+        s, i = servo, servo.index
+        flip = -1.0 if s.memory[5] else 1.0
+        angle = min(max(s.mount.to_servo(float(pos[i])), -SERVO_RANGE), SERVO_RANGE)
+        s._set("present_position", flip * angle)
+        s._set("present_speed", flip * s.mount.sign * float(vel[i]))
+        s._set("present_current", float(current[i]))
+        s._set("present_temperature", s.temperature)
+        s._set("present_voltage", SUPPLY_VOLTAGE - SUPPLY_RESISTANCE * float(current.sum()))
+
     def _refresh_memory(self) -> None:
-        pos = self.sim.actuator_positions()
-        vel = self.sim.actuator_velocities()
-        current = self._currents()
+        self._readings = None
         for s in self.servos:
-            flip = -1.0 if s.memory[5] else 1.0
-            angle = float(np.clip(s.mount.to_servo(pos[s.index]), -SERVO_RANGE, SERVO_RANGE))
-            s._set("present_position", flip * angle)
-            s._set("present_speed", flip * s.mount.sign * vel[s.index])
-            s._set("present_current", current[s.index])
-            s._set("present_temperature", s.temperature)
-            s._set("present_voltage", SUPPLY_VOLTAGE - SUPPLY_RESISTANCE * current.sum())
+            self.refresh(s)
 
     # -- faults and truth -----------------------------------------------------------------
     def servo(self, name: str) -> EmulatedServo:

@@ -1,14 +1,18 @@
 """The forearm gateway, emulated: CAN (ISO-TP) on one side, the emulator's RS-485 segments
 on the other, behaving as the README's gateway spec says.
 
-One thread owns the CAN link (frames in and out); one worker per segment runs its batches
-on the line in real time (wire time at the baud rate, return delay, reply time), so
-segments overlap exactly as separate RS-485 transceivers would.
+One thread does it all, as the gateway's firmware loop would: it reads CAN frames, and
+each segment's line keeps its own clock (wire time at the baud rate, return delay, reply
+time), so segments overlap exactly as separate RS-485 transceivers would. A request that
+arrives while its line is busy waits in that segment's queue and starts the moment the
+line frees; the answer leaves when the line would have carried its last reply. One
+thread and no sleeping workers: Python's time to run a batch (or to wake up) delays an
+answer a little but never slows a line down, and the threads do not fight for the GIL.
 """
 
 from __future__ import annotations
 
-import queue
+import collections
 import threading
 import time
 from typing import Callable
@@ -23,55 +27,64 @@ from hand_servo_bridge.can_link import (
 )
 from hand_servo_bridge.emulator import HandEmulator, Segment
 
-
-def _sleep_until(deadline: float) -> None:
-    while True:
-        left = deadline - time.monotonic()
-        if left <= 0:
-            return
-        time.sleep(left if left > 0.002 else left * 0.5 if left > 0.0002 else 0)
+IDLE_POLL_S = 0.005  # longest wait for CAN frames when no line has anything due
 
 
-class SegmentWorker:
-    def __init__(self, segment: Segment, send: Callable[[int, bytes], None]) -> None:
+class SegmentLine:
+    """One RS-485 line's queue and clock. `run(now)` starts the next batch once the line
+    is free and hands out the answer that is due; `due()` says when to call it again."""
+
+    def __init__(self, segment: Segment) -> None:
         self.segment = segment
-        self.send = send
-        self.inbox: queue.Queue[bytes | None] = queue.Queue()
+        self.queue: collections.deque[tuple[float, bytes]] = collections.deque()
+        self.free_at = float("-inf")  # monotonic time the line finishes what it was given
+        self.answer: tuple[float, bytes] | None = None  # (due at, response payload)
         self.batches = 0
-        self.thread = threading.Thread(target=self._run, daemon=True,
-                                       name=f"gateway-segment-{segment.segment}")
-        self.thread.start()
 
-    def _run(self) -> None:
-        while True:
-            payload = self.inbox.get()
-            if payload is None:
-                return
-            try:
-                seq, packets = gf.decode_request(payload)
-            except gf.FrameError:
-                continue
-            line_free = time.monotonic()
-            records = []
-            for packet in packets:
-                try:
-                    command = p.decode_command(packet)
-                except p.ProtocolError:
-                    records.append(gf.Record(gf.RecordStatus.REJECTED))
-                    continue
-                raw, line = self.segment.execute(packet)
-                line_free += line
-                if not command.wants_reply():
-                    records.append(gf.Record(gf.RecordStatus.NO_REPLY))
-                elif raw is None:
-                    records.append(gf.Record(gf.RecordStatus.TIMEOUT))
-                else:
-                    records.append(gf.Record(gf.RecordStatus.REPLY, raw))
-            # The answer leaves when the line would have carried the last reply: the host
-            # sees the same timing as if each packet had waited for the one before.
-            _sleep_until(line_free + self.segment.emulator.faults.answer_delay)
+    def due(self) -> float:
+        if self.answer is not None:
+            return self.answer[0]
+        return max(self.free_at, self.queue[0][0]) if self.queue else float("inf")
+
+    def clear(self) -> None:
+        self.queue.clear()
+        self.answer = None
+
+    def run(self, now: float) -> bytes | None:
+        """The response to send now, if one is due."""
+        out = None
+        if self.answer is not None and self.answer[0] <= now:
+            out, self.answer = self.answer[1], None
             self.batches += 1
-            self.send(self.segment.segment, gf.encode_response(seq, records))
+        if self.answer is None and self.queue and max(self.free_at, self.queue[0][0]) <= now:
+            arrived, payload = self.queue.popleft()
+            self._start(max(self.free_at, arrived), payload)
+        return out
+
+    def _start(self, start: float, payload: bytes) -> None:
+        try:
+            seq, packets = gf.decode_request(payload)
+        except gf.FrameError:
+            return
+        records, line = [], 0.0
+        for packet in packets:
+            try:
+                command = p.decode_command(packet)
+            except p.ProtocolError:
+                records.append(gf.Record(gf.RecordStatus.REJECTED))
+                continue
+            raw, wire = self.segment.execute(packet)
+            line += wire
+            if not command.wants_reply():
+                records.append(gf.Record(gf.RecordStatus.NO_REPLY))
+            elif raw is None:
+                records.append(gf.Record(gf.RecordStatus.TIMEOUT))
+            else:
+                records.append(gf.Record(gf.RecordStatus.REPLY, raw))
+        self.free_at = start + line
+        # The host sees the same timing as if each packet had waited for the one before.
+        due = self.free_at + self.segment.emulator.faults.answer_delay
+        self.answer = (due, gf.encode_response(seq, records))
 
 
 class GatewayEmulator:
@@ -85,8 +98,7 @@ class GatewayEmulator:
         self._open_bus = open_bus
         self.fd = fd
         self._ids = (request_id_base, response_id_base)
-        self.workers = {s: SegmentWorker(Segment(emulator, s), self._queue_response)
-                        for s in emulator.map.segments}
+        self.lines = {s: SegmentLine(Segment(emulator, s)) for s in emulator.map.segments}
         self._stop = threading.Event()
         self.link: IsoTpLink | None = None
         self.bus_errors = 0
@@ -99,24 +111,13 @@ class GatewayEmulator:
     def stop(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
-        for w in self.workers.values():
-            w.inbox.put(None)
         if self.link is not None:
             self.link.bus.shutdown()
             self.link = None
 
-    def _queue_response(self, segment: int, payload: bytes) -> None:
-        link = self.link
-        if link is None or self.emulator.faults.gateway_down:
-            return
-        try:
-            link.send(segment, payload)  # straight out: the link's lock orders the frames
-        except BusUnavailable:
-            pass  # the link thread sees the failed bus and reconnects
-
     def _connect(self) -> IsoTpLink:
         link = IsoTpLink(self._open_bus(), fd=self.fd)
-        for segment in self.workers:
+        for segment in self.lines:
             request, response = segment_ids(segment, *self._ids)
             link.add(segment, txid=response, rxid=request)
         return link
@@ -138,15 +139,24 @@ class GatewayEmulator:
                 time.sleep(0.05)
 
     def _serve(self, link: IsoTpLink) -> None:
+        lines = self.lines
         while not self._stop.is_set():
             if self.emulator.faults.gateway_down:  # powered off: not even flow control
                 link.bus.recv(0.002)
                 link.reset()
+                for line in lines.values():
+                    line.clear()
                 continue
-            link.poll(0.005)
-            for segment, worker in self.workers.items():
+            wait = min(line.due() for line in lines.values()) - time.monotonic()
+            link.poll(min(max(wait, 0.0), IDLE_POLL_S))
+            now = time.monotonic()
+            for segment, line in lines.items():
                 payload = link.recv(segment)
                 while payload is not None:
-                    if not self.emulator.faults.gateway_down:
-                        worker.inbox.put(payload)
+                    line.queue.append((now, payload))
                     payload = link.recv(segment)
+            with link.batch():  # the answers due together leave in one write
+                for segment, line in lines.items():
+                    answer = line.run(now)
+                    if answer is not None:
+                        link.send(segment, answer)

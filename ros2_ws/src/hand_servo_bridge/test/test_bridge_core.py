@@ -218,8 +218,9 @@ def test_late_answers_on_a_loaded_host_are_not_lost_links(rig):
     r = rig()
     assert run_until(r, lambda: all(level == Level.OK for level in levels(r.core)), 20)
     # Each batch's answer now comes after the bridge gave up on it, and is found (stale)
-    # by a later cycle: the gateway answers every batch, only late.
-    r.emulator.faults.answer_delay = 0.15  # link_timeout_s is 0.1
+    # by a later cycle: the gateway answers every batch, only late. link_timeout_s is 0.1
+    # and the batch is collected a cycle after it was sent: 0.25 s late misses both.
+    r.emulator.faults.answer_delay = 0.25
     stale = r.bus.stale_responses
     r.run(30)
     assert r.bus.stale_responses - stale > 10  # the answers did come, late
