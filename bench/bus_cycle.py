@@ -8,12 +8,15 @@ segment sets the rate. The achieved rate is measured on the bridge core (this pr
 driving the emulator (`emulator_node`, another process: gateway, servos at the baud
 rate's timing, MuJoCo hand) through python-can's socketcand interface on 127.0.0.1; with
 --in-process, emulator and bridge share this process over python-can's virtual bus
-(optionally CAN-FD). The goal (issue 13) is ratio >= 0.8.
+(optionally CAN-FD). The bridge runs as its node does, with its default pipeline (how
+many batches it keeps queued at the gateway, chosen from the line time). Each baud rate
+runs --trials times; the verdict is on the median. The goal (issue 13) is ratio >= 0.8.
 
 Also printed, for the record: what a classic 1 Mbit/s CAN bus would allow for the same
 ISO-TP traffic (all segments share one CAN bus), which the virtual bus does not model.
 
-    python bench/bus_cycle.py [--seconds 4] [--bauds 115200 460800] [--in-process [--fd]]
+    python bench/bus_cycle.py [--trials 3] [--seconds 4] [--bauds 115200 460800]
+                              [--in-process [--fd]]
 """
 
 import os
@@ -37,6 +40,7 @@ import yaml
 from hand_description import load_hand
 from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bridge import BridgeCore
+from hand_servo_bridge.bus import full_update_line_time_s
 from hand_servo_bridge.can_bus import CanServoBus
 from hand_servo_bridge.emulator import HandEmulator
 from hand_servo_bridge.gateway_emulator import GatewayEmulator
@@ -46,16 +50,8 @@ from hand_runtime.testing import NodeProcess
 STATUS = p.REPLY_SECTIONS[p.ReplyRequest.MEMORY_42_59][1]
 
 
-def allowed_rate(servo_map, baud):
-    worst = 0.0
-    for segment in servo_map.segments:
-        n = len(servo_map.on_segment(segment))
-        goal = p.FIXED_BYTES + n * (1 + 2)        # long packet: VID + 2-byte goal each
-        reads = n * (p.FIXED_BYTES + p.FIXED_BYTES + STATUS)
-        line = p.wire_time_s(goal + reads, baud) + n * p.return_delay_s(
-            servo_map.return_delay_index)
-        worst = max(worst, line)
-    return 1.0 / worst
+def allowed_rate(servo_map):
+    return 1.0 / full_update_line_time_s(servo_map)
 
 
 def can_classic_rate(servo_map, bitrate=1_000_000):
@@ -72,6 +68,7 @@ def can_classic_rate(servo_map, bitrate=1_000_000):
 
 
 def run_core(core, hand, seconds):
+    """(full-hand updates a second, CPU s a cycle, pipeline depth) over `seconds`."""
     n = len(hand.servo_names)
     targets = np.zeros(n)
     targets[:20] = 0.3
@@ -85,7 +82,7 @@ def run_core(core, hand, seconds):
         cycles += 1
         full += all(s.read_at > 0 and s.consecutive_failures == 0 for s in core.states)
     elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
-    return full / elapsed, cpu / max(cycles, 1)
+    return full / elapsed, cpu / max(cycles, 1), core.pipeline
 
 
 def measure_in_process(hand, servo_map, seconds, fd):
@@ -139,33 +136,50 @@ def measure_two_processes(hand, servo_map, seconds):
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seconds", type=float, default=4.0)
+    parser.add_argument("--seconds", type=float, default=4.0, help="per trial")
+    parser.add_argument("--trials", type=int, default=3,
+                        help="runs per baud rate; the verdict is on their median (a shared "
+                             "machine's speed drifts from run to run)")
     parser.add_argument("--bauds", type=int, nargs="+", default=[115200, 460800])
     parser.add_argument("--in-process", action="store_true",
                         help="emulator in this process, python-can virtual bus")
     parser.add_argument("--fd", action="store_true",
                         help="with --in-process: CAN-FD frames (64 bytes)")
     args = parser.parse_args()
+    if args.trials < 1 or args.seconds <= 0:
+        parser.error("--trials must be >= 1 and --seconds > 0")
+    if args.fd and not args.in_process:
+        parser.error("--fd needs --in-process: socketcand carries classic CAN only")
     hand = load_hand("pupin")
     base = load_servo_map()
     link = ("python-can virtual bus, one process" if args.in_process else
             "python-can socketcand on 127.0.0.1, emulator in another process")
     print(f"{len(base.servos)} servos on {len(base.segments)} segments, return delay index "
-          f"{base.return_delay_index}, {'CAN-FD' if args.fd else 'classic CAN'} ISO-TP, {link}")
+          f"{base.return_delay_index}, {'CAN-FD' if args.fd else 'classic CAN'} ISO-TP, {link}; "
+          f"{args.trials} trial(s) of {args.seconds:g} s per baud rate", flush=True)
+    failed = False
     for baud in args.bauds:
         servo_map = dataclasses.replace(base, baud=baud)
-        limit = allowed_rate(servo_map, baud)
-        achieved, cpu = (measure_in_process(hand, servo_map, args.seconds, args.fd)
-                         if args.in_process else
-                         measure_two_processes(hand, servo_map, args.seconds))
-        ratio = achieved / limit
-        print(f"baud {baud:>7}: achieved {achieved:6.1f} Hz full-hand updates, RS-485 allows "
-              f"{limit:6.1f} Hz, ratio {ratio:.2f} (goal >= 0.80) "
-              f"{'OK' if ratio >= 0.8 else 'BELOW GOAL'}; this process used "
-              f"{cpu * 1e3:.1f} ms CPU a cycle")
+        limit = allowed_rate(servo_map)
+        ratios = []
+        for trial in range(args.trials):
+            achieved, cpu, depth = (
+                measure_in_process(hand, servo_map, args.seconds, args.fd) if args.in_process
+                else measure_two_processes(hand, servo_map, args.seconds))
+            ratios.append(achieved / limit)
+            print(f"  baud {baud:>7} trial {trial + 1}: {achieved:6.1f} Hz full-hand updates, "
+                  f"ratio {ratios[-1]:.2f}; bridge CPU {cpu * 1e3:.1f} ms a cycle, "
+                  f"{depth} batch(es) queued ahead", flush=True)
+        ratio = float(np.median(ratios))
+        failed |= ratio < 0.8
+        print(f"baud {baud:>7}: RS-485 allows {limit:6.1f} Hz; achieved {ratio * limit:6.1f} Hz "
+              f"(median of {len(ratios)}), ratio {ratio:.2f} (goal >= 0.80, trials "
+              f"{min(ratios):.2f}-{max(ratios):.2f}) {'OK' if ratio >= 0.8 else 'BELOW GOAL'}",
+              flush=True)
     print(f"for the record: one classic 1 Mbit/s CAN bus carries about "
           f"{can_classic_rate(base):.0f} full-hand cycles/s of this ISO-TP traffic")
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -4,9 +4,9 @@ become drum angles, tensions, tendon excursions and joint angles. No middleware 
 Pipelined: each cycle submits its batch, then collects the oldest batch in flight, so the
 gateway always has the next batches queued and its lines never wait for CAN or for this
 process. How many are kept queued (`pipeline`) is chosen from the line time by default:
-enough to cover PIPELINE_AHEAD_S, so fast lines (460800 bit/s: 3.8 ms a batch) get three,
-slow ones one (each batch queued adds its line time to a command's latency). An estop
-batch is not left in the pipeline: cycle() returns once it is on every servo.
+enough to cover PIPELINE_AHEAD_S, so fast lines (460800 bit/s: 3.8 ms a batch) get four,
+115200 bit/s (14 ms) one; each batch queued adds its line time to a command's latency.
+An estop batch is not left in the pipeline: cycle() returns once it is on every servo.
 
 Per cycle and segment, in this order on the line: the goal long packet (address 1Eh, one
 entry per powered servo), a torque long packet when something must change (enable after
@@ -48,9 +48,11 @@ SPRING_TENSION_SIGMA = 0.3  # N: the spring's tension at the estimated posture (
                             # of posture on a 5 mm arm through k = 3236 N/m)
 BALANCE_SIGMA = 0.008       # N*m: a finger joint's torque balance, 4x its 2 mN*m friction
 # Line time to keep queued at the gateway (pipeline=None): what the host and the link need
-# to turn an answer into the next request (measured over socketcand on a 2-core machine:
-# at 460800 bit/s one batch queued gave 0.56 of the line rate, two 0.82, three 0.86).
-PIPELINE_AHEAD_S = 0.008
+# to turn answers into the next request; an ISO-TP message on classic CAN takes a flow
+# control round trip each way, 1-2 ms between two busy Python processes (measured over
+# socketcand on a 2-core machine, 460800 bit/s: one batch queued gave 0.56 of the line
+# rate, two 0.82, three and four 0.83-0.86 on a quiet machine and more on a noisy one).
+PIPELINE_AHEAD_S = 0.012
 
 
 class Level(IntEnum):  # diagnostic_msgs/DiagnosticStatus levels
@@ -174,6 +176,8 @@ class BridgeCore:
         self._inflight: collections.deque[tuple[object, dict[int, list[int | None]], int,
                                                 float]] = collections.deque()
         self.pipeline = self._pipeline_depth()
+        self._status_reads = [p.read_packet(m.servo_id, p.ReplyRequest.MEMORY_42_59)
+                              for m in self.map.servos]  # the same bytes every cycle
         # When the readings behind the latest estimate were taken (the clock of cycle()'s
         # `now`): between their batch's submission and its collection, so the midpoint.
         # Pipelined, that is half a cycle to a cycle before the estimate is made; stamping
@@ -325,8 +329,7 @@ class BridgeCore:
                         self.states[i].torque = p.TorqueMode.ON
                         self.states[i].enabled_cycle = self.cycles
             for i in self._due(members):
-                packets.append(p.read_packet(self.map.servos[i].servo_id,
-                                             p.ReplyRequest.MEMORY_42_59))
+                packets.append(self._status_reads[i])
                 who.append(i)
                 self.states[i].polled_cycle = self.cycles
             batches[segment], plan[segment] = packets, who

@@ -84,6 +84,10 @@ class BridgeNode(rt.Node):
         rt.ParameterSpec("watchdog_mode", "hold", "stale commands: hold (present position) "
                          "or brake"),
         rt.ParameterSpec("link_timeout", 0.1, "s to wait for a segment's answer per cycle"),
+        rt.ParameterSpec("pipeline", -1, "batches kept queued at the gateway behind the one "
+                         "on the line, 0-4: more keeps fast lines busy, each adds one batch's "
+                         "line time to command latency (-1: enough for 12 ms of line time: "
+                         "1 at 115200 bit/s, 4 at 460800)"),
         rt.ParameterSpec("link_lost_after", 0.5, "s without any answer from a segment before "
                          "its link counts as lost (a late answer is not a lost link)"),
         rt.ParameterSpec("max_consecutive_failures", 3, "failed polls in a row before a "
@@ -107,7 +111,8 @@ class BridgeNode(rt.Node):
             link_lost_after_s=float(self.p["link_lost_after"]),
             max_consecutive_failures=int(self.p["max_consecutive_failures"]),
             error_window=int(self.p["error_window"]),
-            enable_on_start=bool(self.p["enable_on_start"]))
+            enable_on_start=bool(self.p["enable_on_start"]),
+            pipeline=None if int(self.p["pipeline"]) == -1 else int(self.p["pipeline"]))
         if self.p["rate"] < 0:
             raise ValueError("parameter rate must be >= 0")
         self.bus = open_bus(self.p, self.map)
@@ -239,7 +244,8 @@ class BridgeNode(rt.Node):
             values=[kv(key=k, value=str(v)) for k, v in (
                 ("state", core.bus_state), ("reopens", core.bus_reopens),
                 ("cycles", core.cycles), ("cycle_rate_Hz", f"{rate:.1f}"),
-                ("links_lost", core.links_lost), ("estop", str(core.estopped).lower()))]))
+                ("pipeline", core.pipeline), ("links_lost", core.links_lost),
+                ("estop", str(core.estopped).lower()))]))
         for i, (mount, st) in enumerate(zip(core.map.servos, core.states)):
             level, message = core.servo_level(i, now)
             torque = "unknown" if st.torque is None else p.TorqueMode(st.torque).name.lower()

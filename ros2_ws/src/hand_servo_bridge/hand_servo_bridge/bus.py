@@ -8,6 +8,7 @@ asked for in whatever the line returned (noise, the host's own echo, partial byt
 from __future__ import annotations
 
 import abc
+import functools
 from dataclasses import dataclass
 from enum import Enum
 
@@ -39,11 +40,23 @@ class Result:
         return self.outcome in (Outcome.OK, Outcome.NO_REPLY_WANTED)
 
 
+# The bridge sends the same status reads every cycle: decode each packet once (Command
+# is immutable; goal packets change and simply fall out of the cache).
+_decode = functools.lru_cache(maxsize=1024)(p.decode_command)
+
+
 def interpret(packet: bytes, raw: bytes) -> Result:
     """The result of one request from the raw bytes the line gave back."""
-    command = p.decode_command(packet)
+    command = _decode(packet)
     if not command.wants_reply():
         return Result(command, Outcome.NO_REPLY_WANTED)
+    if raw[:2] == p.REPLY_HEADER:  # the usual case, the reply alone: no stream parsing
+        try:
+            reply = p.decode_reply(raw)
+        except p.ProtocolError:
+            reply = None
+        if p.matches(command, reply):
+            return Result(command, Outcome.OK, reply)
     parser = p.StreamParser(expect_ack=command.reply_request == p.ReplyRequest.ACK)
     found = parser.feed(raw) + parser.give_up_partial()
     for item in found:
@@ -121,4 +134,4 @@ class ServoBus(abc.ABC):
 
 def lost(packets: list[bytes]) -> list[Result]:
     """Every packet of a batch the link lost: not even writes are known to have arrived."""
-    return [Result(p.decode_command(packet), Outcome.LINK_LOST) for packet in packets]
+    return [Result(_decode(packet), Outcome.LINK_LOST) for packet in packets]

@@ -20,7 +20,7 @@ from hand_servo_bridge.can_link import (
 
 
 class CanServoBus(ServoBus):
-    max_pipeline = 3  # the gateway queues three requests behind the one on its line
+    max_pipeline = 4  # the gateway queues four requests behind the one on its line (README)
 
     def __init__(self, segments: list[int], open_bus: Callable[[], can.BusABC],
                  fd: bool = False, request_id_base: int = REQUEST_ID_BASE,

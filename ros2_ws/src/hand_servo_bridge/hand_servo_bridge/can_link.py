@@ -105,7 +105,7 @@ class IsoTpLink:
         def txfn(msg: isotp.CanMessage) -> None:
             self._send(can.Message(arbitration_id=msg.arbitration_id, data=msg.data,
                                    is_extended_id=msg.is_extended_id, is_fd=msg.is_fd,
-                                   bitrate_switch=msg.bitrate_switch, check=True))
+                                   bitrate_switch=msg.bitrate_switch))  # valid by construction
 
         address = isotp.Address(isotp.AddressingMode.Normal_11bits, txid=txid, rxid=rxid)
         stack = isotp.TransportLayerLogic(rxfn, txfn, address, params=isotp_params(self.fd))

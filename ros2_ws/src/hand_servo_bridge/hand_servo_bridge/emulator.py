@@ -367,7 +367,9 @@ class Segment:
                 servo = self.servos.get(command.servo_id)
                 if servo is not None and servo.mount.name not in faults.mute:
                     reply = servo.handle(command, command.data)
-            emu._apply_commands()
+            if command.is_long or command.data or command.flags & 0xF0 or \
+                    not command.wants_reply():
+                emu._apply_commands()  # a plain read changes nothing
         echo = packet if faults.echo else b""
         if command.flags & p.Flag.FLASH_WRITE:
             line += 1.0  # the servo writes flash for about 1 s and hears nothing meanwhile

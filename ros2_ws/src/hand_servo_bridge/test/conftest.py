@@ -1,5 +1,6 @@
 """An emulated hand behind an emulated gateway on python-can's real virtual bus."""
 
+import dataclasses
 import itertools
 
 import can
@@ -18,13 +19,14 @@ _channels = itertools.count()
 
 
 class Rig:
-    def __init__(self, fd=False, thermal_time_constant=60.0, **config):
+    def __init__(self, fd=False, thermal_time_constant=60.0, baud=None, **config):
         self.channel = f"bridge-test-{next(_channels)}"
-        self.emulator = HandEmulator(HAND, SERVO_MAP, thermal_time_constant=thermal_time_constant)
+        servo_map = SERVO_MAP if baud is None else dataclasses.replace(SERVO_MAP, baud=baud)
+        self.emulator = HandEmulator(HAND, servo_map, thermal_time_constant=thermal_time_constant)
         self.emulator.start()
         self.gateway = GatewayEmulator(self.emulator, self.open_bus, fd=fd).start()
-        self.bus = CanServoBus(SERVO_MAP.segments, self.open_bus, fd=fd)
-        self.core = BridgeCore(HAND, SERVO_MAP, self.bus, BridgeConfig(**config))
+        self.bus = CanServoBus(servo_map.segments, self.open_bus, fd=fd)
+        self.core = BridgeCore(HAND, servo_map, self.bus, BridgeConfig(**config))
 
     def open_bus(self):
         return can.Bus(interface="virtual", channel=self.channel)

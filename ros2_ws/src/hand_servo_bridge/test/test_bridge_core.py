@@ -1,8 +1,10 @@
 """The bridge core against the emulated hand over python-can's virtual bus (in process)."""
 
+import dataclasses
 import time
 
 import numpy as np
+import pytest
 
 from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bridge import Level
@@ -106,14 +108,40 @@ def test_commands_are_clamped_to_rated_tension_and_range(rig):
     assert truth["tensions"].max() <= HAND.rated_tension * 1.05
 
 
-def test_estop_reaches_every_servo_within_one_cycle(rig):
-    r = rig()
+@pytest.mark.parametrize("baud, pipeline", [(115200, 1), (460800, 4)])
+def test_estop_reaches_every_servo_within_one_cycle(rig, baud, pipeline):
+    """Also with four batches queued ahead of it (a fast line): the estop batch waits
+    behind them, and cycle() returns only once it is on every servo."""
+    r = rig(baud=baud)
+    assert r.core.pipeline == pipeline
     r.run(3)
+    drive(r, pretensioned(), 0.3)  # the pipeline full of goal batches
     r.core.set_estop(True)
     r.core.cycle()
     assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.OFF}
     r.core.set_estop(False)
     assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
+
+
+@pytest.mark.parametrize("baud, depth", [(115200, 1), (230400, 2), (460800, 4), (1000000, 4)])
+def test_pipeline_depth_follows_the_line_time(baud, depth):
+    """A full-hand update on the busiest (4-servo) segment is the goal long packet (8 + 4 x 3
+    bytes) and 4 status reads (8-byte request, 26-byte reply, 100 us return delay): the
+    bridge keeps >= 12 ms of it queued, at most the gateway's queue of 4."""
+    import can
+
+    from hand_servo_bridge.bridge import BridgeCore
+    from hand_servo_bridge.bus import full_update_line_time_s
+    from hand_servo_bridge.can_bus import CanServoBus
+
+    servo_map = dataclasses.replace(SERVO_MAP, baud=baud)
+    assert full_update_line_time_s(servo_map) == pytest.approx(156 * 10 / baud + 4 * 100e-6)
+    bus = CanServoBus(servo_map.segments, lambda: can.Bus(interface="virtual",
+                                                          channel=f"depth-{baud}"))
+    try:
+        assert BridgeCore(HAND, servo_map, bus).pipeline == depth
+    finally:
+        bus.close()
 
 
 def test_estop_brake_mode(rig):

@@ -103,3 +103,30 @@ def test_long_packet_moves_every_named_servo(emu):
     for i in ids:
         assert drums[seg.servos[i].index] == pytest.approx(0.5, abs=0.05)
     assert all(np.isfinite(drums))
+
+
+def test_gateway_line_keeps_its_own_clock():
+    """A batch queued behind another starts the moment the line frees, however late the
+    emulator's thread gets to it: Python's delays postpone an answer, never the line."""
+    import dataclasses
+
+    from hand_servo_bridge import gateway_frames as gf
+    from hand_servo_bridge.gateway_emulator import SegmentLine
+
+    baud = 460800
+    emu = HandEmulator(HAND, dataclasses.replace(MAP, baud=baud), real_time=False)
+    line = SegmentLine(Segment(emu, 0))
+    reads = [p.read_packet(emu.servos[i].servo_id) for i in emu.map.on_segment(0)]
+    # per servo: 8-byte request, 100 us return delay, 26-byte reply, 10 bits a byte
+    one = len(reads) * ((8 + 26) * 10 / baud + 100e-6)
+    line.queue.extend([(0.0, gf.encode_request(1, reads)), (0.0, gf.encode_request(2, reads))])
+    assert line.run(0.0) is None                  # batch 1 goes on the line
+    assert line.due() == pytest.approx(one)
+    assert line.run(0.99 * one) is None           # its replies are not all in yet
+    late = one + 0.003                            # the thread came 3 ms late
+    seq, records = gf.decode_response(line.run(late))
+    assert seq == 1 and [len(r.raw) for r in records] == [26] * len(reads)
+    assert line.due() == pytest.approx(2 * one)   # batch 2 started at `one`, not at `late`
+    seq, records = gf.decode_response(line.run(2 * one))
+    assert seq == 2 and all(r.status == gf.RecordStatus.REPLY for r in records)
+    assert line.run(3 * one) is None and line.due() == float("inf")  # nothing left
