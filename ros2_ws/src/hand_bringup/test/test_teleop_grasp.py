@@ -269,9 +269,7 @@ def test_readme_recipe_line_runs_in_a_shell(sim, probe, hand):
     # the README's own lines, run by bash as a user would paste them
     from test_topic_recipes import recipe_block
 
-    if ROS2_ENV is None:  # required (CI) but missing
-        pytest.fail(NO_ROS2)
-    block = recipe_block().splitlines()
+    block = recipe_block().splitlines()  # our own `hand` CLI: no ROS 2 needed
     setup = [ln for ln in block if re.match(r"^[JT]=", ln)]
     power = [ln for i, ln in enumerate(block) if ln.startswith("hand topic pub") and
              block[i - 1].startswith("# grasp power:")]
