@@ -30,6 +30,7 @@ logging.getLogger("isotp").setLevel(logging.ERROR)
 logging.getLogger("can.interfaces.socketcand.socketcand").setLevel(logging.ERROR)
 
 SEND_TIMEOUT_S = 0.2
+TIMER_CHECK_S = 0.005  # how often an endpoint that only waits has its ISO-TP timers run
 REQUEST_ID_BASE = 0x600   # bridge -> gateway, + segment
 RESPONSE_ID_BASE = 0x680  # gateway -> bridge, + segment
 
@@ -77,6 +78,7 @@ def frame_writer(bus: can.BusABC) -> Callable[[list[can.Message], float], None]:
 class _Endpoint:
     stack: isotp.TransportLayerLogic
     inbox: collections.deque = field(default_factory=collections.deque)
+    processed_at: float = 0.0  # monotonic time of the last stack.process()
 
 
 class IsoTpLink:
@@ -186,12 +188,20 @@ class IsoTpLink:
                 bitrate_switch=msg.bitrate_switch))
 
     def _process(self) -> None:
+        now = time.monotonic()
         for endpoint in self._by_key.values():
             stack = endpoint.stack
-            # An idle endpoint has nothing to do: skip it (the loop is the hot path).
-            if not (endpoint.inbox or stack.transmitting() or not stack.tx_queue.empty()
-                    or stack.rx_state != stack.RxState.IDLE):
-                continue
+            # The loop is the hot path: an endpoint with no frame in and nothing to send
+            # only waits (for a flow control, or the next consecutive frame); only its
+            # timeouts (200 ms) can move it, so it is looked at every TIMER_CHECK_S. About
+            # half the calls a cycle were such waits.
+            if not endpoint.inbox and stack.tx_queue.empty() and stack.tx_state in (
+                    stack.TxState.IDLE, stack.TxState.WAIT_FC):
+                waiting = (stack.tx_state == stack.TxState.WAIT_FC
+                           or stack.rx_state != stack.RxState.IDLE)
+                if not waiting or now - endpoint.processed_at < TIMER_CHECK_S:
+                    continue
+            endpoint.processed_at = now
             stack.process()
             while endpoint.inbox:  # a frame that arrived mid-process
                 stack.process()
