@@ -78,7 +78,8 @@ class BridgeConfig:
     error_window: int = 20              # outcomes remembered per servo
     max_consecutive_failures: int = 3   # then the servo is in error (reported, polled slowly)
     error_poll_every: int = 10          # cycles between polls of a servo in error
-    link_timeout_s: float = 0.1         # wait for a segment's answer to one batch
+    link_timeout_s: float = 0.1         # wait for a segment's answer to one batch, beyond
+                                        # the batch's own line time
     link_lost_after_s: float = 0.5      # a segment silent this long has lost its link (a
                                         # batch answered late, e.g. on a loaded host, has not)
     reopen_period_s: float = 0.5        # between attempts to reopen a failed bus
@@ -176,6 +177,8 @@ class BridgeCore:
         self._inflight: collections.deque[tuple[object, dict[int, list[int | None]], int,
                                                 float]] = collections.deque()
         self.pipeline = self._pipeline_depth()
+        # A batch's answer cannot come before its own line time (163 ms at 9600 bit/s)
+        self.link_timeout_s = self.config.link_timeout_s + full_update_line_time_s(self.map)
         self._status_reads = [p.read_packet(m.servo_id, p.ReplyRequest.MEMORY_42_59)
                               for m in self.map.servos]  # the same bytes every cycle
         # When the readings behind the latest estimate were taken (the clock of cycle()'s
@@ -208,12 +211,18 @@ class BridgeCore:
             return False
         batches, plan = self._plan(now)
         try:
-            self._inflight.append((self.bus.submit(batches), plan, self.cycles, now))
-            # estop is not left in the pipeline: it is on every servo when cycle() returns
+            if self.estopped:
+                # Estop jumps the gateway's queue (the batches waiting there are dropped,
+                # never answered: forget them) and is on every servo when cycle() returns.
+                self._inflight.clear()
+                self._inflight.append((self.bus.submit(batches, urgent=True), plan,
+                                       self.cycles, now))
+            else:
+                self._inflight.append((self.bus.submit(batches), plan, self.cycles, now))
             depth = 0 if self.estopped else self.pipeline
             while len(self._inflight) > depth:  # the oldest batches: their results
                 token, sent_plan, sent_cycle, submitted = self._inflight.popleft()
-                self._apply(self.bus.collect(token, self.config.link_timeout_s), sent_plan,
+                self._apply(self.bus.collect(token, self.link_timeout_s), sent_plan,
                             now, sent_cycle, 0.5 * (submitted + now))
         except BusUnavailable as exc:
             self._inflight.clear()
@@ -229,10 +238,13 @@ class BridgeCore:
         return True
 
     def _pipeline_depth(self) -> int:
-        wanted = self.config.pipeline
+        wanted, most = self.config.pipeline, self.bus.max_pipeline if self.bus is not None else 0
         if wanted is None:
             wanted = math.ceil(PIPELINE_AHEAD_S / full_update_line_time_s(self.map))
-        return min(max(wanted, 0), self.bus.max_pipeline if self.bus is not None else 0)
+        elif wanted > most:
+            self.events.append(("warn", f"pipeline {wanted} is more than {self.bus.description} "
+                                        f"can queue: using {most}"))
+        return min(wanted, most)
 
     def _reopen(self, now: float) -> bool:
         if now < self._next_reopen:

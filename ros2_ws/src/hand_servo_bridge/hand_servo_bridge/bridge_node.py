@@ -83,7 +83,8 @@ class BridgeNode(rt.Node):
         rt.ParameterSpec("watchdog", 0.5, "s without actuator_commands before they are stale"),
         rt.ParameterSpec("watchdog_mode", "hold", "stale commands: hold (present position) "
                          "or brake"),
-        rt.ParameterSpec("link_timeout", 0.1, "s to wait for a segment's answer per cycle"),
+        rt.ParameterSpec("link_timeout", 0.1, "s to wait for a segment's answer, beyond the "
+                         "batch's own line time"),
         rt.ParameterSpec("pipeline", -1, "batches kept queued at the gateway behind the one "
                          "on the line, 0-4: more keeps fast lines busy, each adds one batch's "
                          "line time to command latency (-1: enough for 12 ms of line time: "
@@ -102,6 +103,9 @@ class BridgeNode(rt.Node):
         self.p = rt.declare_parameters(self, self.PARAMETERS)
         self.hand = load_hand(self.p["preset"])
         self.map = load_servo_map(self.p["servo_map"] or None)
+        if not -1 <= int(self.p["pipeline"]) <= 4:
+            raise ValueError("parameter pipeline must be -1 (chosen from the line time) or "
+                             f"0-4 batches, got {self.p['pipeline']}")
         config = BridgeConfig(
             torque_per_amp=float(self.p["torque_per_amp"]),
             drum_inertia=float(self.p["drum_inertia"]), drum_damping=float(self.p["drum_damping"]),

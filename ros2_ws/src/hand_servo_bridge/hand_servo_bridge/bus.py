@@ -47,7 +47,7 @@ _decode = functools.lru_cache(maxsize=1024)(p.decode_command)
 
 def interpret(packet: bytes, raw: bytes) -> Result:
     """The result of one request from the raw bytes the line gave back."""
-    command = _decode(packet)
+    command = _decode(bytes(packet))
     if not command.wants_reply():
         return Result(command, Outcome.NO_REPLY_WANTED)
     if raw[:2] == p.REPLY_HEADER:  # the usual case, the reply alone: no stream parsing
@@ -98,8 +98,8 @@ class ServoBus(abc.ABC):
 
     n_segments: int
     # Batches that may wait behind the one on the line (submit() before collect()): a
-    # transport that only runs a batch when it is collected gains nothing from more.
-    max_pipeline: int = 1
+    # transport that only runs a batch when it is collected gains nothing from any.
+    max_pipeline: int = 0
 
     @abc.abstractmethod
     def transact(self, batches: dict[int, list[bytes]], timeout: float) -> dict[int, list[Result]]:
@@ -107,9 +107,10 @@ class ServoBus(abc.ABC):
         link did not answer within `timeout` gets LINK_LOST for every packet. Raises
         BusUnavailable when the adapter itself fails."""
 
-    def submit(self, batches: dict[int, list[bytes]]) -> object:
-        """Start a transaction without waiting (a bus that can queue one batch behind
-        another on the line overrides this); collect() waits for its results."""
+    def submit(self, batches: dict[int, list[bytes]], urgent: bool = False) -> object:
+        """Start a transaction without waiting (a bus that can queue batches behind the one
+        on the line overrides this, and `urgent` then jumps that queue); collect() waits
+        for its results."""
         return batches
 
     def collect(self, token: object, timeout: float) -> dict[int, list[Result]]:
@@ -134,4 +135,4 @@ class ServoBus(abc.ABC):
 
 def lost(packets: list[bytes]) -> list[Result]:
     """Every packet of a batch the link lost: not even writes are known to have arrived."""
-    return [Result(_decode(packet), Outcome.LINK_LOST) for packet in packets]
+    return [Result(_decode(bytes(packet)), Outcome.LINK_LOST) for packet in packets]

@@ -15,7 +15,7 @@ import can
 from hand_servo_bridge import gateway_frames as gf
 from hand_servo_bridge.bus import BusUnavailable, Outcome, Result, ServoBus, interpret, lost
 from hand_servo_bridge.can_link import (
-    REQUEST_ID_BASE, RESPONSE_ID_BASE, IsoTpLink, segment_ids, wait_until,
+    REQUEST_ID_BASE, RESPONSE_ID_BASE, IsoTpLink, add_segments, wait_until,
 )
 
 
@@ -72,9 +72,7 @@ class CanServoBus(ServoBus):
         except (can.CanError, OSError, ValueError) as exc:
             raise BusUnavailable(f"cannot open CAN bus {self._name}: {exc}") from exc
         link = IsoTpLink(bus, fd=self.fd)
-        for segment in self.segments:
-            request, response = segment_ids(segment, *self._ids)
-            link.add(segment, txid=request, rxid=response)
+        add_segments(link, self.segments, *self._ids)
         self.link = link
 
     def close(self) -> None:
@@ -88,10 +86,12 @@ class CanServoBus(ServoBus):
     def transact(self, batches: dict[int, list[bytes]], timeout: float) -> dict[int, list[Result]]:
         return self.collect(self.submit(batches), timeout)
 
-    def submit(self, batches: dict[int, list[bytes]]) -> object:
+    def submit(self, batches: dict[int, list[bytes]], urgent: bool = False) -> object:
         """Send every segment's batch now. The gateway queues a batch that arrives while
-        the one before is still on its line, so a caller may submit the next batch before
-        collecting this one: the line never waits for CAN or for the host."""
+        the one before is still on its line, so a caller may submit the next batches before
+        collecting this one: the line never waits for CAN or for the host. An urgent batch
+        (the segment's urgent ID pair) makes the gateway drop what waits in the segment's
+        queue, which is then never answered, and run it next."""
         link = self.link
         if link is None:
             raise BusUnavailable("CAN bus is closed")
@@ -99,14 +99,14 @@ class CanServoBus(ServoBus):
         pending = {s: packets for s, packets in batches.items() if packets}
         with link.batch():  # every segment's first frames in one write
             for segment, packets in pending.items():
-                link.send(segment, gf.encode_request(self._seq, packets))
-        return self._seq, pending, {s: [] for s in batches}
+                link.send((segment, urgent), gf.encode_request(self._seq, packets))
+        return self._seq, pending, {s: [] for s in batches}, urgent
 
     def collect(self, token: object, timeout: float) -> dict[int, list[Result]]:
         link = self.link
         if link is None:
             raise BusUnavailable("CAN bus is closed")
-        seq, pending, results = token  # type: ignore[misc]
+        seq, pending, results, urgent = token  # type: ignore[misc]
 
         def collect() -> bool:
             self._drain(link)
@@ -117,7 +117,7 @@ class CanServoBus(ServoBus):
         for segment, packets in pending.items():
             payload = self._answers.pop((segment, seq), None)
             if payload is None:  # do not let a half-sent message block the next
-                link.reset(segment)
+                link.reset((segment, urgent))
             results[segment] = self._results(packets, payload)
         # Anything older than this batch will never be wanted.
         for key in [k for k in self._answers if (seq - k[1]) & 0xFF < 128 and k[1] != seq]:
@@ -141,12 +141,13 @@ class CanServoBus(ServoBus):
 
     def _drain(self, link: IsoTpLink) -> None:
         for segment in self.segments:
-            payload = link.recv(segment)
-            while payload is not None:
-                self._heard[segment] = time.monotonic()
-                if payload:
-                    self._answers[(segment, payload[0])] = payload
-                payload = link.recv(segment)
+            for key in ((segment, False), (segment, True)):
+                payload = link.recv(key)
+                while payload is not None:
+                    self._heard[segment] = time.monotonic()
+                    if payload:
+                        self._answers[(segment, payload[0])] = payload
+                    payload = link.recv(key)
 
     @staticmethod
     def _results(packets: list[bytes], payload: bytes | None) -> list[Result]:

@@ -16,7 +16,7 @@ import logging
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Hashable, Iterable
 
 import can
 import isotp
@@ -35,9 +35,24 @@ REQUEST_ID_BASE = 0x600   # bridge -> gateway, + segment
 RESPONSE_ID_BASE = 0x680  # gateway -> bridge, + segment
 
 
+URGENT_OFFSET = 0x40      # the urgent (estop) pair of segment s: 0x640 + s / 0x6C0 + s
+
+
 def segment_ids(segment: int, request_base: int = REQUEST_ID_BASE,
-                response_base: int = RESPONSE_ID_BASE) -> tuple[int, int]:
-    return request_base + segment, response_base + segment
+                response_base: int = RESPONSE_ID_BASE, urgent: bool = False) -> tuple[int, int]:
+    extra = URGENT_OFFSET if urgent else 0
+    return request_base + extra + segment, response_base + extra + segment
+
+
+def add_segments(link: IsoTpLink, segments: Iterable[int], request_base: int,
+                 response_base: int, gateway: bool = False) -> None:
+    """Both ID pairs of every segment, keyed (segment, urgent); the gateway's side sends
+    on the response IDs."""
+    for segment in segments:
+        for urgent in (False, True):
+            request, response = segment_ids(segment, request_base, response_base, urgent)
+            tx, rx = (response, request) if gateway else (request, response)
+            link.add((segment, urgent), txid=tx, rxid=rx)
 
 
 def isotp_params(fd: bool) -> dict[str, Any]:
@@ -82,13 +97,13 @@ class _Endpoint:
 
 
 class IsoTpLink:
-    """Endpoints keyed by a name (the segment); `txid` is what this side sends on."""
+    """Endpoints keyed by a name ((segment, urgent)); `txid` is what this side sends on."""
 
     def __init__(self, bus: can.BusABC, fd: bool = False) -> None:
         self.bus = bus
         self.fd = fd
         self._by_rxid: dict[int, _Endpoint] = {}
-        self._by_key: dict[int, _Endpoint] = {}
+        self._by_key: dict[Hashable, _Endpoint] = {}
         self.lock = threading.RLock()  # one thread may poll while another sends
         self._write = frame_writer(bus)
         self._outbox: list[can.Message] = []  # frames of this pass, written at its end
@@ -98,7 +113,7 @@ class IsoTpLink:
         self.frames_in = 0
         self.frames_out = 0
 
-    def add(self, key: int, txid: int, rxid: int) -> None:
+    def add(self, key: Hashable, txid: int, rxid: int) -> None:
         inbox: collections.deque = collections.deque()
 
         def rxfn() -> isotp.CanMessage | None:
@@ -142,17 +157,17 @@ class IsoTpLink:
                 self._held -= 1
                 self._flush()
 
-    def send(self, key: int, payload: bytes) -> None:
+    def send(self, key: Hashable, payload: bytes) -> None:
         with self.lock:
             self._by_key[key].stack.send(payload)
             self._process()
             self._flush()
 
-    def recv(self, key: int) -> bytes | None:
+    def recv(self, key: Hashable) -> bytes | None:
         stack = self._by_key[key].stack
         return bytes(stack.recv()) if stack.available() else None
 
-    def reset(self, key: int | None = None) -> None:
+    def reset(self, key: Hashable | None = None) -> None:
         """Drop what one endpoint (or every endpoint) is sending or receiving."""
         for k, endpoint in self._by_key.items():
             if key is None or k == key:

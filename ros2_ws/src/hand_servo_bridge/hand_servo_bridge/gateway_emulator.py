@@ -23,45 +23,64 @@ from hand_servo_bridge import gateway_frames as gf
 from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bus import BusUnavailable
 from hand_servo_bridge.can_link import (
-    REQUEST_ID_BASE, RESPONSE_ID_BASE, IsoTpLink, segment_ids,
+    REQUEST_ID_BASE, RESPONSE_ID_BASE, IsoTpLink, add_segments,
 )
 from hand_servo_bridge.emulator import HandEmulator, Segment
 
 IDLE_POLL_S = 0.005  # longest wait for CAN frames when no line has anything due
+QUEUE_WAITING = 4    # requests a segment holds behind the one on its line (README spec)
 
 
 class SegmentLine:
-    """One RS-485 line's queue and clock. `run(now)` starts the next batch once the line
-    is free and hands out the answer that is due; `due()` says when to call it again."""
+    """One RS-485 line's queue and clock. `add()` queues a request (an urgent one drops
+    what waits and goes next); `run(now)` starts each batch the moment the line is free
+    and hands out the answers that are due; `due()` says when to call it again."""
 
     def __init__(self, segment: Segment) -> None:
         self.segment = segment
-        self.queue: collections.deque[tuple[float, bytes]] = collections.deque()
+        self.queue: collections.deque[tuple[float, bytes, bool]] = collections.deque()
         self.free_at = float("-inf")  # monotonic time the line finishes what it was given
-        self.answer: tuple[float, bytes] | None = None  # (due at, response payload)
+        # (due at, response payload, urgent), in line order
+        self.answers: collections.deque[tuple[float, bytes, bool]] = collections.deque()
         self.batches = 0
+        self.dropped = 0  # requests never run: queue full, or dropped by an urgent one
+        self.urgent_wait = 0.0  # line time the last urgent request waited for the line
+
+    def add(self, now: float, payload: bytes, urgent: bool = False) -> None:
+        if urgent:
+            self.dropped += len(self.queue)
+            self.queue.clear()
+        elif len(self.queue) >= QUEUE_WAITING:
+            self.dropped += 1
+            return
+        self.queue.append((now, payload, urgent))
 
     def due(self) -> float:
-        if self.answer is not None:
-            return self.answer[0]
-        return max(self.free_at, self.queue[0][0]) if self.queue else float("inf")
+        due = self.answers[0][0] if self.answers else float("inf")
+        if self.queue:
+            due = min(due, max(self.free_at, self.queue[0][0]))
+        return due
 
     def clear(self) -> None:
         self.queue.clear()
-        self.answer = None
+        self.answers.clear()
 
-    def run(self, now: float) -> bytes | None:
-        """The response to send now, if one is due."""
-        out = None
-        if self.answer is not None and self.answer[0] <= now:
-            out, self.answer = self.answer[1], None
+    def run(self, now: float) -> list[tuple[bytes, bool]]:
+        """The responses to send now, (payload, urgent) each."""
+        while self.queue and max(self.free_at, self.queue[0][0]) <= now:
+            arrived, payload, urgent = self.queue.popleft()
+            start = max(self.free_at, arrived)
+            if urgent:
+                self.urgent_wait = start - arrived
+            self._start(start, payload, urgent)
+        out = []
+        while self.answers and self.answers[0][0] <= now:
+            _, payload, urgent = self.answers.popleft()
+            out.append((payload, urgent))
             self.batches += 1
-        if self.answer is None and self.queue and max(self.free_at, self.queue[0][0]) <= now:
-            arrived, payload = self.queue.popleft()
-            self._start(max(self.free_at, arrived), payload)
         return out
 
-    def _start(self, start: float, payload: bytes) -> None:
+    def _start(self, start: float, payload: bytes, urgent: bool) -> None:
         try:
             seq, packets = gf.decode_request(payload)
         except gf.FrameError:
@@ -82,9 +101,10 @@ class SegmentLine:
             else:
                 records.append(gf.Record(gf.RecordStatus.REPLY, raw))
         self.free_at = start + line
-        # The host sees the same timing as if each packet had waited for the one before.
+        # The host sees the same timing as if each packet had waited for the one before;
+        # a late gateway (fault) delays the answer, not the servos.
         due = self.free_at + self.segment.emulator.faults.answer_delay
-        self.answer = (due, gf.encode_response(seq, records))
+        self.answers.append((due, gf.encode_response(seq, records), urgent))
 
 
 class GatewayEmulator:
@@ -117,9 +137,7 @@ class GatewayEmulator:
 
     def _connect(self) -> IsoTpLink:
         link = IsoTpLink(self._open_bus(), fd=self.fd)
-        for segment in self.lines:
-            request, response = segment_ids(segment, *self._ids)
-            link.add(segment, txid=response, rxid=request)
+        add_segments(link, self.lines, *self._ids, gateway=True)
         return link
 
     def _run(self) -> None:
@@ -151,12 +169,12 @@ class GatewayEmulator:
             link.poll(min(max(wait, 0.0), IDLE_POLL_S))
             now = time.monotonic()
             for segment, line in lines.items():
-                payload = link.recv(segment)
-                while payload is not None:
-                    line.queue.append((now, payload))
-                    payload = link.recv(segment)
+                for urgent in (False, True):
+                    payload = link.recv((segment, urgent))
+                    while payload is not None:
+                        line.add(now, payload, urgent)
+                        payload = link.recv((segment, urgent))
             with link.batch():  # the answers due together leave in one write
                 for segment, line in lines.items():
-                    answer = line.run(now)
-                    if answer is not None:
-                        link.send(segment, answer)
+                    for payload, urgent in line.run(now):
+                        link.send((segment, urgent), payload)

@@ -8,6 +8,7 @@ import pytest
 
 from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bridge import Level
+from hand_servo_bridge.bus import full_update_line_time_s
 
 from hand_description import load_hand
 from hand_servo_bridge.servo_map import load_servo_map
@@ -108,19 +109,32 @@ def test_commands_are_clamped_to_rated_tension_and_range(rig):
     assert truth["tensions"].max() <= HAND.rated_tension * 1.05
 
 
-@pytest.mark.parametrize("baud, pipeline", [(115200, 1), (460800, 4)])
-def test_estop_reaches_every_servo_within_one_cycle(rig, baud, pipeline):
-    """Also with four batches queued ahead of it (a fast line): the estop batch waits
-    behind them, and cycle() returns only once it is on every servo."""
-    r = rig(baud=baud)
+@pytest.mark.parametrize("baud, config, pipeline", [
+    (115200, {}, 1), (460800, {}, 4),
+    (115200, {"pipeline": 4}, 4)])  # a 14 ms line: the queue really is full at the estop
+def test_estop_reaches_every_servo_within_one_cycle(rig, baud, config, pipeline):
+    """Also with four batches queued at the gateway: the estop batch jumps the queue,
+    cycle() returns once it is on every servo, and the batches dropped for it are not
+    taken for failures."""
+    r = rig(baud=baud, **config)
     assert r.core.pipeline == pipeline
     r.run(3)
     drive(r, pretensioned(), 0.3)  # the pipeline full of goal batches
+    queued = sum(len(line.queue) for line in r.gateway.lines.values())
+    dropped = sum(line.dropped for line in r.gateway.lines.values())
     r.core.set_estop(True)
     r.core.cycle()
     assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.OFF}
+    if config:
+        assert queued > 0 and sum(line.dropped for line in r.gateway.lines.values()) > dropped
+    # on each line (its own clock, not Python's) the estop waited at most for the batch
+    # already on it, not for the ones queued
+    waits = [line.urgent_wait for line in r.gateway.lines.values()]
+    assert max(waits) <= full_update_line_time_s(r.core.map) * 1.01, waits
+    assert not any(level == Level.ERROR for level in levels(r.core))
     r.core.set_estop(False)
-    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
+    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 50)
+    assert not any(level == Level.ERROR for level in levels(r.core))
 
 
 @pytest.mark.parametrize("baud, depth", [(115200, 1), (230400, 2), (460800, 4), (1000000, 4)])
@@ -347,3 +361,44 @@ def test_estimates_follow_the_emulators_truth_while_the_drums_move():
     assert rms[:3].max() < 1.5 and rms[3:].max() < 0.1, rms.round(3)
     rest = np.abs(resting).max(axis=0)
     assert rest[:3].max() < 0.1 and rest[3:].max() < 0.01, rest.round(3)
+
+
+@pytest.mark.parametrize("baud", [115200, 460800])
+def test_no_goal_before_a_reading_taken_after_the_enable(rig, baud):
+    """Torque on goes with goal = present (no jump); the next goal waits for a reading
+    from a batch sent after the enable, however many batches are queued (checked on the
+    packets sent)."""
+    r = rig(baud=baud)
+    sent = []
+    submit = r.bus.submit
+
+    def record(batches, urgent=False):
+        sent.append({s: [p.decode_command(x) for x in packets] for s, packets in batches.items()})
+        return submit(batches, urgent)
+
+    r.bus.submit = record
+    drive(r, pretensioned(), 0.5)
+    mount = r.core.map.servos[INDEX_MCP]
+
+    def writes(batch, address):
+        return any(c.is_long and c.address == address and
+                   any(vid == mount.servo_id for vid, _ in c.entries)
+                   for c in batch.get(mount.segment, []))
+
+    enable = next(k for k, batch in enumerate(sent) if writes(batch, 0x24))
+    goals = [k for k, batch in enumerate(sent) if writes(batch, 0x1E)]
+    assert goals[0] == enable  # goal = present in the enabling batch
+    # a batch sent after it is collected `pipeline` cycles later, after that cycle's plan
+    assert goals[1] >= enable + 2 + r.core.pipeline, (enable, goals[:3], r.core.pipeline)
+
+
+def test_slow_line_is_read_not_timed_out(rig):
+    """At 9600 bit/s a full-hand batch takes 163 ms on the line, more than link_timeout:
+    the wait counts from the batch's own line time, so every servo is read and the
+    gateway's queue stays within the pipeline."""
+    r = rig(baud=9600)
+    assert run_until(r, lambda: all(s.read_at > 0 for s in r.core.states), 12)
+    r.run(3)
+    assert r.bus.stale_responses == 0
+    assert max(len(line.queue) for line in r.gateway.lines.values()) <= r.core.pipeline
+    assert not any(level == Level.ERROR for level in levels(r.core))

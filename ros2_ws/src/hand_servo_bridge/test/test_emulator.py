@@ -105,28 +105,66 @@ def test_long_packet_moves_every_named_servo(emu):
     assert all(np.isfinite(drums))
 
 
+def _segment_line(baud):
+    import dataclasses
+
+    from hand_servo_bridge.gateway_emulator import SegmentLine
+
+    emu = HandEmulator(HAND, dataclasses.replace(MAP, baud=baud), real_time=False)
+    reads = [p.read_packet(emu.servos[i].servo_id) for i in emu.map.on_segment(0)]
+    # per servo: 8-byte request, 100 us return delay, 26-byte reply, 10 bits a byte
+    return SegmentLine(Segment(emu, 0)), reads, len(reads) * ((8 + 26) * 10 / baud + 100e-6)
+
+
 def test_gateway_line_keeps_its_own_clock():
     """A batch queued behind another starts the moment the line frees, however late the
     emulator's thread gets to it: Python's delays postpone an answer, never the line."""
-    import dataclasses
-
     from hand_servo_bridge import gateway_frames as gf
-    from hand_servo_bridge.gateway_emulator import SegmentLine
 
-    baud = 460800
-    emu = HandEmulator(HAND, dataclasses.replace(MAP, baud=baud), real_time=False)
-    line = SegmentLine(Segment(emu, 0))
-    reads = [p.read_packet(emu.servos[i].servo_id) for i in emu.map.on_segment(0)]
-    # per servo: 8-byte request, 100 us return delay, 26-byte reply, 10 bits a byte
-    one = len(reads) * ((8 + 26) * 10 / baud + 100e-6)
-    line.queue.extend([(0.0, gf.encode_request(1, reads)), (0.0, gf.encode_request(2, reads))])
-    assert line.run(0.0) is None                  # batch 1 goes on the line
+    line, reads, one = _segment_line(460800)
+    line.add(0.0, gf.encode_request(1, reads))
+    line.add(0.0, gf.encode_request(2, reads))
+    assert line.run(0.0) == []                    # batch 1 goes on the line
     assert line.due() == pytest.approx(one)
-    assert line.run(0.99 * one) is None           # its replies are not all in yet
+    assert line.run(0.99 * one) == []             # its replies are not all in yet
     late = one + 0.003                            # the thread came 3 ms late
-    seq, records = gf.decode_response(line.run(late))
-    assert seq == 1 and [len(r.raw) for r in records] == [26] * len(reads)
-    assert line.due() == pytest.approx(2 * one)   # batch 2 started at `one`, not at `late`
-    seq, records = gf.decode_response(line.run(2 * one))
+    (answer, urgent), = line.run(late)            # batch 2 started at `one`, not at `late`
+    seq, records = gf.decode_response(answer)
+    assert seq == 1 and not urgent and [len(r.raw) for r in records] == [26] * len(reads)
+    assert line.due() == pytest.approx(2 * one)
+    (answer, _), = line.run(2 * one)
+    seq, records = gf.decode_response(answer)
     assert seq == 2 and all(r.status == gf.RecordStatus.REPLY for r in records)
-    assert line.run(3 * one) is None and line.due() == float("inf")  # nothing left
+    assert line.run(3 * one) == [] and line.due() == float("inf")  # nothing left
+
+
+def test_a_late_gateway_delays_answers_not_the_servos():
+    """`late`: each answer leaves late, but the line (and so every servo) keeps its time."""
+    from hand_servo_bridge import gateway_frames as gf
+
+    line, reads, one = _segment_line(460800)
+    line.segment.emulator.faults.answer_delay = 0.3
+    for seq in (1, 2, 3):
+        line.add(0.0, gf.encode_request(seq, reads))
+    before = sum(s.packets for s in line.segment.emulator.servos)
+    assert line.run(3 * one) == []                # all three ran on the line by now
+    assert sum(s.packets for s in line.segment.emulator.servos) - before == 3 * len(reads)
+    assert [gf.decode_response(a)[0] for a, _ in line.run(0.3 + 3 * one)] == [1, 2, 3]
+
+
+def test_urgent_request_drops_the_queue_and_goes_next():
+    """The estop path: what waits is dropped (never answered), the batch on the line ends,
+    then the urgent one runs; a full queue drops what comes."""
+    from hand_servo_bridge import gateway_frames as gf
+
+    line, reads, one = _segment_line(460800)
+    for seq in range(1, 6):                       # one on the line, four waiting
+        line.add(0.0, gf.encode_request(seq, reads))
+    line.run(0.0)
+    line.add(0.0, gf.encode_request(6, reads))    # the queue is full: dropped
+    assert line.dropped == 1 and len(line.queue) == 4
+    line.add(0.5 * one, gf.encode_request(7, reads), urgent=True)
+    assert line.dropped == 5 and len(line.queue) == 1
+    answers = line.run(one) + line.run(2 * one)
+    assert [(gf.decode_response(a)[0], u) for a, u in answers] == [(1, False), (7, True)]
+    assert line.run(10 * one) == []
