@@ -72,8 +72,15 @@ def run_core(core, hand, seconds):
     n = len(hand.servo_names)
     targets = np.zeros(n)
     targets[:20] = 0.3
-    for _ in range(5):  # enable: goal = present, torque on
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:  # enable (goal = present, torque on), goals flowing
+        core.command(np.arange(n), targets)
         core.cycle()
+        if all(s.torque == p.TorqueMode.ON and s.read_cycle > s.enabled_cycle + core.pipeline
+               for s in core.states):
+            break
+    else:
+        raise SystemExit("the bridge did not get every servo enabled and read within 10 s")
     full = cycles = 0
     start, cpu = time.perf_counter(), time.process_time()
     while time.perf_counter() - start < seconds:
@@ -148,6 +155,9 @@ def main():
     args = parser.parse_args()
     if args.trials < 1 or args.seconds <= 0:
         parser.error("--trials must be >= 1 and --seconds > 0")
+    futaba = set(p.BAUD_RATES) | {460800, 1000000}
+    if not set(args.bauds) <= futaba:
+        parser.error(f"--bauds must be Futaba rates: {sorted(futaba)}")
     if args.fd and not args.in_process:
         parser.error("--fd needs --in-process: socketcand carries classic CAN only")
     hand = load_hand("pupin")
