@@ -106,6 +106,9 @@ class IsoTpLink:
         self._by_key: dict[Hashable, _Endpoint] = {}
         self.lock = threading.RLock()  # one thread may poll while another sends
         self._write = frame_writer(bus)
+        # Our socketcand server's bus writes can-isotp's frames as they are (it reads only
+        # their ID and data): no can.Message to build per frame.
+        self._isotp_frames = bool(getattr(bus, "takes_isotp_frames", False))
         self._outbox: list[can.Message] = []  # frames of this pass, written at its end
         self._held = 0                        # inside batch(): written when it ends
         self.writes = 0
@@ -120,6 +123,9 @@ class IsoTpLink:
             return inbox.popleft() if inbox else None
 
         def txfn(msg: isotp.CanMessage) -> None:
+            if self._isotp_frames:  # a bus that reads only the ID and the data
+                self._send(msg)
+                return
             self._send(can.Message(arbitration_id=msg.arbitration_id, data=msg.data,
                                    is_extended_id=msg.is_extended_id, is_fd=msg.is_fd,
                                    bitrate_switch=msg.bitrate_switch))  # valid by construction

@@ -343,15 +343,18 @@ class Segment:
         size = 1 if section is None else p.FIXED_BYTES + section[1]
         return self.return_delay + p.wire_time_s(size, self.baud) + 0.001
 
-    def execute(self, packet: bytes) -> tuple[bytes | None, float]:
-        """(bytes the line carries back or None for none, line time in s) for one packet.
-        A packet that does not decode is ignored by every servo (None)."""
+    def execute(self, packet: bytes,
+                command: p.Command | None = None) -> tuple[bytes | None, float]:
+        """(bytes the line carries back or None for none, line time in s) for one packet
+        (`command`: the packet already decoded). A packet that does not decode is ignored
+        by every servo (None)."""
         emu, faults = self.emulator, self.emulator.faults
         line = p.wire_time_s(len(packet), self.baud)
-        try:
-            command = p.decode_command(packet)
-        except p.ProtocolError:
-            return None, line
+        if command is None:
+            try:
+                command = p.decode_command(packet)
+            except p.ProtocolError:
+                return None, line
         reply: bytes | None = None
         with emu.lock:
             if command.is_long:

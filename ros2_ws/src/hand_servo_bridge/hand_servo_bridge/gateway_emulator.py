@@ -86,20 +86,23 @@ class SegmentLine:
         except gf.FrameError:
             return
         records, line = [], 0.0
-        for packet in packets:
-            try:
-                command = p.decode_command(packet)
-            except p.ProtocolError:
-                records.append(gf.Record(gf.RecordStatus.REJECTED))
-                continue
-            raw, wire = self.segment.execute(packet)
-            line += wire
-            if not command.wants_reply():
-                records.append(gf.Record(gf.RecordStatus.NO_REPLY))
-            elif raw is None:
-                records.append(gf.Record(gf.RecordStatus.TIMEOUT))
-            else:
-                records.append(gf.Record(gf.RecordStatus.REPLY, raw))
+        # One hold of the plant's lock for the whole batch: the physics thread holds it
+        # while it steps, and waiting for it once per packet was the loop's largest delay.
+        with self.segment.emulator.lock:
+            for packet in packets:
+                try:
+                    command = p.decode_command(packet)
+                except p.ProtocolError:
+                    records.append(gf.Record(gf.RecordStatus.REJECTED))
+                    continue
+                raw, wire = self.segment.execute(packet, command)
+                line += wire
+                if not command.wants_reply():
+                    records.append(gf.Record(gf.RecordStatus.NO_REPLY))
+                elif raw is None:
+                    records.append(gf.Record(gf.RecordStatus.TIMEOUT))
+                else:
+                    records.append(gf.Record(gf.RecordStatus.REPLY, raw))
         self.free_at = start + line
         # The host sees the same timing as if each packet had waited for the one before;
         # a late gateway (fault) delays the answer, not the servos.

@@ -155,8 +155,11 @@ class SocketcandServerBus(can.BusABC):
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self.send_frames([msg], timeout)
 
+    takes_isotp_frames = True  # send_frames reads only arbitration_id, is_extended_id, data
+
     def send_frames(self, frames: list[can.Message], timeout: float | None = None) -> None:
-        """Several frames in one TCP write (socketcand's stream allows it)."""
+        """Several frames in one TCP write (socketcand's stream allows it); any frame with
+        `arbitration_id`, `is_extended_id` and `data` (can.Message, isotp.CanMessage)."""
         client = self._client()
         if client is None:
             return
