@@ -16,7 +16,7 @@
     estop_mode: "off"           # off (limp) or brake
     watchdog: 0.5               # s
     watchdog_mode: hold         # hold or brake
-    link_timeout: 0.1           # s: wait for a segment's answer, beyond the batch's line time
+    link_timeout: 0.1           # s: wait for an answer, beyond two batches' line time
     link_lost_after: 0.5        # s: a segment silent this long has lost its link
     pipeline: -1                # batches queued at the gateway: -1 from the line time (1-4)
     max_consecutive_failures: 3

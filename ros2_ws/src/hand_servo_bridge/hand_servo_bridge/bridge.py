@@ -50,8 +50,8 @@ BALANCE_SIGMA = 0.008       # N*m: a finger joint's torque balance, 4x its 2 mN*
 # Line time to keep queued at the gateway (pipeline=None): what the host and the link need
 # to turn answers into the next request; an ISO-TP message on classic CAN takes a flow
 # control round trip each way, 1-2 ms between two busy Python processes (measured over
-# socketcand on a 2-core machine, 460800 bit/s: one batch queued gave 0.56 of the line
-# rate, two 0.82, three and four 0.83-0.86 on a quiet machine and more on a noisy one).
+# socketcand on a 2-core machine, 460800 bit/s, single runs: one batch queued gave 0.66
+# of the line rate, two 0.82-0.90, three 0.86, four 0.91-0.93).
 PIPELINE_AHEAD_S = 0.012
 
 
@@ -79,7 +79,8 @@ class BridgeConfig:
     max_consecutive_failures: int = 3   # then the servo is in error (reported, polled slowly)
     error_poll_every: int = 10          # cycles between polls of a servo in error
     link_timeout_s: float = 0.1         # wait for a segment's answer to one batch, beyond
-                                        # the batch's own line time
+                                        # two full-hand line times (the batch on the line
+                                        # ahead of it, then its own)
     link_lost_after_s: float = 0.5      # a segment silent this long has lost its link (a
                                         # batch answered late, e.g. on a loaded host, has not)
     reopen_period_s: float = 0.5        # between attempts to reopen a failed bus
@@ -116,6 +117,7 @@ class ServoState:
     read_at: float = -1.0             # monotonic time of the last good reply
     read_cycle: int = -1              # the cycle whose batch gave that reply
     enabled_cycle: int = 10**9        # the cycle whose batch turned the torque on
+    stopped_cycle: int = -1           # the last cycle whose batch stopped it (estop, brake)
     polled_cycle: int = -10**9
     torque: p.TorqueMode | None = None  # what we last made it, None: unknown
     outcomes: collections.deque = field(default_factory=lambda: collections.deque(maxlen=20))
@@ -177,8 +179,13 @@ class BridgeCore:
         self._inflight: collections.deque[tuple[object, dict[int, list[int | None]], int,
                                                 float]] = collections.deque()
         self.pipeline = self._pipeline_depth()
-        # A batch's answer cannot come before its own line time (163 ms at 9600 bit/s)
-        self.link_timeout_s = self.config.link_timeout_s + full_update_line_time_s(self.map)
+        # A batch's answer cannot come before its own line time
+        # (163 ms at 9600 bit/s), nor, for an estop, before the batch already on the line.
+        line = full_update_line_time_s(self.map)
+        self.link_timeout_s = self.config.link_timeout_s + 2 * line
+        # the oldest reading that may become goal = present at an enable: one answered as
+        # a healthy link answers (queued batches, its own line time, the answer's wait)
+        self.enable_max_age_s = self.link_timeout_s + (self.pipeline + 1) * line
         self._status_reads = [p.read_packet(m.servo_id, p.ReplyRequest.MEMORY_42_59)
                               for m in self.map.servos]  # the same bytes every cycle
         # When the readings behind the latest estimate were taken (the clock of cycle()'s
@@ -306,6 +313,7 @@ class BridgeCore:
                 who.append(None)
                 for i in members:
                     self.states[i].torque = stop_mode
+                    self.states[i].stopped_cycle = self.cycles
             else:
                 powered, enable = [], []
                 for i in members:
@@ -313,11 +321,12 @@ class BridgeCore:
                     if st.in_error or np.isnan(st.angle) or np.isnan(goal[i]):
                         continue
                     if st.torque == p.TorqueMode.ON:
-                        # Goals only once a reading from after the enable is in: the
-                        # servo holds where it was at enable; any older reading is stale.
-                        if st.read_cycle > st.enabled_cycle:
+                        # Goals only once a reading from after the enable is in (the
+                        # enabling batch's own status reads follow its torque packet on
+                        # the line): the servo holds where it was at enable.
+                        if st.read_cycle >= st.enabled_cycle:
                             powered.append(i)
-                    elif self.want_torque and self._may_enable(st):
+                    elif self.want_torque and self._may_enable(st, now):
                         enable.append(i)
                 for i in members:
                     if i not in powered:
@@ -347,7 +356,11 @@ class BridgeCore:
             batches[segment], plan[segment] = packets, who
         return batches, plan
 
-    def _may_enable(self, st: ServoState) -> bool:
+    def _may_enable(self, st: ServoState, now: float) -> bool:
+        # goal = present needs a present position read since the last stop, and recently:
+        # a limp finger moves, and a late gateway leaves only old readings
+        if st.read_cycle <= st.stopped_cycle or now - st.read_at > self.enable_max_age_s:
+            return False
         hot = st.flags & p.ReplyFlag.TEMPERATURE_ERROR
         return not hot or st.temperature < self.config.temperature_resume
 

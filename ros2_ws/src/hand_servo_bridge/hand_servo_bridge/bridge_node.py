@@ -83,8 +83,8 @@ class BridgeNode(rt.Node):
         rt.ParameterSpec("watchdog", 0.5, "s without actuator_commands before they are stale"),
         rt.ParameterSpec("watchdog_mode", "hold", "stale commands: hold (present position) "
                          "or brake"),
-        rt.ParameterSpec("link_timeout", 0.1, "s to wait for a segment's answer, beyond the "
-                         "batch's own line time"),
+        rt.ParameterSpec("link_timeout", 0.1, "s to wait for a segment's answer, beyond two "
+                         "full-hand line times (the batch on the line, then its own)"),
         rt.ParameterSpec("pipeline", -1, "batches kept queued at the gateway behind the one "
                          "on the line, 0-4: more keeps fast lines busy, each adds one batch's "
                          "line time to command latency (-1: enough for 12 ms of line time: "

@@ -388,8 +388,25 @@ def test_no_goal_before_a_reading_taken_after_the_enable(rig, baud):
     enable = next(k for k, batch in enumerate(sent) if writes(batch, 0x24))
     goals = [k for k, batch in enumerate(sent) if writes(batch, 0x1E)]
     assert goals[0] == enable  # goal = present in the enabling batch
-    # a batch sent after it is collected `pipeline` cycles later, after that cycle's plan
-    assert goals[1] >= enable + 2 + r.core.pipeline, (enable, goals[:3], r.core.pipeline)
+    # its reads (after the torque packet on the line) are collected `pipeline` cycles
+    # later, after that cycle's plan: the next goal comes no earlier than the cycle after
+    assert goals[1] >= enable + 1 + r.core.pipeline, (enable, goals[:3], r.core.pipeline)
+
+
+def test_no_enable_after_estop_without_a_fresh_reading(rig):
+    """A limp finger moves during an estop; released while the gateway answers too late to
+    be read, the bridge must not enable from the readings it had before the estop."""
+    r = rig(baud=460800)
+    drive(r, pretensioned(), 0.5)
+    r.core.set_estop(True)
+    r.run(5)
+    r.emulator.faults.answer_delay = 0.4  # every answer now misses the bridge's wait
+    r.run(3)
+    r.core.set_estop(False)
+    r.run(10)
+    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.OFF}
+    r.emulator.faults.clear()
+    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 60)
 
 
 def test_slow_line_is_read_not_timed_out(rig):
