@@ -6,7 +6,8 @@ gateway always has the next batches queued and its lines never wait for CAN or f
 process. How many are kept queued (`pipeline`) is chosen from the line time by default:
 enough to cover PIPELINE_AHEAD_S, so fast lines (460800 bit/s: 3.8 ms a batch) get four,
 115200 bit/s (14 ms) one; each batch queued adds its line time to a command's latency.
-An estop batch is not left in the pipeline: cycle() returns once it is on every servo.
+An estop batch jumps the gateway's queue (its urgent ID pair) and is not left in the
+pipeline: cycle() returns once the gateway confirms it on every servo.
 
 Per cycle and segment, in this order on the line: the goal long packet (address 1Eh, one
 entry per powered servo), a torque long packet when something must change (enable after
@@ -190,7 +191,7 @@ class BridgeCore:
                               for m in self.map.servos]  # the same bytes every cycle
         # When the readings behind the latest estimate were taken (the clock of cycle()'s
         # `now`): between their batch's submission and its collection, so the midpoint.
-        # Pipelined, that is half a cycle to a cycle before the estimate is made; stamping
+        # Pipelined, that is a few cycles before the estimate is made; stamping
         # the estimate with it (not with the publish time) lets a consumer compare or
         # extrapolate it correctly.
         self.sampled_at = float("nan")
@@ -249,8 +250,9 @@ class BridgeCore:
         if wanted is None:
             wanted = math.ceil(PIPELINE_AHEAD_S / full_update_line_time_s(self.map))
         elif wanted > most:
-            self.events.append(("warn", f"pipeline {wanted} is more than {self.bus.description} "
-                                        f"can queue: using {most}"))
+            where = self.bus.description if self.bus is not None else "no bus"
+            self.events.append(("warn", f"pipeline {wanted} is more than {where} can queue: "
+                                        f"using {most}"))
         return min(wanted, most)
 
     def _reopen(self, now: float) -> bool:
