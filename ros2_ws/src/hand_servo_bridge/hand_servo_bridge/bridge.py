@@ -119,6 +119,7 @@ class ServoState:
     read_cycle: int = -1              # the cycle whose batch gave that reply
     enabled_cycle: int = 10**9        # the cycle whose batch turned the torque on
     stopped_cycle: int = -1           # the last cycle whose batch stopped it (estop, brake)
+    cut_out: bool = False             # cut its torque for heat; until read below resume
     polled_cycle: int = -10**9
     torque: p.TorqueMode | None = None  # what we last made it, None: unknown
     outcomes: collections.deque = field(default_factory=lambda: collections.deque(maxlen=20))
@@ -182,11 +183,10 @@ class BridgeCore:
         self.pipeline = self._pipeline_depth()
         # A batch's answer cannot come before its own line time
         # (163 ms at 9600 bit/s), nor, for an estop, before the batch already on the line.
-        line = full_update_line_time_s(self.map)
+        self._line_time = line = full_update_line_time_s(self.map)
         self.link_timeout_s = self.config.link_timeout_s + 2 * line
-        # the oldest reading that may become goal = present at an enable: one answered as
-        # a healthy link answers (queued batches, its own line time, the answer's wait)
-        self.enable_max_age_s = self.link_timeout_s + (self.pipeline + 1) * line
+        self.cycle_period = line  # s between cycle() calls, smoothed (rate, host, waits)
+        self._last_start: float | None = None
         self._status_reads = [p.read_packet(m.servo_id, p.ReplyRequest.MEMORY_42_59)
                               for m in self.map.servos]  # the same bytes every cycle
         # When the readings behind the latest estimate were taken (the clock of cycle()'s
@@ -215,6 +215,9 @@ class BridgeCore:
         """One bus cycle; False when the bus is down (it is reopened in the background)."""
         start = time.monotonic()
         now = start if now is None else now
+        if self._last_start is not None:
+            self.cycle_period += 0.2 * (start - self._last_start - self.cycle_period)
+        self._last_start = start
         if self.bus_state != "open" and not self._reopen(now):
             return False
         batches, plan = self._plan(now)
@@ -361,10 +364,11 @@ class BridgeCore:
     def _may_enable(self, st: ServoState, now: float) -> bool:
         # goal = present needs a present position read since the last stop, and recently:
         # a limp finger moves, and a late gateway leaves only old readings
-        if st.read_cycle <= st.stopped_cycle or now - st.read_at > self.enable_max_age_s:
+        max_age = self.link_timeout_s + (self.pipeline + 2) * max(self.cycle_period,
+                                                                  self._line_time)
+        if st.read_cycle <= st.stopped_cycle or now - st.read_at > max_age:
             return False
-        hot = st.flags & p.ReplyFlag.TEMPERATURE_ERROR
-        return not hot or st.temperature < self.config.temperature_resume
+        return not st.cut_out
 
     def _due(self, members: list[int]) -> list[int]:
         out = []
@@ -460,6 +464,9 @@ class BridgeCore:
         st.read_cycle = cycle
         if st.flags & p.ReplyFlag.TEMPERATURE_ERROR:
             st.torque = p.TorqueMode.OFF  # the servo cut its own torque
+            st.cut_out = True  # any torque write (an estop's too) clears the servo's flag
+        if st.cut_out and st.temperature < cfg.temperature_resume:
+            st.cut_out = False
 
     # -- estimation -----------------------------------------------------------------------
     def _setup_estimator(self) -> None:
@@ -659,8 +666,9 @@ class BridgeCore:
                 f"gateway for {now - link.lost_since:.1f} s"
         if st.in_error:
             return Level.ERROR, st.error_reason
-        if st.flags & p.ReplyFlag.TEMPERATURE_ERROR:
-            return Level.ERROR, f"over temperature ({st.temperature:.0f} degC): torque cut"
+        if st.cut_out:
+            return Level.ERROR, f"over temperature ({st.temperature:.0f} degC): torque cut " \
+                f"until below {self.config.temperature_resume:.0f} degC"
         if st.read_at < 0:
             return Level.STALE, "no reply yet"
         if st.flags & p.ReplyFlag.TEMPERATURE_ALARM:

@@ -240,7 +240,7 @@ class BridgeNode(rt.Node):
         kv = rt.msg_type("diagnostic_msgs/msg/KeyValue")
         core, name = self.core, self.get_name()
         statuses = []
-        rate = 1.0 / core.last_cycle_s if core.last_cycle_s > 0 else 0.0
+        rate = 1.0 / core.cycle_period if core.cycle_period > 0 else 0.0
         bus_level = Level.ERROR if core.bus_state != "open" else Level.OK
         statuses.append(status_cls(
             level=int(bus_level), name=f"{name}: bus", hardware_id=self.bus.description,

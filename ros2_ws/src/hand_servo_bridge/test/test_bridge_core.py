@@ -395,18 +395,78 @@ def test_no_goal_before_a_reading_taken_after_the_enable(rig, baud):
 
 def test_no_enable_after_estop_without_a_fresh_reading(rig):
     """A limp finger moves during an estop; released while the gateway answers too late to
-    be read, the bridge must not enable from the readings it had before the estop."""
+    be read, the bridge must not enable from the readings it had before the estop (recent
+    as they are: the release comes right after)."""
     r = rig(baud=460800)
     drive(r, pretensioned(), 0.5)
+    r.emulator.faults.answer_delay = 1.0  # from now on no answer makes the bridge's wait
     r.core.set_estop(True)
-    r.run(5)
-    r.emulator.faults.answer_delay = 0.4  # every answer now misses the bridge's wait
-    r.run(3)
+    r.core.cycle()
     r.core.set_estop(False)
-    r.run(10)
+    r.run(3)
     assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.OFF}
     r.emulator.faults.clear()
     assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 60)
+
+
+def record_batches(r):
+    """Every batch the bridge submits, decoded: [{segment: [Command, ...]}, ...]."""
+    sent, submit = [], r.bus.submit
+
+    def record(batches, urgent=False):
+        sent.append({s: [p.decode_command(x) for x in packets] for s, packets in batches.items()})
+        return submit(batches, urgent)
+
+    r.bus.submit = record
+    return sent
+
+
+def torque_on_written(batch, mount):
+    return any(c.is_long and c.address == 0x24 and (mount.servo_id, bytes([p.TorqueMode.ON]))
+               in c.entries for c in batch.get(mount.segment, []))
+
+
+def test_release_enables_only_from_readings_after_the_stop(rig):
+    """The estop batch's own status reads come right after its torque-off packet, before a
+    limp finger has moved: the release may not enable from them, only from later ones."""
+    r = rig()
+    drive(r, pretensioned(), 0.5)
+    sent = record_batches(r)
+    r.core.set_estop(True)
+    r.core.cycle()                     # estop (collected at once, reads included)
+    r.core.set_estop(False)
+    r.core.cycle()                     # planned from the estop batch's readings only
+    assert not any(torque_on_written(sent[-1], m) for m in r.core.map.servos)
+    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 10)
+
+
+def test_a_slow_cycle_rate_still_enables(rig):
+    """Cycling at 20 Hz (`rate`, or a slow host) makes every reading older than the line
+    time alone would: the servos are enabled all the same."""
+    r = rig(baud=460800)
+    for _ in range(30):
+        r.core.cycle()
+        time.sleep(0.05)
+    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}
+
+
+def test_estop_does_not_re_enable_a_servo_that_cut_out_for_heat(rig):
+    """Any torque write clears a servo's over-temperature flag, the estop's too: the bridge
+    remembers the cut-out and re-enables only below temperature_resume."""
+    r = rig(thermal_time_constant=1000.0)  # it stays hot for the test
+    drive(r, pretensioned(), 0.5)
+    name = "index_mcp_servo"
+    r.emulator.overheat(name, 90.0)
+    i = HAND.servo_names.index(name)
+    assert run_until(r, lambda: r.core.states[i].cut_out, 40)
+    r.core.set_estop(True)
+    r.run(5)
+    sent = record_batches(r)
+    r.core.set_estop(False)
+    assert run_until(r, lambda: r.emulator.torque_modes()["middle_mcp_servo"] == p.TorqueMode.ON, 40)
+    r.run(20)
+    assert not any(torque_on_written(batch, r.core.map.servos[i]) for batch in sent)
+    assert r.core.servo_level(i, time.monotonic())[0] == Level.ERROR
 
 
 def test_slow_line_is_read_not_timed_out(rig):
