@@ -192,7 +192,8 @@ class HandEmulator:
         self._sim0 = self.sim.time
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self._readings: tuple | None = None
+        # (positions, velocities, currents, servo indices refreshed) since the last step
+        self._readings: tuple[np.ndarray, np.ndarray, np.ndarray, set[int]] | None = None
         with self.lock:
             self._apply_modes()
             self._refresh_memory()
@@ -281,11 +282,11 @@ class HandEmulator:
         fields 500 times a second was most of the emulator's idle load."""
         if self._readings is None:
             self._readings = (self.sim.actuator_positions(), self.sim.actuator_velocities(),
-                              self._currents(), {})
+                              self._currents(), set())
         pos, vel, current, fresh = self._readings
         if servo.index in fresh:
             return
-        fresh[servo.index] = True
+        fresh.add(servo.index)
         s, i = servo, servo.index
         flip = -1.0 if s.memory[5] else 1.0
         angle = min(max(s.mount.to_servo(float(pos[i])), -SERVO_RANGE), SERVO_RANGE)
