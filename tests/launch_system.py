@@ -21,12 +21,14 @@ HAND = os.path.join(os.path.dirname(sys.executable), "hand")  # the console scri
 class Probe:
     """A node in the test process that subscribes to topics and keeps each message's
     arrival time (monotonic), spun in a thread of its own so arrivals are stamped when
-    they come, not when a test looks."""
+    they come, not when a test looks. It also keeps the writer's source timestamp (wall
+    time, s): the moment a node published, which a late arrival at the probe (a loaded
+    probe, a reliable retransmission) does not move."""
 
     def __init__(self, name: str) -> None:
         rt.init(args=[])
         self.node = rt.Node(name)
-        self.arrivals: dict[str, list[tuple[float, Any]]] = defaultdict(list)
+        self.arrivals: dict[str, list[tuple[float, float, Any]]] = defaultdict(list)
         self._lock = threading.Lock()
         self._running = True
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -36,9 +38,10 @@ class Probe:
         qos = rt.QoSProfile(depth=100, reliability=rt.ReliabilityPolicy.RELIABLE,
                             durability=rt.DurabilityPolicy.VOLATILE)
 
-        def on_message(msg: Any) -> None:
+        def on_message(msg: Any, info: Any) -> None:
+            arrived, source = time.monotonic(), info["source_timestamp"] * 1e-9
             with self._lock:
-                self.arrivals[topic].append((time.monotonic(), msg if keep else None))
+                self.arrivals[topic].append((arrived, source, msg if keep else None))
 
         self.node.create_subscription(rt.msg_type(type_name), topic, on_message, qos)
 
@@ -52,11 +55,16 @@ class Probe:
 
     def times(self, topic: str, since: float = 0.0) -> list[float]:
         with self._lock:
-            return [t for t, _ in self.arrivals[topic] if t >= since]
+            return [t for t, _, _ in self.arrivals[topic] if t >= since]
+
+    def sources(self, topic: str, since: float = 0.0) -> list[float]:
+        """Writers' source timestamps (wall time, s) of what arrived since `since`."""
+        with self._lock:
+            return [s for t, s, _ in self.arrivals[topic] if t >= since]
 
     def messages(self, topic: str, since: float = 0.0) -> list[Any]:
         with self._lock:
-            return [m for t, m in self.arrivals[topic] if t >= since]
+            return [m for t, _, m in self.arrivals[topic] if t >= since]
 
     def rate(self, topic: str, window: float) -> float:
         """Messages per second over the last ``window`` seconds (waits that long)."""

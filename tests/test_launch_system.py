@@ -81,13 +81,15 @@ def _estop_stops_actuator_commands_within_50ms(system, probe, *qos: str) -> None
                  "{data: true}")
     assert done.returncode == 0, done.stdout + done.stderr
     assert wait_for(lambda: any(m.data for m in probe.messages("/hand/estop", before)), 10)
-    arrived = next(t for t, m in zip(probe.times("/hand/estop", before),
-                                     probe.messages("/hand/estop", before)) if m.data)
+    sent = next(s for s, m in zip(probe.sources("/hand/estop", before),
+                                  probe.messages("/hand/estop", before)) if m.data)
     time.sleep(1.5)  # long enough that a controller ignoring the estop would show it
-    last = max(probe.times("/hand/actuator_commands", before), default=before)
-    print(f"estop: last actuator command {1e3 * (last - arrived):.1f} ms after the estop "
-          "arrived")
-    assert last - arrived <= ESTOP_LIMIT_S, (last - arrived)
+    # Judged by when each was published (the writers' source stamps, one wall clock):
+    # when they reach the probe also counts the probe's own lag and any retransmission.
+    last = max(probe.sources("/hand/actuator_commands", before), default=sent)
+    print(f"estop: last actuator command published {1e3 * (last - sent):.1f} ms after "
+          "the estop")
+    assert last - sent <= ESTOP_LIMIT_S, (last - sent)
     assert "ESTOP" in system.output
     # Released, the controller commands again (holding the posture).
     released = time.monotonic()
