@@ -125,6 +125,8 @@ def cmd_echo(args: argparse.Namespace) -> int:
         state = {"count": 0, "last": time.monotonic()}
 
         def show(data: Any) -> None:
+            if args.once and state["count"]:
+                return  # the rest of a batch that one spin delivered
             msg = convert.from_cdr(data, full_type)  # alike on rclpy and on DDS
             state["count"] += 1
             state["last"] = time.monotonic()

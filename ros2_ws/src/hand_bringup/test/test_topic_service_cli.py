@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+import hand_runtime as rt
 from hand_runtime.testing import NodeProcess
 
 NODE = str(Path(__file__).with_name("talker_service_node.py"))
@@ -41,6 +42,20 @@ def test_echo_discovers_type_and_prints_csv(talker):
     assert result.returncode == 0, result.stderr
     # header (sec, nanosec, frame_id), names, positions; empty velocity/effort add nothing
     assert result.stdout.strip() == "0,0,,index_mcp,index_pip,0.5,0.25", result.stdout + result.stderr
+
+
+def test_echo_once_prints_one_message_of_a_batch(rt_node):
+    # Five latched messages reach a late subscriber together, in one take: --once still
+    # means one (a loaded machine batches live messages the same way).
+    qos = rt.QoSProfile(depth=5, reliability=rt.ReliabilityPolicy.RELIABLE,
+                        durability=rt.DurabilityPolicy.TRANSIENT_LOCAL)
+    pub = rt_node.create_publisher(rt.msg_type("std_msgs/msg/Int32"), "/hand/test_batch", qos)
+    for k in range(5):
+        pub.publish(rt.msg_type("std_msgs/msg/Int32")(data=k))
+    result = hand("topic", "echo", "/hand/test_batch", "std_msgs/msg/Int32", "--once",
+                  "--qos-durability", "transient_local", "--qos-depth", "5")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "data: 0\n---", result.stdout
 
 
 def test_list_with_types_and_info(talker):
