@@ -86,11 +86,16 @@ def test_save_records_the_real_capture(subject_file, rt_node, tmp_path):
     demo = NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node", "--ros-args",
                         "-p", "grasp:=open_close", "-p", "rate:=15.0"])
     with demo, capture(f"subject_file:={subject_file}", "retarget:=true") as cap:
-        save = subprocess.run([sys.executable, "-m", "hand_skill_capture.cli", "save", "--name",
-                               "real", "--duration", "3", "--wait", "60", "--out",
-                               str(tmp_path / "sub" / "real.yaml")], capture_output=True, text=True, timeout=90)
+        # spun while the save runs: a reader left unspun keeps only its last 50 messages
+        save = subprocess.Popen([sys.executable, "-m", "hand_skill_capture.cli", "save",
+                                 "--name", "real", "--duration", "3", "--wait", "60", "--out",
+                                 str(tmp_path / "sub" / "real.yaml")],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        spin_until(rt_node, lambda: save.poll() is not None, 90)
         spin_until(rt_node, lambda: False, 0.2)
-    assert save.returncode == 0, (save.stderr, cap.output[-2000:])
+        save.kill()
+        _, save_err = save.communicate(timeout=10)
+    assert save.returncode == 0, (save_err, cap.output[-2000:])
     rec = GraspRecording.load(tmp_path / "sub" / "real.yaml")
     assert len(rec.times) >= 10 and rec.robot_joints == PUPIN.joint_names
     assert list(rec.human_joints) == list(JOINT_NAMES)
@@ -99,12 +104,17 @@ def test_save_records_the_real_capture(subject_file, rt_node, tmp_path):
         # the row's robot targets are what the node computed from the row's human joints
         np.testing.assert_allclose(retarget(h).positions, r, atol=2e-4)
     # the human rows are the node's joint states, with their image stamps' spacing
+    # (the first row's stamp is found by the whole recording: a still hand gives several
+    # frames the first row's angles, to the file's five decimals)
     stamps = np.array(sorted(human))
-    t0 = stamps[np.argmin([np.abs(human[s] - rec.human[0]).max() for s in stamps])]
-    for t, h in zip(rec.times, rec.human):
-        near = stamps[np.argmin(np.abs(stamps - (t0 + t)))]
-        assert abs(near - (t0 + t)) < 1e-3
-        np.testing.assert_allclose(human[near], h, atol=1e-4)
+
+    def misfit(t0):
+        near = [stamps[np.argmin(np.abs(stamps - (t0 + t)))] for t in rec.times]
+        return max(max(abs(n - (t0 + t)) * 1e3, np.abs(human[n] - h).max() * 1e4)
+                   for n, t, h in zip(near, rec.times, rec.human))
+    candidates = [s for s in stamps if np.abs(human[s] - rec.human[0]).max() < 1e-4]
+    assert candidates, "the first row is none of the node's joint states"
+    assert min(misfit(t0) for t0 in candidates) < 1.0  # within 1 ms and 1e-4 rad
 
 
 @pytest.mark.parametrize("params, says", [
