@@ -160,11 +160,16 @@ class RecorderNode(rt.Node):
 
     def _recorder_for(self, topic: str) -> Any:
         write = self._guarded(self.writer.write)
+        clock = self.get_clock()
+        sim_time = bool(self.get_parameter("use_sim_time").value)
 
         def on_message(data: bytes, info: Any) -> None:
             # Receive time is the log time and the writer's stamp the publish time, as
-            # rosbag2 stores them.
-            write(topic, data, info["received_timestamp"], info["source_timestamp"])
+            # rosbag2 stores them; with use_sim_time the receive time is read on the
+            # node's clock (/clock), as ros2 bag record --use-sim-time does, so a replay
+            # keeps the simulation's own timeline.
+            received = clock.now().nanoseconds if sim_time else info["received_timestamp"]
+            write(topic, data, received, info["source_timestamp"])
         return on_message
 
     def _guarded(self, fn: Any) -> Any:
@@ -289,6 +294,8 @@ def build_parser(prog: str = "recorder_node") -> argparse.ArgumentParser:
     parser.add_argument("--progress-period", type=float,
                         help="seconds between progress lines (default 5, 0: none)")
     parser.add_argument("--queue-depth", type=int, help="per-topic subscription depth")
+    parser.add_argument("--use-sim-time", action="store_true",
+                        help="log time from /clock (sim time), not the receive wall time")
     return parser
 
 
@@ -302,7 +309,8 @@ def _parameters(ns: argparse.Namespace) -> tuple[dict, list[str]]:
               "flush_period": ns.flush_period, "progress_period": ns.progress_period,
               "queue_depth": ns.queue_depth,
               "topics": ",".join(ns.topics) if ns.topics else None}
-    return {k: v for k, v in values.items() if v is not None}, []
+    extra = ["-p", "use_sim_time:=true"] if ns.use_sim_time else []
+    return {k: v for k, v in values.items() if v is not None}, extra
 
 
 def main(argv: Sequence[str] | None = None, prog: str = "recorder_node") -> int:

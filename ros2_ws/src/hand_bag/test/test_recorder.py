@@ -108,6 +108,34 @@ def test_recording_of_the_sim_reads_back_with_mcap_and_rosbags(sim, rt_node, tmp
     assert last.header.frame_id == "index_tip"
 
 
+def test_use_sim_time_logs_on_the_sims_clock(sim, tmp_path):
+    # As ros2 bag record --use-sim-time: log time is the recorder's /clock time, which the
+    # sim's own header stamps give independently; publish time stays the writer's wall time.
+    bag = tmp_path / "sim_time"
+    with node_process("hand_bag.recorder_node", "-o", str(bag), "--use-sim-time",
+                      "/hand/joint_states", "/clock") as rec:
+        assert wait_for_output(rec, "recording /hand/joint_states", 30), rec.output
+        time.sleep(2.0)
+        assert rec.stop(timeout=30) == 0, rec.output
+    (path,) = bag.glob("*.mcap")
+    with open(path, "rb") as f:
+        got = [(c.topic, m, d) for _s, c, m, d in make_reader(
+            f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()]
+    states = [(m, d) for topic, m, d in got if topic == "/hand/joint_states"]
+    assert len(states) > 100, rec.output
+    wall = time.time_ns()
+    lags = []
+    for m, d in states:
+        stamp = d.header.stamp.sec * 10**9 + d.header.stamp.nanosec
+        assert stamp > 0
+        lags.append((m.log_time - stamp) * 1e-9)
+        assert abs(m.publish_time - wall) < 60e9  # the sim's wall-clock write time
+    # a loaded machine delays the recorder, but never by the ~1.7e9 s of a wall-clock log
+    assert max(abs(lag) for lag in lags) < 0.5, (min(lags), max(lags))
+    with AnyReader([bag]) as reader:  # a second reader agrees on the timeline
+        assert abs(reader.start_time - states[0][0].log_time) < 1e9
+
+
 def test_selection_by_regex_and_exclude(sim, tmp_path):
     bag = tmp_path / "wrenches"
     with node_process("hand_bag.recorder_node", "-o", str(bag), "-e", "tip_wrench$",
