@@ -108,6 +108,20 @@ def test_estop_from_plain_hand_topic_pub_stops_actuator_commands_within_50ms(sys
     _estop_stops_actuator_commands_within_50ms(system, probe)
 
 
+def test_after_a_sim_reset_the_controller_drives_the_sim_again(system, probe):
+    # Sim time goes back to 0 while the controller's commands stamped on the old timeline
+    # are in flight: the sim must not let those hold its stamp order ahead (it would then
+    # refuse every new command until sim time caught up).
+    mark = len(system.output)
+    done = _hand("service", "call", "/hand/sim/reset", "std_srvs/srv/Trigger")
+    assert done.returncode == 0 and "success: true" in done.stdout, \
+        done.stdout + done.stderr
+    time.sleep(2.5)  # the sim's refusals are logged once a second while they last
+    after = system.output[mark:]
+    assert "out of order" not in after, after[-3000:]
+    assert len(probe.times("/hand/actuator_commands", time.monotonic() - 0.5)) > 10
+
+
 def test_killed_controller_leaves_the_sim_running_and_a_new_one_takes_over(system, probe):
     pid = started_pid(system.output, "hand_control")
     os.kill(pid, signal.SIGKILL)

@@ -16,7 +16,7 @@ import hand_runtime as rt
 from hand_bag import qos_profiles, schemas
 from hand_bag.bag_reader import BagReader, BagTopic
 from hand_bag.node_cli import make_parser, run_with_flags
-from hand_bag.playback_clock import PlaybackClock
+from hand_bag.playback_clock import BACK_STEP_NS, PlaybackClock
 from hand_bag.read_ahead import ReadAhead
 from hand_bag.recorder_node import _rt_profile
 from hand_bag.selection import TopicSelection
@@ -170,11 +170,19 @@ class PlayerNode(rt.Node):
             if first is None:
                 return
             for msg in itertools.chain((first,), messages):
+                if msg.log_time < self.playback.last_bag_ns - BACK_STEP_NS:
+                    self._warn_back_step(msg.log_time, self.playback.last_bag_ns)
                 if not self._wait_for(msg.log_time, clock_period):
                     return
                 self._bag_publishers[msg.topic].publish(msg.data)
                 self.playback.last_bag_ns = msg.log_time
                 self.played += 1
+
+    def _warn_back_step(self, bag_ns: int, last_ns: int) -> None:
+        self.get_logger().warning(
+            f"bag time goes back {1e-9 * (last_ns - bag_ns):.3f} s (to {1e-9 * bag_ns:.3f} s): "
+            "recorded with use_sim_time across a sim reset? What follows is played as fast "
+            "as it comes, in recorded order", throttle_duration_sec=5.0)
 
     def _wait_for(self, bag_ns: int, clock_period: int) -> bool:
         """Sleep until bag time `bag_ns` is due, publishing /clock meanwhile; False when

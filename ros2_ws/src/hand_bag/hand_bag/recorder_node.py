@@ -16,6 +16,7 @@ import hand_runtime as rt
 from hand_bag import qos_profiles
 from hand_bag.bag_writer import COMPRESSION, BagWriteError, BagWriter, default_bag_name
 from hand_bag.node_cli import make_parser, run_with_flags
+from hand_bag.playback_clock import BACK_STEP_NS
 from hand_bag.selection import TopicSelection
 from hand_runtime import messages
 
@@ -64,6 +65,8 @@ class RecorderNode(rt.Node):
                                 max_bag_size=self.p["max_bag_size"],
                                 max_bag_duration_s=self.p["max_bag_duration"])
         self._recorded: dict[str, Any] = {}
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._last_sim_ns = 0
         self._skipped: set[str] = set()
         # Graph queries cost milliseconds of Python each (one per topic, too): a discovery
         # thread makes them, like rosbag2's, and the executor only subscribes to what it
@@ -160,17 +163,26 @@ class RecorderNode(rt.Node):
 
     def _recorder_for(self, topic: str) -> Any:
         write = self._guarded(self.writer.write)
-        clock = self.get_clock()
-        sim_time = bool(self.get_parameter("use_sim_time").value)
 
         def on_message(data: bytes, info: Any) -> None:
             # Receive time is the log time and the writer's stamp the publish time, as
-            # rosbag2 stores them; with use_sim_time the receive time is read on the
-            # node's clock (/clock), as ros2 bag record --use-sim-time does, so a replay
-            # keeps the simulation's own timeline.
-            received = clock.now().nanoseconds if sim_time else info["received_timestamp"]
-            write(topic, data, received, info["source_timestamp"])
+            # rosbag2 stores them.
+            write(topic, data, self._receive_time(info), info["source_timestamp"])
         return on_message
+
+    def _receive_time(self, info: Any) -> int:
+        """The wall receive time; with use_sim_time the node's clock (/clock), as
+        ros2 bag record --use-sim-time stamps it, warning when it goes back (a reset)."""
+        if not self._sim_time:
+            return info["received_timestamp"]
+        now = self.get_clock().now().nanoseconds
+        if now < self._last_sim_ns - BACK_STEP_NS:
+            self.get_logger().warning(
+                f"/clock went back {1e-9 * (self._last_sim_ns - now):.3f} s (a sim reset?): "
+                "this bag's log times go back too and a player cannot replay both runs in "
+                "time; record with use_sim_time false to keep them apart on wall time")
+        self._last_sim_ns = now
+        return now
 
     def _guarded(self, fn: Any) -> Any:
         """`fn` made uninterruptible by Ctrl-C / SIGTERM: a stop that arrives during it

@@ -108,19 +108,25 @@ def test_recording_of_the_sim_reads_back_with_mcap_and_rosbags(sim, rt_node, tmp
     assert last.header.frame_id == "index_tip"
 
 
-def test_use_sim_time_logs_on_the_sims_clock(sim, tmp_path):
+def test_use_sim_time_logs_on_the_sims_clock(sim, rt_node, tmp_path):
     # As ros2 bag record --use-sim-time: log time is the recorder's /clock time, which the
     # sim's own header stamps give independently; publish time stays the writer's wall time.
+    # A sim reset sends it back: the recorder and then the player say so.
+    reset = rt_node.create_client(rt.srv_type("std_srvs/srv/Trigger"), "/hand/sim/reset")
+    assert reset.wait_for_service(10)
     bag = tmp_path / "sim_time"
     with node_process("hand_bag.recorder_node", "-o", str(bag), "--use-sim-time",
                       "/hand/joint_states", "/clock") as rec:
         assert wait_for_output(rec, "recording /hand/joint_states", 30), rec.output
-        time.sleep(2.0)
+        time.sleep(1.0)
+        assert reset.call(rt.srv_type("std_srvs/srv/Trigger").Request(), 10).success
+        time.sleep(1.0)
         assert rec.stop(timeout=30) == 0, rec.output
+    assert "/clock went back" in rec.output, rec.output
     (path,) = bag.glob("*.mcap")
     with open(path, "rb") as f:
-        got = [(c.topic, m, d) for _s, c, m, d in make_reader(
-            f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()]
+        got = [(c.topic, m, d) for _s, c, m, d in make_reader(  # in recorded order
+            f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(log_time_order=False)]
     states = [(m, d) for topic, m, d in got if topic == "/hand/joint_states"]
     assert len(states) > 100, rec.output
     wall = time.time_ns()
@@ -132,8 +138,13 @@ def test_use_sim_time_logs_on_the_sims_clock(sim, tmp_path):
         assert abs(m.publish_time - wall) < 60e9  # the sim's wall-clock write time
     # a loaded machine delays the recorder, but never by the ~1.7e9 s of a wall-clock log
     assert max(abs(lag) for lag in lags) < 0.5, (min(lags), max(lags))
+    backs = [b.log_time - a.log_time for (a, _), (b, _) in zip(states, states[1:])]
+    assert min(backs) < -0.5e9  # the reset, on the log timeline
     with AnyReader([bag]) as reader:  # a second reader agrees on the timeline
-        assert abs(reader.start_time - states[0][0].log_time) < 1e9
+        assert abs(reader.start_time - min(m.log_time for m, _ in states)) < 1e9
+    with node_process("hand_bag.player_node", str(bag), "--rate", "0") as play:
+        assert play.proc.wait(timeout=60) == 0, play.output
+    assert "bag time goes back" in play.output, play.output
 
 
 def test_selection_by_regex_and_exclude(sim, tmp_path):

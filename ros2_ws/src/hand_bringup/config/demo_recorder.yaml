@@ -4,4 +4,3 @@
 /**/hand_bag_recorder:  # in any namespace (/hand by default)
   ros__parameters:
     exclude: "^/camera/|/capture/debug_image$"   # the camera images and the debug image
-    use_sim_time: true                           # bag time follows the simulator's /clock

@@ -14,3 +14,5 @@
     discovery_period: 0.5   # s between looks for new topics
     progress_period: 5.0    # s between progress lines, 0: none
     queue_depth: 5000       # messages per topic the recorder may fall behind by
+    use_sim_time: false     # log time: receive wall time (a bag replays whole across a sim
+                            # reset); true: /clock time, as ros2 bag record --use-sim-time

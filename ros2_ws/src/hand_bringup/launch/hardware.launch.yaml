@@ -109,6 +109,4 @@ launch:
         - from: $(find-pkg-share hand_bringup)/config/recorder.yaml
         - name: output
           value: $(var bag)
-        - name: use_sim_time
-          value: $(var use_sim_time)
       ros_args: --log-level $(var log_level)

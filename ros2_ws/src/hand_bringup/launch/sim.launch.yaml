@@ -29,7 +29,7 @@ launch:
   - arg:
       name: use_sim_time
       default: "true"
-      description: controller and recorder follow the simulator's /clock
+      description: the controller follows the simulator's /clock (the recorder logs on wall time, so a bag replays whole across a sim reset)
   - arg:
       name: real_time_factor
       default: "1.0"
@@ -76,6 +76,4 @@ launch:
         - from: $(find-pkg-share hand_bringup)/config/recorder.yaml
         - name: output
           value: $(var bag)
-        - name: use_sim_time
-          value: $(var use_sim_time)
       ros_args: --log-level $(var log_level)

@@ -66,28 +66,53 @@ class StampOrder:
     """Refuses messages stamped earlier than the last one accepted (a late, reordered or
     replayed command). Unstamped messages (stamp 0, as `topic pub` sends) always pass."""
 
+    SAME_CLOCK_NS = 1_000_000_000  # stamps this near a clock's time were stamped on it
+
     def __init__(self) -> None:
         self.last_ns = 0
+        self._jumped_from_ns: int | None = None
 
-    def check(self, stamp_ns: int) -> None:
+    def check(self, stamp_ns: int, now_ns: int | None = None) -> None:
+        """Raise CommandRejected for a stamp out of order; `now_ns`: the time of the clock
+        that went back at the last reset, if it did (see reset)."""
         if stamp_ns == 0:
             return
+        if self._jumped_from_ns is not None and now_ns is not None:
+            if now_ns > self._jumped_from_ns:
+                self._jumped_from_ns = None  # past the old timeline: nothing stale is left
+            elif now_ns + self.SAME_CLOCK_NS < stamp_ns <= (self._jumped_from_ns
+                                                          + self.SAME_CLOCK_NS):
+                raise CommandRejected(
+                    f"stamp {stamp_ns * 1e-9:.3f} s is from before the clock went back to "
+                    f"{now_ns * 1e-9:.3f} s (a reset): sent before it, still in flight")
         if stamp_ns < self.last_ns:
             raise CommandRejected(f"stamp {stamp_ns * 1e-9:.3f} s is older than the last "
                                   f"command's {self.last_ns * 1e-9:.3f} s (out of order)")
         self.last_ns = stamp_ns
 
-    def reset(self) -> None:
+    def reset(self, clock_went_back_from_ns: int | None = None) -> None:
+        """Forget the order. `clock_went_back_from_ns`: the clock commands are stamped on
+        (a simulator's) jumped back from that time. Commands stamped on it before the jump
+        may still be in flight; accepted, they would put the order ahead of the new
+        timeline and refuse every new command, so until the clock passes that time again
+        they are refused (check's `now_ns`). Stamps on another clock (wall time) are not."""
+        was = self.last_ns
         self.last_ns = 0
+        on_that_clock = (clock_went_back_from_ns is not None
+                         and abs(was - clock_went_back_from_ns) < self.SAME_CLOCK_NS)
+        self._jumped_from_ns = clock_went_back_from_ns if on_that_clock else None
 
 
 def check_command_message(msg: Any, validator: CommandValidator, stamp_order: StampOrder,
-                          logger: Any, topic: str = "actuator_commands") -> CheckedCommand | None:
+                          logger: Any, topic: str = "actuator_commands",
+                          now_ns: int | None = None) -> CheckedCommand | None:
     """A JointState-style command checked against stamp order and limits, or None if refused.
+    `now_ns`: the receiver's clock, for StampOrder after a reset that sent it back.
 
     Refusals and clamps are logged, rate-limited (one line a second), by `logger`."""
     try:
-        stamp_order.check(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        stamp_order.check(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                          now_ns)
         cmd = validator.check(list(msg.name), msg.position)
     except CommandRejected as exc:
         logger.warning(f"ignoring {topic}: {exc}", throttle_duration_sec=1.0)

@@ -44,3 +44,26 @@ def test_out_of_order_stamps_are_refused_unstamped_pass():
     order.check(3_000)
     order.reset()
     order.check(1_000)
+
+
+def test_commands_in_flight_across_a_clock_reset_do_not_block_the_new_timeline():
+    # A simulator reset sends sim time from 18.5 s back to 0 while commands stamped at
+    # 18.5 s are still in flight: refused, and the new timeline's commands pass.
+    order = StampOrder()
+    order.check(18_500_000_000, now_ns=18_500_000_000)
+    order.reset(clock_went_back_from_ns=18_500_000_000)
+    with pytest.raises(CommandRejected, match="before the clock went back"):
+        order.check(18_504_000_000, now_ns=2_000_000)
+    order.check(4_000_000, now_ns=4_000_000)
+    order.check(8_000_000, now_ns=8_000_000)
+    with pytest.raises(CommandRejected, match="out of order"):
+        order.check(6_000_000, now_ns=8_000_000)  # order still holds on the new timeline
+
+
+def test_wall_clock_stamps_pass_a_sim_clock_reset():
+    # A controller on wall time: its stamps are not on the clock that went back.
+    wall = 1_797_000_000_000_000_000
+    order = StampOrder()
+    order.check(wall, now_ns=18_500_000_000)
+    order.reset(clock_went_back_from_ns=18_500_000_000)
+    order.check(wall + 4_000_000, now_ns=0)

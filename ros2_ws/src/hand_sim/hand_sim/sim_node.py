@@ -198,7 +198,8 @@ class SimNode(rt.Node):
 
     # -- inputs --------------------------------------------------------------------------
     def _on_command(self, msg: Any) -> None:
-        cmd = check_command_message(msg, self.validator, self.stamp_order, self.get_logger())
+        cmd = check_command_message(msg, self.validator, self.stamp_order, self.get_logger(),
+                                    now_ns=round(self.sim.time * 1e9))
         if cmd is None:
             return
         if self.sim.estopped:
@@ -213,8 +214,9 @@ class SimNode(rt.Node):
         self.sim.set_estop(bool(msg.data))
 
     def _on_reset(self, request: Any, response: Any) -> Any:
+        before_ns = round(self.sim.time * 1e9)
         self.sim.reset()
-        self.stamp_order.reset()
+        self.stamp_order.reset(clock_went_back_from_ns=before_ns)  # sim time restarts
         self.steps = 0
         self._sync_clock()
         self._restart_stats()  # sim time jumped back: the achieved factor starts over
