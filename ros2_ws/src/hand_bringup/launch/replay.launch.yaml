@@ -16,7 +16,7 @@ launch:
   - arg:
       name: rate
       default: "1.0"
-      description: playback speed factor (0 - as fast as possible)
+      description: playback speed factor, written with a decimal point (2.0; 0.0 - as fast as possible)
   - arg:
       name: loop
       default: "false"
@@ -28,7 +28,7 @@ launch:
   - arg:
       name: clock
       default: "0.0"
-      description: publish /clock from bag time at this rate, Hz (0 - off; use with drive:=false)
+      description: publish /clock from bag time at this rate, Hz, written with a decimal point (40.0; 0.0 - off; use with drive:=false)
   - arg:
       name: preset
       default: pupin
