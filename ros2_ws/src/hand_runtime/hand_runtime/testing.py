@@ -53,8 +53,11 @@ class NodeProcess:
         return cls([sys.executable, "-m", module, *args], env)
 
     def __enter__(self) -> "NodeProcess":
+        # A session of its own: a launcher killed after a timeout takes its nodes with it,
+        # instead of leaving them to publish into the tests that follow.
         self.proc = subprocess.Popen(self.argv, env=self.env, stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True)
+                                     stderr=subprocess.STDOUT, text=True,
+                                     start_new_session=True)
         # Drain the pipe as it fills, or a chatty child would block on a full pipe.
         self._reader = threading.Thread(target=self._drain, daemon=True)
         self._reader.start()
@@ -69,14 +72,17 @@ class NodeProcess:
         self.stop()
 
     def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT, then SIGKILL after `timeout`; the exit code."""
+        """SIGINT, then SIGKILL to it and its children after `timeout`; the exit code."""
         assert self.proc is not None
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
         try:
             self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
-            self.proc.kill()
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
             self.proc.wait()
         if self._reader is not None:
             self._reader.join(timeout=5)
