@@ -79,22 +79,24 @@ def _estop_stops_actuator_commands_within_50ms(system, probe, *qos: str) -> None
     before = time.monotonic()
     done = _hand("topic", "pub", "--once", *qos, "/hand/estop", "std_msgs/msg/Bool",
                  "{data: true}")
-    assert done.returncode == 0, done.stdout + done.stderr
-    assert wait_for(lambda: any(m.data for m in probe.messages("/hand/estop", before)), 10)
-    sent = next(s for s, m in zip(probe.sources("/hand/estop", before),
-                                  probe.messages("/hand/estop", before)) if m.data)
-    time.sleep(1.5)  # long enough that a controller ignoring the estop would show it
-    # Judged by when each was published (the writers' source stamps, one wall clock):
-    # when they reach the probe also counts the probe's own lag and any retransmission.
-    last = max(probe.sources("/hand/actuator_commands", before), default=sent)
-    print(f"estop: last actuator command published {1e3 * (last - sent):.1f} ms after "
-          "the estop")
-    assert last - sent <= ESTOP_LIMIT_S, (last - sent)
-    assert "ESTOP" in system.output
-    # Released, the controller commands again (holding the posture).
-    released = time.monotonic()
-    done = _hand("topic", "pub", "--once", *qos, "/hand/estop", "std_msgs/msg/Bool",
-                 "{data: false}")
+    try:
+        assert done.returncode == 0, done.stdout + done.stderr
+        assert wait_for(lambda: any(m.data for m in probe.messages("/hand/estop", before)), 10)
+        sent = next(s for s, m in zip(probe.sources("/hand/estop", before),
+                                      probe.messages("/hand/estop", before)) if m.data)
+        time.sleep(1.5)  # long enough that a controller ignoring the estop would show it
+        # Judged by when each was published (the writers' source stamps, one wall clock):
+        # when they reach the probe also counts the probe's own lag and any retransmission.
+        last = max(probe.sources("/hand/actuator_commands", before), default=sent)
+        print(f"estop: last actuator command published {1e3 * (last - sent):.1f} ms after "
+              "the estop")
+        assert last - sent <= ESTOP_LIMIT_S, (last - sent)
+        assert "ESTOP" in system.output
+    finally:  # released even when it failed: the tests after it need a running controller
+        # Released, the controller commands again (holding the posture).
+        released = time.monotonic()
+        done = _hand("topic", "pub", "--once", *qos, "/hand/estop", "std_msgs/msg/Bool",
+                     "{data: false}")
     assert done.returncode == 0, done.stdout + done.stderr
     assert wait_for(lambda: len(probe.times("/hand/actuator_commands", released)) > 10, 20)
 

@@ -173,8 +173,8 @@ def analyse(bag: Path, grasp: str, scene: str, object_frame: str | None, hand: A
         t, msgs = series.messages(topic)
         return t, msgs
 
-    # sim time of a message: its stamp where it has one (bag log time is /clock time too,
-    # the recorder follows it)
+    # sim time of a message: its stamp where it has one (bag log time is the recorder's
+    # wall receive time)
     _, truth = read(f"{NS}/demonstrator/joint_states")
     _, est = read(f"{NS}/capture/human_joint_states")
     report.truth_frames = len(truth)

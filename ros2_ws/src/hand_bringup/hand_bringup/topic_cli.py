@@ -193,7 +193,25 @@ def cmd_pub(args: argparse.Namespace) -> int:
             print(f"Waiting for at least {wait} matching subscription(s)...", flush=True)
             while rt.ok() and pub.get_subscription_count() < wait:
                 time.sleep(0.05)
+            _settle_matching(pub)
         return _publish_loop(node, pub, convert.to_backend(msg, cls), args.rate, times)
+
+
+def _settle_matching(pub: Any, quiet_s: float = 0.2, limit_s: float = 1.0) -> None:
+    """Wait until no new subscription has matched for `quiet_s` (at most `limit_s`).
+
+    Discovery on loopback matches a topic's readers in a burst, and each reader learns of
+    the writer about when the writer learns of it. Published at the first match, a
+    counted message (`--once`, an estop) misses the readers not matched yet, and reaches
+    those whose side of the match lags only by a reliable retransmission, 100-200 ms
+    later."""
+    deadline = time.monotonic() + limit_s
+    count, since = pub.get_subscription_count(), time.monotonic()
+    while rt.ok() and time.monotonic() < deadline and time.monotonic() - since < quiet_s:
+        time.sleep(0.02)
+        now = pub.get_subscription_count()
+        if now != count:
+            count, since = now, time.monotonic()
 
 
 def _publish_loop(node: Any, pub: Any, msg: Any, rate: float, times: int) -> int:

@@ -55,7 +55,7 @@ launch:
   - arg:
       name: use_sim_time
       default: "true"
-      description: controller and recorder follow the simulator's /clock
+      description: the controller follows the simulator's /clock (the recorder logs on wall time)
   - arg:
       name: log_level
       default: info

@@ -33,7 +33,7 @@ launch:
   - arg:
       name: real_time_factor
       default: "1.0"
-      description: sim time per wall time (0 - as fast as possible)
+      description: sim time per wall time, written with a decimal point (2.0; 0.0 - as fast as possible)
   - arg:
       name: log_level
       default: info

@@ -95,12 +95,17 @@ class StampOrder:
         (a simulator's) jumped back from that time. Commands stamped on it before the jump
         may still be in flight; accepted, they would put the order ahead of the new
         timeline and refuse every new command, so until the clock passes that time again
-        they are refused (check's `now_ns`). Stamps on another clock (wall time) are not."""
-        was = self.last_ns
+        they are refused (check's `now_ns`). Stamps on another clock (wall time) are not.
+        A second reset before the clock passed the first one's time keeps the later of
+        the two (stale commands from before the first may still come)."""
+        was, armed = self.last_ns, self._jumped_from_ns
         self.last_ns = 0
-        on_that_clock = (clock_went_back_from_ns is not None
-                         and abs(was - clock_went_back_from_ns) < self.SAME_CLOCK_NS)
-        self._jumped_from_ns = clock_went_back_from_ns if on_that_clock else None
+        if clock_went_back_from_ns is None:
+            self._jumped_from_ns = None
+        elif armed is not None:
+            self._jumped_from_ns = max(armed, clock_went_back_from_ns)
+        elif abs(was - clock_went_back_from_ns) < self.SAME_CLOCK_NS:
+            self._jumped_from_ns = clock_went_back_from_ns
 
 
 def check_command_message(msg: Any, validator: CommandValidator, stamp_order: StampOrder,

@@ -72,18 +72,20 @@ class NodeProcess:
         self.stop()
 
     def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT, then SIGKILL to it and its children after `timeout`; the exit code."""
+        """SIGINT, then SIGKILL after `timeout`; the exit code. Whatever of its process
+        group is left then (a killed launcher's nodes) is killed too."""
         assert self.proc is not None
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
         try:
             self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
-            try:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+            self.proc.kill()
             self.proc.wait()
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass  # nothing left
         if self._reader is not None:
             self._reader.join(timeout=5)
         return self.proc.returncode

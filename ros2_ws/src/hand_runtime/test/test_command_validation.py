@@ -67,3 +67,21 @@ def test_wall_clock_stamps_pass_a_sim_clock_reset():
     order.check(wall, now_ns=18_500_000_000)
     order.reset(clock_went_back_from_ns=18_500_000_000)
     order.check(wall + 4_000_000, now_ns=0)
+
+
+def test_a_second_reset_keeps_refusing_what_was_stamped_before_the_first():
+    order = StampOrder()
+    order.check(18_500_000_000, now_ns=18_500_000_000)
+    order.reset(clock_went_back_from_ns=18_500_000_000)
+    order.reset(clock_went_back_from_ns=2_000_000)  # again, before anything was accepted
+    with pytest.raises(CommandRejected, match="before the clock went back"):
+        order.check(18_504_000_000, now_ns=1_000_000)
+    order.check(4_000_000, now_ns=4_000_000)
+
+
+def test_a_reset_of_a_clock_the_stamps_are_not_on_arms_nothing():
+    # A sim that yielded /clock to another: its controller's stamps follow the other clock.
+    order = StampOrder()
+    order.check(21_000_000_000, now_ns=21_000_000_000)
+    order.reset(clock_went_back_from_ns=None)
+    order.check(21_140_000_000, now_ns=6_000_000)

@@ -216,7 +216,9 @@ class SimNode(rt.Node):
     def _on_reset(self, request: Any, response: Any) -> Any:
         before_ns = round(self.sim.time * 1e9)
         self.sim.reset()
-        self.stamp_order.reset(clock_went_back_from_ns=before_ns)  # sim time restarts
+        # Sim time restarts; commands are stamped on it only if this sim owns /clock.
+        self.stamp_order.reset(clock_went_back_from_ns=before_ns if self.out.clock_enabled
+                               else None)
         self.steps = 0
         self._sync_clock()
         self._restart_stats()  # sim time jumped back: the achieved factor starts over
