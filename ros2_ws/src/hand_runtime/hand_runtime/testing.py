@@ -33,6 +33,17 @@ def spin_until(node: Any, predicate: Callable[[], bool], timeout: float) -> bool
     return predicate()
 
 
+# The child starts with SIGINT and SIGTERM at their defaults and unblocked, whatever the
+# test process has (dispositions set to ignore and the signal mask survive fork and exec):
+# a launcher that inherited an ignored SIGINT never stops on one (ros2 launch does not).
+_CLEAN_SIGNALS_EXEC = (
+    "import os, signal, sys\n"
+    "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})\n"
+    "signal.signal(signal.SIGINT, signal.SIG_DFL)\n"
+    "signal.signal(signal.SIGTERM, signal.SIG_DFL)\n"
+    "os.execvp(sys.argv[1], sys.argv[1:])\n")
+
+
 class NodeProcess:
     """A child process (`python -m module args` or any argv), stopped with SIGINT on exit."""
 
@@ -55,7 +66,8 @@ class NodeProcess:
     def __enter__(self) -> "NodeProcess":
         # A session of its own: a launcher killed after a timeout takes its nodes with it,
         # instead of leaving them to publish into the tests that follow.
-        self.proc = subprocess.Popen(self.argv, env=self.env, stdout=subprocess.PIPE,
+        self.proc = subprocess.Popen([sys.executable, "-c", _CLEAN_SIGNALS_EXEC, *self.argv],
+                                     env=self.env, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True,
                                      start_new_session=True)
         # Drain the pipe as it fills, or a chatty child would block on a full pipe.
