@@ -56,8 +56,7 @@ def msg_type(name: str) -> Any:
     from hand_runtime import messages
     full = messages.normalize_type_name(name)
     if BACKEND == "rclpy":  # pragma: no cover
-        pkg, kind, cls = full.split("/")
-        return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
+        return _generated(full, "message")
     return messages.msg_type(full)
 
 
@@ -66,9 +65,19 @@ def srv_type(name: str) -> Any:
     from hand_runtime import messages
     full = messages.normalize_type_name(name, "srv")
     if BACKEND == "rclpy":  # pragma: no cover
-        pkg, kind, cls = full.split("/")
-        return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
+        return _generated(full, "service")
     return messages.srv_type(full)
+
+
+def _generated(full: str, what: str) -> Any:  # pragma: no cover - rclpy only
+    """rclpy's generated class for `pkg/kind/Name`; an unknown one is the same
+    MessageError as on the dds backend, not an ImportError from deep inside."""
+    from hand_runtime.messages import MessageError
+    pkg, kind, cls = full.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
+    except (ImportError, AttributeError):
+        raise MessageError(f"unknown {what} type '{full}'") from None
 
 
 __all__ = [
