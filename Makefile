@@ -7,9 +7,15 @@ STAMP  := $(VENV)/.installed
 # A real ROS 2 Jazzy next to the checkout (a test peer, never a dependency): when it is
 # there, setup installs what its Python tools need and the interop tests run against it.
 ROS2_JAZZY ?= $(abspath ../shared/ros2-jazzy)
+# Its Python tools run from a venv of their own (.venv-jazzy, CPython 3.11): the wheels'
+# rclpy and a sourced Jazzy must never share one interpreter. It also holds the product's
+# non-ROS dependencies, for the system-ROS path (colcon build, ros2 run/launch) under test.
+PEER_VENV := .venv-jazzy
+PEER_PYTHON ?= python3.11
 ifneq ($(wildcard $(ROS2_JAZZY)/activate.sh),)
 export HAND_ROS2_JAZZY := $(ROS2_JAZZY)
-JAZZY_STAMP := $(VENV)/.jazzy-installed
+export HAND_ROS2_JAZZY_VENV := $(abspath $(PEER_VENV))
+JAZZY_STAMP := $(PEER_VENV)/.installed
 endif
 PYTEST_ARGS ?=
 # make demo ARGS="--grasp lateral" picks the grasps; make demo ARGS=--help says more
@@ -19,19 +25,25 @@ ARGS ?=
 
 setup: $(STAMP) $(JAZZY_STAMP)
 
-$(STAMP): requirements.txt $(wildcard ros2_ws/src/*/setup.py)
+$(STAMP): requirements.txt ros2_ws/interfaces/requirements.txt $(wildcard ros2_ws/src/*/setup.py) \
+          $(wildcard ros2_ws/interfaces/*/* ros2_ws/interfaces/*/*/*) ros2_ws/interfaces/build_interfaces.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade "pip>=24" "setuptools>=68"
 	$(BIN)/python -m pip install -q -r requirements.txt
 	$(BIN)/python -m pip install -q --no-deps $(foreach p,$(PKGS),-e $(p))
+	$(BIN)/python ros2_ws/interfaces/build_interfaces.py
 	touch $(STAMP)
 
-$(VENV)/.jazzy-installed: $(STAMP) $(ROS2_JAZZY)/requirements.txt
-	$(BIN)/python -m pip install -q -r $(ROS2_JAZZY)/requirements.txt
+$(PEER_VENV)/.installed: requirements.txt $(ROS2_JAZZY)/requirements.txt
+	test -x $(PEER_VENV)/bin/python || $(PEER_PYTHON) -m venv $(PEER_VENV)
+	$(PEER_VENV)/bin/python -m pip install -q --upgrade "pip>=24" "setuptools>=68"
+	grep -v '^ros-jazzy-' requirements.txt > $(PEER_VENV)/requirements-no-wheels.txt
+	$(PEER_VENV)/bin/python -m pip install -q -r $(ROS2_JAZZY)/requirements.txt \
+	  -r $(PEER_VENV)/requirements-no-wheels.txt
 	touch $@
 
 test: setup
-	$(BIN)/python -m pytest $(PYTEST_ARGS)
+	ROS_PYTHON_CHECK_FIELDS=1 $(BIN)/python -m pytest $(PYTEST_ARGS)
 
 demo: setup
 	$(BIN)/python -m hand_bringup.demo $(ARGS)
@@ -43,4 +55,4 @@ bench: setup
 	for b in bench/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) build install log .pytest_cache
+	rm -rf $(VENV) $(PEER_VENV) build install log .pytest_cache

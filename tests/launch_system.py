@@ -11,7 +11,11 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import hand_runtime as rt
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from hand_runtime.type_names import msg_type
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -26,8 +30,11 @@ class Probe:
     probe, a reliable retransmission) does not move."""
 
     def __init__(self, name: str) -> None:
-        rt.init(args=[])
-        self.node = rt.Node(name)
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
         self.arrivals: dict[str, list[tuple[float, float, Any]]] = defaultdict(list)
         self._lock = threading.Lock()
         self._running = True
@@ -35,23 +42,23 @@ class Probe:
 
     def watch(self, topic: str, type_name: str, keep: bool = False) -> None:
         # Volatile and reliable: matches volatile and transient-local writers alike.
-        qos = rt.QoSProfile(depth=100, reliability=rt.ReliabilityPolicy.RELIABLE,
-                            durability=rt.DurabilityPolicy.VOLATILE)
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
 
         def on_message(msg: Any, info: Any) -> None:
             arrived, source = time.monotonic(), info["source_timestamp"] * 1e-9
             with self._lock:
                 self.arrivals[topic].append((arrived, source, msg if keep else None))
 
-        self.node.create_subscription(rt.msg_type(type_name), topic, on_message, qos)
+        self.node.create_subscription(msg_type(type_name), topic, on_message, qos)
 
     def start(self) -> "Probe":
         self._thread.start()
         return self
 
     def _spin(self) -> None:
-        while self._running:
-            rt.spin_once(self.node, timeout_sec=0.002)
+        while self._running and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.01)
 
     def times(self, topic: str, since: float = 0.0) -> list[float]:
         with self._lock:
@@ -75,8 +82,9 @@ class Probe:
     def close(self) -> None:
         self._running = False
         self._thread.join(timeout=5)
+        self.executor.shutdown()
         self.node.destroy_node()
-        rt.shutdown()
+        rclpy.shutdown(context=self.context)
 
 
 def started_pid(output: str, label: str) -> int | None:

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-import hand_runtime as rt
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from hand_description import load_hand
 from hand_runtime.testing import NodeProcess, wait_for
 from launch_system import HAND, Probe
@@ -77,10 +77,10 @@ def test_index_step_settles_through_the_bridge_on_the_emulators_truth(hardware, 
     target = float(np.clip(start.position[MCP] + STEP, lo + 0.05, hi - 0.05))
     assert abs(target - start.position[MCP]) > 0.3, (start.position[MCP], lo, hi)
 
-    traj = rt.msg_type("trajectory_msgs/msg/JointTrajectory")(joint_names=["index_mcp"])
-    point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")(positions=[target])
+    traj = JointTrajectory(joint_names=["index_mcp"])
+    point = JointTrajectoryPoint(positions=[target])
     traj.points = [point]
-    pub = probe.node.create_publisher(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
+    pub = probe.node.create_publisher(JointTrajectory,
                                       "/hand/joint_targets", 10)
     # Published until the controller's tracking error shows the new set point arrived.
     stepped = time.monotonic()

@@ -1,89 +1,18 @@
-"""hand_runtime: write a node once against rclpy's API; run it on rclpy or on Cyclone DDS.
+"""hand_runtime: the little node plumbing rclpy does not give.
 
-    import hand_runtime as rt
-    JointState = rt.msg_type("sensor_msgs/msg/JointState")
-    rt.init()
-    node = rt.Node("talker")
-    pub = node.create_publisher(JointState, "/hand/joint_states", 10)
+The runtime itself is rclpy (from PyPI's ROS 2 Jazzy wheels, or a sourced Jazzy); nodes
+import it and the generated message classes directly. What is here:
 
-The backend is real rclpy when it can be imported (or HAND_RMW=rclpy), otherwise the
-Cyclone DDS backend (HAND_RMW=dds), which speaks rmw_cyclonedds' wire conventions.
+- `node_main`: `ParameterSpec`, `declare_parameters`, `run_node` (one `--help`, exit 2 on bad
+  arguments, exit 0 on SIGINT/SIGTERM through rclpy's signal handling);
+- `loopback`: the Fast DDS profile that keeps DDS on 127.0.0.1 by default;
+- `command_validation`: named commands checked against limits, stamp order;
+- `estop`: subscribing to a latched safety topic from publishers of either durability;
+- `fixed_layout_encoders`: pre-serialized CDR for the hot fixed-name messages;
+- `type_names`, `message_yaml`: type names and YAML for the `hand` tools;
+- `testing`: helpers for tests with real processes and a real ROS 2 peer.
 """
 
-from __future__ import annotations
-
-import importlib
-from typing import Any
-
-from hand_runtime.backend import BACKEND
 from hand_runtime.node_main import ParameterSpec, declare_parameters, run_node
 
-if BACKEND == "rclpy":  # pragma: no cover - needs a ROS 2 install
-    from rclpy import init, ok, shutdown, spin, spin_once, spin_until_future_complete, try_shutdown
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from rclpy.qos import (
-        DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
-        qos_profile_sensor_data, qos_profile_system_default,
-    )
-    from rclpy.parameter import Parameter
-    from rclpy.clock import Clock, ClockType
-    from rclpy.duration import Duration
-    from rclpy.time import Time
-
-    qos_profile_latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-else:
-    from hand_runtime.clock import Clock, ClockType, Duration, Time
-    from hand_runtime.dds import (
-        Node, SingleThreadedExecutor, init, ok, shutdown, spin, spin_once,
-        spin_until_future_complete, try_shutdown,
-    )
-    from hand_runtime.parameters import Parameter
-    from hand_runtime.qos import (
-        DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
-        qos_profile_latched, qos_profile_sensor_data, qos_profile_system_default,
-    )
-
-
-def steady_clock() -> Any:
-    """A STEADY_TIME clock: for timers that must run whatever use_sim_time says (the sim
-    steps on it, since it publishes the /clock that sim-time timers wait for)."""
-    return Clock(clock_type=ClockType.STEADY_TIME)
-
-
-def msg_type(name: str) -> Any:
-    """The message class for `pkg/msg/Name`: rclpy's generated class, or ours."""
-    from hand_runtime import messages
-    full = messages.normalize_type_name(name)
-    if BACKEND == "rclpy":  # pragma: no cover
-        return _generated(full, "message")
-    return messages.msg_type(full)
-
-
-def srv_type(name: str) -> Any:
-    """The service type for `pkg/srv/Name` (with .Request and .Response)."""
-    from hand_runtime import messages
-    full = messages.normalize_type_name(name, "srv")
-    if BACKEND == "rclpy":  # pragma: no cover
-        return _generated(full, "service")
-    return messages.srv_type(full)
-
-
-def _generated(full: str, what: str) -> Any:  # pragma: no cover - rclpy only
-    """rclpy's generated class for `pkg/kind/Name`; an unknown one is the same
-    MessageError as on the dds backend, not an ImportError from deep inside."""
-    from hand_runtime.messages import MessageError
-    pkg, kind, cls = full.split("/")
-    try:
-        return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
-    except (ImportError, AttributeError):
-        raise MessageError(f"unknown {what} type '{full}'") from None
-
-
-__all__ = [
-    "BACKEND", "Clock", "ClockType", "Duration", "DurabilityPolicy", "HistoryPolicy", "Node", "Parameter",
-    "ParameterSpec", "QoSProfile", "ReliabilityPolicy", "SingleThreadedExecutor", "Time",
-    "declare_parameters", "init", "msg_type", "ok", "qos_profile_latched",
-    "qos_profile_sensor_data", "qos_profile_system_default", "run_node", "shutdown", "spin",
-    "spin_once", "spin_until_future_complete", "srv_type", "steady_clock", "try_shutdown",
-]
+__all__ = ["ParameterSpec", "declare_parameters", "run_node"]

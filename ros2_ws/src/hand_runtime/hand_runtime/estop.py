@@ -12,12 +12,16 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+# What a latched safety topic is published with: late joiners get the last state.
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
 
 def subscribe_any_durability(node: Any, msg_type: Any, topic: str,
                              callback: Callable[[Any], None]) -> list[Any]:
     """Reliable subscriptions to `topic` that match latched and volatile publishers."""
-    import hand_runtime as rt  # the backend's QoS classes (rclpy's or ours)
-
-    return [node.create_subscription(msg_type, topic, callback, rt.QoSProfile(
-                depth=1, reliability=rt.ReliabilityPolicy.RELIABLE, durability=durability))
-            for durability in (rt.DurabilityPolicy.TRANSIENT_LOCAL, rt.DurabilityPolicy.VOLATILE)]
+    return [node.create_subscription(msg_type, topic, callback, QoSProfile(
+                depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=durability))
+            for durability in (DurabilityPolicy.TRANSIENT_LOCAL, DurabilityPolicy.VOLATILE)]

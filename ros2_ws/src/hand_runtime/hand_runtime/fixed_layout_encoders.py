@@ -2,7 +2,8 @@
 
 Sim and bridge publish the same names and frames hundreds of times a second: encoding
 those once and only the numbers each time makes a 23-joint JointState ~8x cheaper than
-the general codec. The bytes are exactly `messages.serialize`'s (tested). Publishers
+the general serializer. rclpy decodes them to the same message (tested against its own
+serializer); rclpy publishers
 take the bytes as they are.
 """
 

@@ -1,26 +1,42 @@
-"""Messages to and from plain data and YAML, as `ros2 topic pub/echo` read and print them."""
+"""Messages to and from plain data and YAML, as `ros2 topic pub/echo` read and print them.
+
+Works on rclpy's generated classes through their SLOT_TYPES (rosidl_parser definitions).
+Hand-written because rosidl_runtime_py (set_message_fields, message_to_yaml) is not among
+the ROS 2 wheels on PyPI; the errors name the field, as `ros2 topic pub` does.
+"""
 
 from __future__ import annotations
 
+import array
 from typing import Any
 
 import numpy as np
 import yaml
+from rosidl_parser import definition as d
 
-from hand_runtime.messages import Message, MessageError, msg_type, registry
+from hand_runtime.type_names import MessageError, msg_type, type_name_of
+
+
+def _is_message(value: Any) -> bool:
+    return hasattr(type(value), "get_fields_and_field_types")
 
 
 def to_dict(msg: Any, no_arrays: bool = False) -> Any:
     """Nested dicts / lists / scalars, in field order; `no_arrays` summarises arrays and
     sequences as `ros2 topic echo --no-arr` does."""
-    if isinstance(msg, Message):
-        return {f: to_dict(getattr(msg, f), no_arrays) for f in msg._fields}
-    if isinstance(msg, np.ndarray):
-        return f"<array type: {msg.dtype}, length: {len(msg)}>" if no_arrays else msg.tolist()
+    if _is_message(msg):
+        return {f: to_dict(getattr(msg, f), no_arrays) for f in msg.get_fields_and_field_types()}
+    if isinstance(msg, (np.ndarray, array.array)):
+        if no_arrays:
+            dtype = msg.dtype if isinstance(msg, np.ndarray) else msg.typecode
+            return f"<array type: {dtype}, length: {len(msg)}>"
+        return msg.tolist()
     if isinstance(msg, (list, tuple)):
         if no_arrays:
             return f"<sequence length: {len(msg)}>"
         return [to_dict(v) for v in msg]
+    if isinstance(msg, bytes):
+        return list(msg) if len(msg) != 1 else msg[0]
     if isinstance(msg, np.generic):
         return msg.item()
     return msg
@@ -34,7 +50,6 @@ def to_yaml(msg: Any, no_arrays: bool = False) -> str:
 
 def flatten(msg: Any) -> list[Any]:
     """Every leaf value in field order, for `echo --csv`."""
-    data = to_dict(msg)
     out: list[Any] = []
 
     def walk(v: Any) -> None:
@@ -47,11 +62,11 @@ def flatten(msg: Any) -> list[Any]:
         else:
             out.append(v)
 
-    walk(data)
+    walk(to_dict(msg))
     return out
 
 
-def from_yaml(type_name: str, text: str) -> Message:
+def from_yaml(type_name: str, text: str) -> Any:
     """Build a message from the YAML that `ros2 topic pub` takes ("{data: true}")."""
     try:
         values = yaml.safe_load(text) if text.strip() else {}
@@ -62,52 +77,68 @@ def from_yaml(type_name: str, text: str) -> Message:
         values = {}
     if not isinstance(values, dict):
         raise MessageError(f"message YAML for {type_name} must be a mapping, got {values!r}")
-    return from_dict(type_name, values)
+    return from_dict(msg_type(type_name), values)
 
 
-def from_dict(type_name: str, values: dict[str, Any], path: str = "") -> Message:
-    cls = msg_type(type_name)
-    fields = dict(registry().store.fielddefs[cls.__msgtype__][1])
+def from_dict(cls: Any, values: dict[str, Any], path: str = "") -> Any:
+    """A message of class `cls` (a generated class or a `pkg/msg/Name`) from a mapping;
+    unset fields keep their defaults."""
+    if isinstance(cls, str):
+        cls = msg_type(cls)
+    slots = dict(zip(cls.get_fields_and_field_types(), cls.SLOT_TYPES))
     msg = cls()
     for key, value in values.items():
         where = f"{path}{key}"
-        if key not in fields:
-            raise MessageError(f"{cls.__msgtype__} has no field '{where}' "
-                               f"(fields: {', '.join(cls._fields)})")
-        setattr(msg, key, _convert(fields[key], value, where))
+        if key not in slots:
+            raise MessageError(f"{type_name_of(cls)} has no field '{where}' "
+                               f"(fields: {', '.join(slots)})")
+        try:
+            setattr(msg, key, _convert(slots[key], value, where))
+        except (AssertionError, TypeError, ValueError) as exc:
+            if isinstance(exc, MessageError):
+                raise
+            raise MessageError(f"field '{where}': {exc}") from None
     return msg
 
 
-def _convert(desc: Any, value: Any, where: str) -> Any:
-    from rosbags.typesys.base import Nodetype
+def _namespaced_class(t: d.NamespacedType) -> Any:
+    return msg_type("/".join([*t.namespaces, t.name]))
 
-    kind, rest = desc
-    if kind == Nodetype.NAME:
+
+def _convert(t: Any, value: Any, where: str) -> Any:
+    if isinstance(t, d.NamespacedType):
         if not isinstance(value, dict):
-            raise MessageError(f"field '{where}' is a {rest}, give a mapping")
-        return from_dict(rest, value, where + ".")
-    if kind == Nodetype.BASE:
-        return _scalar(rest[0], value, where)
-    inner, length = rest
-    if not isinstance(value, list):
-        raise MessageError(f"field '{where}' is a list, got {value!r}")
-    if kind == Nodetype.ARRAY and len(value) != length:
-        raise MessageError(f"field '{where}' needs exactly {length} values, got {len(value)}")
-    if length and kind == Nodetype.SEQUENCE and len(value) > length:
-        raise MessageError(f"field '{where}' takes at most {length} values")
-    return [_convert(inner, v, f"{where}[{i}]") for i, v in enumerate(value)]
+            raise MessageError(f"field '{where}' is a {'/'.join([*t.namespaces, t.name])}, "
+                               "give a mapping")
+        return from_dict(_namespaced_class(t), value, where + ".")
+    if isinstance(t, d.AbstractNestedType):
+        if not isinstance(value, list):
+            raise MessageError(f"field '{where}' is a list, got {value!r}")
+        if isinstance(t, d.Array) and len(value) != t.size:
+            raise MessageError(f"field '{where}' needs exactly {t.size} values, got {len(value)}")
+        if isinstance(t, d.BoundedSequence) and len(value) > t.maximum_size:
+            raise MessageError(f"field '{where}' takes at most {t.maximum_size} values")
+        return [_convert(t.value_type, v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if isinstance(t, d.AbstractGenericString):
+        text = value if isinstance(value, str) else str(value)
+        if isinstance(t, (d.BoundedString, d.BoundedWString)) and len(text) > t.maximum_size:
+            raise MessageError(f"field '{where}' takes at most {t.maximum_size} characters")
+        return text
+    return _scalar(t.typename, value, where)
+
+
+_INTEGER_DTYPES = {"byte": "uint8", "char": "uint8", "octet": "uint8", "uint8": "uint8",
+                   "int8": "int8", "uint16": "uint16", "int16": "int16",
+                   "uint32": "uint32", "int32": "int32", "uint64": "uint64", "int64": "int64"}
 
 
 def _scalar(base: str, value: Any, where: str) -> Any:
-    if base == "string":
-        if not isinstance(value, str):
-            return str(value)
-        return value
-    if base == "bool":
+    if base == "boolean":
         if not isinstance(value, bool):
             raise MessageError(f"field '{where}' is a bool, got {value!r}")
         return value
-    if base.startswith("float") and isinstance(value, str):
+    is_float = base in ("float", "double", "long double")
+    if is_float and isinstance(value, str):
         # YAML 1.1 reads 1e9 (no dot) as a string; ros2 topic pub (rosidl_runtime_py's
         # set_message_fields) gives a float field float(value), so it takes it: so do we
         try:
@@ -116,11 +147,11 @@ def _scalar(base: str, value: Any, where: str) -> Any:
             raise MessageError(f"field '{where}' is a {base}, got {value!r}") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise MessageError(f"field '{where}' is a {base}, got {value!r}")
-    if base.startswith("float"):
+    if is_float:
         return float(value)
     if float(value) != int(value):
         raise MessageError(f"field '{where}' is a {base}, got {value!r}")
-    info = np.iinfo(getattr(np, base if base not in ("byte", "char") else "uint8"))
+    info = np.iinfo(getattr(np, _INTEGER_DTYPES[base]))
     if not info.min <= int(value) <= info.max:
         raise MessageError(f"field '{where}' ({base}) must be in {info.min}..{info.max}")
-    return int(value)
+    return bytes([int(value)]) if base == "byte" else int(value)

@@ -1,4 +1,10 @@
-"""What every node executable shares: declared parameters, --help, errors, spin, shutdown."""
+"""What every node executable shares: declared parameters, --help, errors, spin, shutdown.
+
+Signals are rclpy's own: its handler shuts the context down on SIGINT or SIGTERM and the
+spin ends with ExternalShutdownException. Python's SIGINT handler is made a no-op first,
+since a KeyboardInterrupt raised inside rclpy's C++ calls (a take converting a message)
+surfaces as "RuntimeError: Unable to convert call argument" instead of a clean stop.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +13,8 @@ import sys
 import traceback
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
+
+from hand_runtime.loopback import apply_loopback_default
 
 
 @dataclass(frozen=True)
@@ -21,12 +29,11 @@ class ParameterSpec:
 
 def declare_parameters(node: Any, specs: Sequence[ParameterSpec]) -> dict[str, Any]:
     """Declare each parameter with a ParameterDescriptor; the resulting values by name."""
-    import hand_runtime
+    from rcl_interfaces.msg import ParameterDescriptor
 
-    descriptor_cls = hand_runtime.msg_type("rcl_interfaces/msg/ParameterDescriptor")
     values = {}
     for spec in specs:
-        descriptor = descriptor_cls(description=spec.description, read_only=spec.read_only)
+        descriptor = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
         values[spec.name] = node.declare_parameter(spec.name, spec.default, descriptor).value
     return values
 
@@ -47,22 +54,29 @@ def help_text(executable: str, description: str, specs: Sequence[ParameterSpec])
         "  -r from:=to          remap a topic or service; -r __ns:=/x, -r __node:=name",
         "  --log-level LEVEL    debug, info, warn, error or fatal",
         "",
-        "environment: ROS_DOMAIN_ID, HAND_RMW=rclpy|dds, "
-        "ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST: DDS stays on loopback)",
+        "environment: ROS_DOMAIN_ID; DDS stays on loopback (a Fast DDS profile of the "
+        "workspace) unless ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET or "
+        "FASTRTPS_DEFAULT_PROFILES_FILE names a profile of your own",
     ]
     return "\n".join(lines)
+
+
+def _configuration_errors() -> tuple[type[BaseException], ...]:
+    """What building a node raises for bad arguments or parameters: exit 2, one line."""
+    from rclpy.exceptions import ParameterException
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    return (ValueError, TypeError, OSError, ParameterException, _rclpy.RCLError)
 
 
 def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
              parameters: Sequence[ParameterSpec] | None = None,
              argv: list[str] | None = None) -> int:
-    """Init, build the node, spin until Ctrl-C or SIGTERM, shut down. Exit code 2 on bad
+    """Init, build the node, spin until SIGINT or SIGTERM, shut down. Exit code 2 on bad
     arguments or configuration (while the node is being built), with a one-line message;
-    an exception from the running node is printed with its traceback, exit code 1.
-    `parameters` defaults to the node class's PARAMETERS, so --help lists them without
-    starting DDS."""
-    import hand_runtime
-
+    an exception from the running node is printed with its traceback, exit code 1; 0 after
+    a signal. `parameters` defaults to the node class's PARAMETERS, so --help lists them
+    without starting DDS."""
     if parameters is None:
         parameters = getattr(make_node, "PARAMETERS", ())
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -70,51 +84,53 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
     if "-h" in user_args or "--help" in user_args:
         print(help_text(executable, description, parameters))
         return 0
+    apply_loopback_default()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    stopped = []
+    previous = {s: signal.signal(s, lambda signum, frame: stopped.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    errors = _configuration_errors()
     node = None
-    interrupted = False
-    previous = _stop_on_first_signal()
     try:
         try:
-            hand_runtime.init(args=argv)
+            rclpy.init(args=[executable, *argv])
             node = make_node()
-        except (ValueError, TypeError, OSError) as exc:
-            print(f"{executable}: error: {exc}", file=sys.stderr)
+        except errors as exc:
+            print(f"{executable}: error: {_one_line(exc)}", file=sys.stderr)
             return 2
+        except ExternalShutdownException:
+            return 0  # a signal while the node was being built
+        if stopped:  # a signal before rclpy's handler was installed
+            return 0
         try:
-            hand_runtime.spin(node)
-        except KeyboardInterrupt:
-            raise
+            rclpy.spin(node)
+        except (ExternalShutdownException, KeyboardInterrupt):
+            pass
         except Exception:  # noqa: BLE001 - the node's own failure: show where, exit 1
+            if not rclpy.ok():  # a callback cut short by the shutdown a signal began
+                return 0
             traceback.print_exc()
             print(f"{executable}: the node failed (traceback above)", file=sys.stderr)
             return 1
-    except KeyboardInterrupt:
-        interrupted = True
+        return 0
     finally:
-        try:
-            if node is not None:
+        # On the way out: later signals (a launcher's escalation, a group kill) must not
+        # turn the clean exit into "killed by SIGTERM".
+        for sig in previous:
+            signal.signal(sig, signal.SIG_IGN)
+        if node is not None:
+            try:
                 node.destroy_node()
-            hand_runtime.try_shutdown()
-        finally:
-            for sig, handler in previous.items():
-                # Stopped by a signal, the process is on its way out: a later SIGTERM (a
-                # launcher's escalation, a group kill) must not turn the clean exit into
-                # "killed by SIGTERM" (exit -15). SIGINT goes back as it was, so an
-                # in-process caller (a test) keeps its Ctrl-C.
-                ignore = interrupted and sig == signal.SIGTERM
-                signal.signal(sig, signal.SIG_IGN if ignore else handler)
-    return 0
+            except Exception:  # noqa: BLE001 - destroying after shutdown is best effort
+                pass
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            if sig == signal.SIGINT or not stopped:  # an in-process caller keeps Ctrl-C
+                signal.signal(sig, handler)
 
 
-def _stop_on_first_signal() -> dict:
-    """SIGINT and SIGTERM stop the node once; later ones are ignored, since launchers and
-    `timeout` signal whole process groups and must not interrupt the clean shutdown that
-    the first one started. Returns the handlers it replaced."""
-    stopping = []
-
-    def handler(signum: int, frame: Any) -> None:
-        if not stopping:
-            stopping.append(signum)
-            raise KeyboardInterrupt
-
-    return {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__

@@ -23,14 +23,25 @@ def wait_for(predicate: Callable[[], bool], timeout: float, interval: float = 0.
 
 def spin_until(node: Any, predicate: Callable[[], bool], timeout: float) -> bool:
     """Spin `node` until `predicate` holds or `timeout` seconds pass."""
-    import hand_runtime
+    import rclpy
 
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if predicate():
             return True
-        hand_runtime.spin_once(node, timeout_sec=0.02)
+        rclpy.spin_once(node, timeout_sec=0.02)
     return predicate()
+
+
+def call_service(node: Any, client: Any, request: Any, timeout: float = 10.0) -> Any:
+    """Call a service and spin `node` until its response arrives (None on a timeout)."""
+    import rclpy
+
+    if not client.wait_for_service(timeout_sec=timeout):
+        return None
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    return future.result() if future.done() else None
 
 
 # The child starts with SIGINT and SIGTERM at their defaults and unblocked, whatever the
@@ -105,25 +116,34 @@ class NodeProcess:
 
 # -- a real ROS 2 Jazzy as a test peer ------------------------------------------------------
 JAZZY_ENV_VAR = "HAND_ROS2_JAZZY"  # a folder with activate.sh (the Makefile sets it)
+JAZZY_VENV_VAR = "HAND_ROS2_JAZZY_VENV"  # the peer's own venv, without the rclpy wheels
 REQUIRE_ENV_VAR = "HAND_REQUIRE_ROS2"  # CI: a missing Jazzy fails instead of skipping
 
 
 def ros2_environment() -> tuple[dict[str, str] | None, str]:
     """The environment of a real ROS 2 Jazzy for child processes, and why not if None.
 
-    Either $HAND_ROS2_JAZZY/activate.sh is sourced (on top of this interpreter's venv,
-    as rclpy needs this CPython), or this process already runs with Jazzy sourced."""
+    Either $HAND_ROS2_JAZZY/activate.sh is sourced on top of the peer's own venv
+    ($HAND_ROS2_JAZZY_VENV: CPython 3.11 without the rclpy wheels, whose bootstrapper and
+    a sourced Jazzy would mix two librcl.so), or this process already runs with Jazzy
+    sourced. The environment never carries this venv's Fast DDS profile or wheels."""
     root = os.environ.get(JAZZY_ENV_VAR, "").strip()
     if root:
         activate = os.path.join(root, "activate.sh")
         if not os.path.isfile(activate):
             return None, f"{JAZZY_ENV_VAR}={root} has no activate.sh"
-        bindir = os.path.dirname(sys.executable)
+        venv = os.environ.get(JAZZY_VENV_VAR, "").strip()
+        if not venv or not os.path.isfile(os.path.join(venv, "bin", "python")):
+            return None, (f"{JAZZY_VENV_VAR}={venv!r} is not a venv for the Jazzy peer "
+                          "(make setup makes .venv-jazzy)")
+        bindir = os.path.join(venv, "bin")
         script = (f'export PATH="{bindir}:$PATH" VIRTUAL_ENV="{os.path.dirname(bindir)}"; '
                   f'source "{activate}" >&2 && env -0')
         done = subprocess.run(["bash", "-c", script], capture_output=True, timeout=120,
                               env={k: v for k, v in os.environ.items()
-                                   if k not in ("CYCLONEDDS_URI", "HAND_RMW")})
+                                   if k not in ("CYCLONEDDS_URI", "FASTRTPS_DEFAULT_PROFILES_FILE",
+                                                "VIRTUAL_ENV", "PYTHONPATH")
+                                   and not k.startswith("ROS_PYTHON")})
         if done.returncode != 0:
             return None, f"sourcing {activate} failed: {done.stderr.decode()[-300:]}"
         env = dict(item.split("=", 1) for item in done.stdout.decode().split("\0") if "=" in item)
@@ -132,16 +152,9 @@ def ros2_environment() -> tuple[dict[str, str] | None, str]:
     else:
         return None, (f"no ROS 2 Jazzy: set {JAZZY_ENV_VAR} to a folder with activate.sh "
                       "(make test does when one is next to the checkout) or source Jazzy")
-    tag = os.environ.get("HAND_TEST_DDS_TAG")
-    if tag:  # the test session's discovery tag (see the root conftest.py), after Jazzy's
-        env["CYCLONEDDS_URI"] = ",".join(filter(None, [
-            env.get("CYCLONEDDS_URI", ""),
-            f'<CycloneDDS><Domain Id="any"><Discovery><Tag>{tag}</Tag></Discovery>'
-            "</Domain></CycloneDDS>"]))
     env.update(ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", "0"),
                RMW_IMPLEMENTATION="rmw_cyclonedds_cpp", PYTHONUNBUFFERED="1",
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    env.pop("HAND_RMW", None)
     return env, ""
 
 
@@ -166,7 +179,7 @@ def run_ros2(node: Any, env: dict[str, str], args: list[str], timeout: float = 6
              check: bool = True) -> str:
     """Run `ros2 <args>` while spinning `node` (it must answer the CLI); its output. Fails
     on a nonzero exit (unless check=False) and on a type hash parse warning."""
-    import hand_runtime
+    import rclpy
 
     proc = subprocess.Popen(["ros2", *args], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
@@ -175,7 +188,7 @@ def run_ros2(node: Any, env: dict[str, str], args: list[str], timeout: float = 6
     reader.start()
     deadline = time.monotonic() + timeout
     while proc.poll() is None and time.monotonic() < deadline:
-        hand_runtime.spin_once(node, timeout_sec=0.02)
+        rclpy.spin_once(node, timeout_sec=0.02)
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
         proc.wait(10)
@@ -185,37 +198,3 @@ def run_ros2(node: Any, env: dict[str, str], args: list[str], timeout: float = 6
     if check:
         assert proc.returncode == 0, f"ros2 {' '.join(args)} exited {proc.returncode}:\n{out}"
     return out
-
-
-def sample_message(cls: Any, depth: int = 0) -> Any:
-    """A message of our class `cls` with every field set to a non-default value (nested
-    messages filled, sequences of two), to prove a round trip carries each field."""
-    from rosbags.typesys.base import Nodetype
-
-    from hand_runtime.messages import registry
-
-    values = {}
-    for i, (field, (kind, rest)) in enumerate(registry().store.fielddefs[cls.__msgtype__][1]):
-        values[field] = _sample(kind, rest, i, depth)
-    return cls(**values)
-
-
-def _sample(kind: Any, rest: Any, i: int, depth: int) -> Any:
-    from rosbags.typesys.base import Nodetype
-
-    from hand_runtime.messages import msg_type
-
-    if kind == Nodetype.BASE:
-        base = rest[0]
-        if base == "bool":
-            return True
-        if base == "string":
-            return f"s{i}"[: rest[1] or None]
-        if base.startswith("float"):
-            return 0.5 + i
-        return (i + 1) % 100
-    if kind == Nodetype.NAME:
-        return sample_message(msg_type(rest), depth + 1)
-    (inner_kind, inner), length = rest
-    count = length if kind == Nodetype.ARRAY else (0 if depth > 2 else 2)
-    return [_sample(inner_kind, inner, i + j, depth + 1) for j in range(count)]

@@ -2,11 +2,14 @@
 
 import time
 
-import hand_runtime as rt
-from hand_runtime.estop import subscribe_any_durability
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool
 
-Bool = rt.msg_type("std_msgs/msg/Bool")
-VOLATILE = rt.QoSProfile(depth=1, reliability=rt.ReliabilityPolicy.RELIABLE)
+from hand_runtime.estop import LATCHED, subscribe_any_durability
+
+VOLATILE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def spin_until(executor, predicate, timeout):
@@ -18,13 +21,13 @@ def spin_until(executor, predicate, timeout):
 
 def test_volatile_publisher_reaches_it_where_a_latched_only_reader_hears_nothing(rt_node):
     heard, latched_only = [], []
-    listener = rt.Node("estop_listener")
+    listener = Node("estop_listener")
     subscribe_any_durability(listener, Bool, "/hand/estop", lambda m: heard.append(m.data))
     # DDS never matches a transient-local reader with a volatile writer: the defect this fixes
     listener.create_subscription(Bool, "/hand/estop", lambda m: latched_only.append(m.data),
-                                 rt.qos_profile_latched)
+                                 LATCHED)
     pub = rt_node.create_publisher(Bool, "/hand/estop", VOLATILE)
-    executor = rt.SingleThreadedExecutor()
+    executor = SingleThreadedExecutor()
     executor.add_node(rt_node)
     executor.add_node(listener)
     assert spin_until(executor, lambda: pub.get_subscription_count() >= 1, 10)
@@ -36,12 +39,12 @@ def test_volatile_publisher_reaches_it_where_a_latched_only_reader_hears_nothing
 
 
 def test_latched_estop_reaches_a_late_joiner(rt_node):
-    pub = rt_node.create_publisher(Bool, "/hand/estop", rt.qos_profile_latched)
+    pub = rt_node.create_publisher(Bool, "/hand/estop", LATCHED)
     pub.publish(Bool(data=True))
     heard = []
-    late = rt.Node("estop_late_joiner")
+    late = Node("estop_late_joiner")
     subscribe_any_durability(late, Bool, "/hand/estop", lambda m: heard.append(m.data))
-    executor = rt.SingleThreadedExecutor()
+    executor = SingleThreadedExecutor()
     executor.add_node(rt_node)
     executor.add_node(late)
     assert spin_until(executor, lambda: True in heard, 10), heard
