@@ -5,34 +5,15 @@ available (HAND_REQUIRE_ROS2=1 makes that a failure)."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from hand_runtime.testing import NodeProcess, require_ros2, wait_for
+from hand_runtime.testing import NodeProcess, wait_for
 from launch_system import Probe, demonstrator_subject
 
 ROOT = Path(__file__).resolve().parents[1]
 JS = "sensor_msgs/msg/JointState"
-
-
-@pytest.fixture(scope="module")
-def ros2_env(tmp_path_factory):
-    env = require_ros2()
-    work = tmp_path_factory.mktemp("colcon")
-    bindir = Path(sys.executable).parent
-    env = {**env, "PATH": f"{bindir}:{env['PATH']}"}  # colcon and the project's python
-    done = subprocess.run(
-        ["colcon", "--log-base", str(work / "log"), "build", "--base-paths",
-         str(ROOT / "ros2_ws/src"), "--build-base", str(work / "build"), "--install-base",
-         str(work / "install")], env=env, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    sourced = subprocess.run(["bash", "-c", f'source "{work}/install/setup.bash" && env -0'],
-                             env=env, capture_output=True, timeout=60, check=True)
-    return dict(item.split("=", 1) for item in sourced.stdout.decode().split("\0")
-                if "=" in item)
 
 
 @pytest.fixture(scope="module")

@@ -49,9 +49,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering, before mujoco 
 
 import numpy as np  # noqa: E402
 
-import hand_runtime as rt  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 from hand_description import load_hand  # noqa: E402
+from hand_runtime.loopback import apply_loopback_default  # noqa: E402
 from hand_runtime.testing import spin_until  # noqa: E402
+from hand_runtime.type_names import srv_type  # noqa: E402
 from hand_sim.grasp_trajectories import GRASPS, PHASES  # noqa: E402  (the demonstrator's)
 
 from hand_bringup.demo_analysis import RELEASE_WINDOW_S  # noqa: E402
@@ -106,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         print("demo: error: --phase-time and --max-wall must be > 0", file=sys.stderr)
         return 2
     started = time.monotonic()
+    apply_loopback_default()  # this process and every node it launches stay on loopback
     clash = hand_already_running()
     if clash:
         domain = os.environ.get("ROS_DOMAIN_ID", "0")
@@ -154,8 +160,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def hand_already_running(discovery_s: float = 2.0) -> str | None:
     """The full name of a hand node (sim, controller, bridge) already on this domain."""
-    rt.init(args=[])
-    node = rt.Node("demo_probe")
+    rclpy.init(args=[])
+    node = rclpy.create_node("demo_probe")
     try:
         spin_until(node, lambda: False, discovery_s)  # let discovery settle
         for name, ns in node.get_node_names_and_namespaces():
@@ -165,13 +171,13 @@ def hand_already_running(discovery_s: float = 2.0) -> str | None:
         return None
     finally:
         node.destroy_node()
-        rt.shutdown()
+        rclpy.shutdown()
 
 
 class PhaseWatch:
     """Live counts for the progress lines (the summary is computed from the bag)."""
 
-    def __init__(self, node: rt.Node) -> None:
+    def __init__(self, node: Node) -> None:
         self.sim_time: float | None = None
         self.demo_start: float | None = None  # sim time of the first ground-truth frame
         self.targets, self.captured, self.truth_frames, self.peak = 0, 0, 0, 0.0
@@ -179,12 +185,12 @@ class PhaseWatch:
         self.released: float | None = None  # sim time the presenter let go
         self.release_failed = False
         self.scene_object = True  # there is an object to release
-        js = rt.msg_type("sensor_msgs/msg/JointState")
+        js = JointState
         node.create_subscription(js, "/hand/joint_states", self._joints, 10)
         node.create_subscription(js, "/hand/tendon_forces", self._tendons, 10)
         node.create_subscription(js, "/hand/capture/human_joint_states", self._captured, 10)
         node.create_subscription(js, "/hand/demonstrator/joint_states", self._truth, 10)
-        node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
+        node.create_subscription(JointTrajectory,
                                  "/hand/joint_targets", self._target, 10)
 
     def _truth(self, msg) -> None:
@@ -244,23 +250,27 @@ RECORDING = ("recording /hand/joint_states ", "recording /hand/joint_targets ",
              "recording /hand/capture/human_joint_states ")
 
 
-def _call(node: rt.Node, type_name: str, name: str, **fields) -> bool:
+def _call(node: Node, type_name: str, name: str, **fields) -> bool:
     """Call a service of the simulator; True when it answered with success."""
     reply = _reply(node, type_name, name, **fields)
     return bool(reply is not None and reply.success)
 
 
-def _reply(node: rt.Node, type_name: str, name: str, **fields) -> Any:
+def _reply(node: Node, type_name: str, name: str, **fields) -> Any:
     """A service's response (None when it did not answer)."""
-    from hand_runtime import convert, messages
+    srv = srv_type(type_name)
+    client = node.create_client(srv, name)
+    try:
+        if not client.wait_for_service(timeout_sec=30):
+            return None
+        future = client.call_async(srv.Request(**fields))
+        rclpy.spin_until_future_complete(node, future, timeout_sec=10)
+        return future.result() if future.done() else None
+    finally:
+        node.destroy_client(client)
 
-    client = node.create_client(rt.srv_type(type_name), name)
-    if not client.wait_for_service(timeout_sec=30):
-        return None
-    return convert.call(node, client, messages.srv_type(type_name).Request(**fields), 10)
 
-
-def release(node: rt.Node, watch: PhaseWatch, grasp: str, notes: list[str]) -> None:
+def release(node: Node, watch: PhaseWatch, grasp: str, notes: list[str]) -> None:
     """Ask the sim's presenter to let go; note the sim time it did (from its reply)."""
     reply = _reply(node, "std_srvs/srv/Trigger", "/hand/sim/release_object")
     found = RELEASED.search(reply.message) if reply is not None and reply.success else None
@@ -310,8 +320,8 @@ def run_phase(grasp: str, scene: str, bag: Path, subject: Path, log: Path, args,
         return all(p.poll() is None for p in procs.values())
 
     start("launch", launch_cmd)
-    rt.init(args=[])
-    node = rt.Node("demo_watch")
+    rclpy.init(args=[])
+    node = rclpy.create_node("demo_watch")
     watch = PhaseWatch(node)
     watch.scene_object = scene_for(grasp) != "empty"
     try:
@@ -349,11 +359,11 @@ def run_phase(grasp: str, scene: str, bag: Path, subject: Path, log: Path, args,
             if time.monotonic() >= next_line:
                 print(watch.line(grasp, args.phase_time), flush=True)
                 next_line += PROGRESS_S
-            rt.spin_once(node, timeout_sec=0.05)
+            rclpy.spin_once(node, timeout_sec=0.05)
         print(watch.line(grasp, args.phase_time), flush=True)
     finally:
         node.destroy_node()
-        rt.shutdown()
+        rclpy.shutdown()
         for name in ("demonstrator", "recorder", "launch"):  # the recorder finishes its bag
             proc = procs.get(name)
             if proc is not None and proc.poll() is None:
