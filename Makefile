@@ -21,7 +21,7 @@ PYTEST_ARGS ?=
 # make demo ARGS="--grasp lateral" picks the grasps; make demo ARGS=--help says more
 ARGS ?=
 
-.PHONY: setup test demo colcon-check bench clean
+.PHONY: setup test test-stress demo colcon-check bench clean
 
 setup: $(STAMP) $(JAZZY_STAMP)
 
@@ -44,6 +44,12 @@ $(PEER_VENV)/.installed: requirements.txt $(ROS2_JAZZY)/requirements.txt
 
 test: setup
 	ROS_PYTHON_CHECK_FIELDS=1 $(BIN)/python -m pytest $(PYTEST_ARGS)
+
+# make test-stress STRESS_RUNS=5 PYTEST_ARGS="tests ros2_ws/src/hand_sim": the suite N times
+# with a CPU hog on one core, each run's failures listed (issue 26)
+STRESS_RUNS ?= 5
+test-stress: setup
+	ROS_PYTHON_CHECK_FIELDS=1 $(BIN)/python tests/stress.py --runs $(STRESS_RUNS) -- $(PYTEST_ARGS)
 
 demo: setup
 	$(BIN)/python -m hand_bringup.demo $(ARGS)

@@ -8,6 +8,7 @@ surfaces as "RuntimeError: Unable to convert call argument" instead of a clean s
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 import sys
 import traceback
@@ -84,6 +85,9 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
     if "-h" in user_args or "--help" in user_args:
         print(help_text(executable, description, parameters))
         return 0
+    # A crash in native code (rclpy, MuJoCo, a driver) prints every thread's Python stack
+    # instead of a bare "exit -11".
+    faulthandler.enable()
     apply_loopback_default()
     import rclpy
     from rclpy.executors import ExternalShutdownException
