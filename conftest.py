@@ -9,7 +9,7 @@ import pytest
 # Each test session gets its own DDS domain so parallel sessions on one machine and
 # leftover processes never cross-talk; discovery stays on loopback.
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(100, 230)))
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)  # the loopback profile decides
 # Our nodes run on wheel rclpy (Fast DDS) with the workspace's loopback profile; a profile
 # a developer exported for the network must not leak into tests.
 os.environ.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)

@@ -33,5 +33,11 @@ def apply_loopback_default(env: MutableMapping[str, str] | None = None) -> bool:
     if wants_network(env):
         return False
     env[PROFILE_ENV] = str(PROFILE_PATH)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    # rmw_fastrtps answers LOCALHOST with transports of its own beside the profile's (a
+    # node started with it opened UDP sockets on 0.0.0.0 and on the machine's other
+    # address, read from /proc/net/udp); the profile alone is the stricter loopback, so
+    # LOCALHOST is dropped for the processes we start. Drop it before they start: a node
+    # that had it in its initial environment still opened them in one harness.
+    if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper() == "LOCALHOST":
+        del env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     return True
