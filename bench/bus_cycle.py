@@ -21,8 +21,13 @@ ISO-TP traffic (all segments share one CAN bus), which the virtual bus does not 
 
 import os
 
+from hand_runtime.loopback import apply_loopback_default
+
 os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # DDS of the emulator: loopback
+# The emulator process's DDS stays on loopback (its node applies the workspace's Fast DDS
+# profile too; set here so the whole run is covered, unless the user chose a profile).
+apply_loopback_default()
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 import argparse
 import dataclasses

@@ -252,12 +252,19 @@ class HandEmulator:
 
     def _apply_commands(self) -> None:
         self._apply_modes()
-        idx, val = [], []
+        idx, val, limp = [], [], []
         for s in self.servos:
-            if s.goal_changed and s.torque_mode == p.TorqueMode.ON:
+            if s.torque_mode != p.TorqueMode.ON:
+                limp.append(s.index)
+            elif s.goal_changed:
                 idx.append(s.index)
                 val.append(s.mount.to_output(s.goal_angle()))
                 s.goal_changed = False
+        if limp:
+            # A servo without torque follows its drum: the plant's slewed set point must
+            # too, or torque on would first pull back to a set point left behind while the
+            # drum moved limp (a wrist that fell), not hold the present position.
+            self.sim.set_targets(np.array(limp), self.sim.actuator_positions()[limp])
         if idx:
             self.sim.set_targets(np.array(idx), np.array(val))
 

@@ -22,9 +22,13 @@ import threading
 from typing import Any
 
 import can
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
-import hand_runtime as rt
 from hand_description import load_hand
+from hand_runtime import ParameterSpec, declare_parameters, run_node
 from hand_runtime.fixed_layout_encoders import JointStateEncoder
 from hand_servo_bridge.emulator import HandEmulator
 from hand_servo_bridge.servo_map import load_servo_map
@@ -32,30 +36,40 @@ from hand_servo_bridge.servo_map import load_servo_map
 DEFAULT_LINK = "/tmp/hand_servo_emulator/can0"
 
 
-class EmulatorNode(rt.Node):
+class EmulatorNode(Node):
     PARAMETERS = [
-        rt.ParameterSpec("preset", "pupin", "hand preset (hand_description) or YAML file"),
-        rt.ParameterSpec("servo_map", "", "servo map YAML (default: hand_bringup's "
-                         "config/servo_map.yaml): the emulated hardware's wiring"),
-        rt.ParameterSpec("transport", "can", "can (gateway) or serial (RS-485 lines)"),
-        rt.ParameterSpec("link", DEFAULT_LINK, "path of the pseudo-terminal to create "
-                         "(serial: <link>-segment<N>)"),
-        rt.ParameterSpec("serve", "slcan", "transport can: slcan (a pty at link), "
-                         "socketcand (TCP on 127.0.0.1:port) or bus (can_interface)"),
-        rt.ParameterSpec("port", 29536, "socketcand TCP port on 127.0.0.1 (0: any free)"),
-        rt.ParameterSpec("can_interface", "", "serve bus: the python-can interface of the "
-                         "gateway (e.g. socketcan); never udp_multicast"),
-        rt.ParameterSpec("can_channel", "", "python-can channel for can_interface"),
-        rt.ParameterSpec("can_fd", False, "CAN-FD: 64-byte frames"),
-        rt.ParameterSpec("thermal_time_constant", 60.0, "s, servo winding temperature"),
-        rt.ParameterSpec("seed", 0, "random seed of the faults"),
-        rt.ParameterSpec("publish_rate", 50.0, "truth topics per second, Hz"),
-        rt.ParameterSpec("diagnostics_period", 0.2, "s between /diagnostics messages"),
+        ParameterSpec("preset", "pupin", "hand preset (hand_description) or YAML file"),
+        ParameterSpec("servo_map", "", "servo map YAML (default: hand_bringup's "
+                      "config/servo_map.yaml): the emulated hardware's wiring"),
+        ParameterSpec("transport", "can", "can (gateway) or serial (RS-485 lines)"),
+        ParameterSpec("link", DEFAULT_LINK, "path of the pseudo-terminal to create "
+                      "(serial: <link>-segment<N>)"),
+        ParameterSpec("serve", "slcan", "transport can: slcan (a pty at link), "
+                      "socketcand (TCP on 127.0.0.1:port) or bus (can_interface)"),
+        ParameterSpec("port", 29536, "socketcand TCP port on 127.0.0.1 (0: any free)"),
+        ParameterSpec("can_interface", "", "serve bus: the python-can interface of the "
+                      "gateway (e.g. socketcan); never udp_multicast"),
+        ParameterSpec("can_channel", "", "python-can channel for can_interface"),
+        ParameterSpec("can_fd", False, "CAN-FD: 64-byte frames"),
+        ParameterSpec("thermal_time_constant", 60.0, "s, servo winding temperature"),
+        ParameterSpec("seed", 0, "random seed of the faults"),
+        ParameterSpec("publish_rate", 50.0, "truth topics per second, Hz"),
+        ParameterSpec("diagnostics_period", 0.2, "s between /diagnostics messages"),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("hand_servo_emulator", namespace="/hand", **kwargs)
-        self.p = rt.declare_parameters(self, self.PARAMETERS)
+        kwargs.setdefault("namespace", "/hand")
+        super().__init__("hand_servo_emulator", **kwargs)
+        try:
+            self._build()
+        except BaseException:
+            # run_node gets no node whose __init__ failed, so none to destroy: stop here what
+            # was started (a plant or bus thread left running into interpreter exit crashes).
+            self.destroy_node()
+            raise
+
+    def _build(self) -> None:
+        self.p = declare_parameters(self, self.PARAMETERS)
         if not self.p["publish_rate"] > 0:
             raise ValueError("parameter publish_rate must be > 0 Hz")
         self.hand = load_hand(self.p["preset"])
@@ -68,20 +82,17 @@ class EmulatorNode(rt.Node):
         self.gateway = None
         self.lines: list[Any] = []
         self._start_transport()
-        js = rt.msg_type("sensor_msgs/msg/JointState")
         hand = self.hand
         self.pubs = {
-            "joints": (self.create_publisher(js, "emulator/joint_states", 10),
+            "joints": (self.create_publisher(JointState, "emulator/joint_states", 10),
                        JointStateEncoder(hand.joint_names)),
-            "tendons": (self.create_publisher(js, "emulator/tendon_forces", 10),
+            "tendons": (self.create_publisher(JointState, "emulator/tendon_forces", 10),
                         JointStateEncoder(hand.tendon_names)),
-            "servos": (self.create_publisher(js, "emulator/actuator_states", 10),
+            "servos": (self.create_publisher(JointState, "emulator/actuator_states", 10),
                        JointStateEncoder(hand.servo_names)),
         }
-        self.diag_pub = self.create_publisher(
-            rt.msg_type("diagnostic_msgs/msg/DiagnosticArray"), "/diagnostics", 10)
-        self.create_subscription(rt.msg_type("std_msgs/msg/String"), "emulator/fault",
-                                 self._on_fault, 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(String, "emulator/fault", self._on_fault, 10)
         self.create_timer(1.0 / self.p["publish_rate"], self._publish_truth)
         self.create_timer(self.p["diagnostics_period"], self._diagnose)
         self.get_logger().info(f"emulating {len(self.map.servos)} servos on "
@@ -139,7 +150,7 @@ class EmulatorNode(rt.Node):
         self.gateway = GatewayEmulator(self.emulator, open_bus, fd=self.p["can_fd"]).start()
 
     # -- faults ---------------------------------------------------------------------------
-    def _on_fault(self, msg: Any) -> None:
+    def _on_fault(self, msg: String) -> None:
         words = str(msg.data).split()
         faults = self.emulator.faults
         try:
@@ -208,18 +219,19 @@ class EmulatorNode(rt.Node):
             pub.publish(encoder.encode(sec, nanosec, *readouts[key]))
 
     def _diagnose(self) -> None:
-        status_cls = rt.msg_type("diagnostic_msgs/msg/DiagnosticStatus")
-        kv = rt.msg_type("diagnostic_msgs/msg/KeyValue")
         modes = self.emulator.torque_modes()
         temps = self.emulator.truth()["temperatures"]
         faults = self.emulator.faults
-        statuses = [status_cls(level=0, name=f"{self.get_name()}: {name}",
-                               message=modes[name].name.lower(), hardware_id="emulator",
-                               values=[kv(key="torque", value=modes[name].name.lower()),
-                                       kv(key="temperature_degC", value=f"{t:.1f}"),
-                                       kv(key="muted", value=str(name in faults.mute).lower())])
-                    for name, t in zip(self.emulator.map.names, temps)]
-        array = rt.msg_type("diagnostic_msgs/msg/DiagnosticArray")(status=statuses)
+        # The emulated hardware itself is always fine: OK (a bytes field, as generated).
+        statuses = [
+            DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: {name}",
+                             message=modes[name].name.lower(), hardware_id="emulator",
+                             values=[KeyValue(key="torque", value=modes[name].name.lower()),
+                                     KeyValue(key="temperature_degC", value=f"{t:.1f}"),
+                                     KeyValue(key="muted",
+                                              value=str(name in faults.mute).lower())])
+            for name, t in zip(self.emulator.map.names, temps)]
+        array = DiagnosticArray(status=statuses)
         array.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(array)
 
@@ -239,8 +251,7 @@ class EmulatorNode(rt.Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return rt.run_node(EmulatorNode, executable="emulator_node", description=__doc__,
-                       argv=argv)
+    return run_node(EmulatorNode, executable="emulator_node", description=__doc__, argv=argv)
 
 
 if __name__ == "__main__":

@@ -18,18 +18,32 @@ SERVO_MAP = load_servo_map()
 _channels = itertools.count()
 
 
-class Rig:
-    def __init__(self, fd=False, thermal_time_constant=60.0, baud=None, **config):
+class EmulatedHardware:
+    """The emulator (servos and MuJoCo hand) and its gateway, on a virtual CAN channel of
+    their own (`channel`): what a bridge core or node in this process connects to."""
+
+    def __init__(self, servo_map=SERVO_MAP, fd=False, thermal_time_constant=60.0):
         self.channel = f"bridge-test-{next(_channels)}"
-        servo_map = SERVO_MAP if baud is None else dataclasses.replace(SERVO_MAP, baud=baud)
         self.emulator = HandEmulator(HAND, servo_map, thermal_time_constant=thermal_time_constant)
         self.emulator.start()
         self.gateway = GatewayEmulator(self.emulator, self.open_bus, fd=fd).start()
-        self.bus = CanServoBus(servo_map.segments, self.open_bus, fd=fd)
-        self.core = BridgeCore(HAND, servo_map, self.bus, BridgeConfig(**config))
 
     def open_bus(self):
         return can.Bus(interface="virtual", channel=self.channel)
+
+    def close(self):
+        self.gateway.stop()
+        self.emulator.stop()
+
+
+class Rig(EmulatedHardware):
+    """The hardware and a bridge core (no node) connected to it."""
+
+    def __init__(self, fd=False, thermal_time_constant=60.0, baud=None, **config):
+        servo_map = SERVO_MAP if baud is None else dataclasses.replace(SERVO_MAP, baud=baud)
+        super().__init__(servo_map, fd, thermal_time_constant)
+        self.bus = CanServoBus(servo_map.segments, self.open_bus, fd=fd)
+        self.core = BridgeCore(HAND, servo_map, self.bus, BridgeConfig(**config))
 
     def run(self, cycles):
         for _ in range(cycles):
@@ -37,8 +51,7 @@ class Rig:
 
     def close(self):
         self.bus.close()
-        self.gateway.stop()
-        self.emulator.stop()
+        super().close()
 
 
 @pytest.fixture
@@ -52,3 +65,11 @@ def rig():
     yield make
     for r in made:
         r.close()
+
+
+@pytest.fixture
+def virtual_hardware():
+    """Emulated hardware for a node in this process (can_interface virtual, its channel)."""
+    made = EmulatedHardware()
+    yield made
+    made.close()

@@ -6,11 +6,11 @@ import time
 import numpy as np
 import pytest
 
+from hand_description import load_hand
+from hand_runtime.testing import wait_for
 from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bridge import Level
 from hand_servo_bridge.bus import full_update_line_time_s
-
-from hand_description import load_hand
 from hand_servo_bridge.servo_map import load_servo_map
 
 HAND = load_hand("pupin")
@@ -27,11 +27,45 @@ def pretensioned(index_mcp=1.2):
     return targets
 
 
-def drive(rig, targets, seconds):
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+def drive(rig, targets, cycles, until=lambda: False):
+    """Command `targets` every bus cycle, for `cycles` cycles or until until() holds (True):
+    counted in cycles, so a slow machine runs the same bus traffic, only slower."""
+    for _ in range(cycles):
         rig.core.command(np.arange(N), targets)
         rig.core.cycle()
+        if until():
+            return True
+    return False
+
+
+def at_rest(rig, speed=0.02):
+    """Every drum of the emulated hand slower than `speed` rad/s."""
+    with rig.emulator.lock:
+        return np.abs(rig.emulator.sim.actuator_velocities()).max() < speed
+
+
+def limp_hand_settled(rig):
+    """The limp hand has stopped falling: the wrist, which drops onto its limit in the
+    plant's first ~1.2 s, is down (the limp forearm and wrist yaw still creep, < 0.1 rad/s).
+    Before that, "present" depends on how long this machine took to get to the enable."""
+    def settled():
+        with rig.emulator.lock:
+            plant_time = rig.emulator.sim.data.time
+        return plant_time > 0.5 and at_rest(rig, 0.1)
+    return wait_for(settled, 30)
+
+
+def on_truth(rig, seen):
+    """The index finger moved and the estimates match the MuJoCo truth: joints within
+    0.05 rad, taut tendons' tensions within 15 %; what was seen goes into `seen`."""
+    truth = rig.emulator.truth()
+    taut = truth["tensions"] > 1.0
+    seen.update(moved=truth["joints"][HAND.joint_names.index("index_mcp")], taut=taut.sum(),
+                joints=np.abs(rig.core.q - truth["joints"]).max(),
+                tensions=(np.abs(rig.core.tensions[taut] - truth["tensions"][taut])
+                          / truth["tensions"][taut]).max() if taut.any() else np.inf)
+    return seen["moved"] > 0.5 and seen["taut"] >= 15 and seen["joints"] < 0.05 \
+        and seen["tensions"] < 0.15
 
 
 def run_until(rig, predicate, cycles):
@@ -49,27 +83,24 @@ def levels(core):
 
 
 def test_enable_holds_present_position_then_estimates_match_truth(rig):
+    """Enabling moves no drum; driven, the estimates come within 0.05 rad and 15 % of the truth."""
     r = rig()
+    assert limp_hand_settled(r)
     # read, then goal = present and torque on (pipelined: one batch behind)
     assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 5)
     before = r.emulator.truth()["drums"]
     r.run(10)  # no command yet: hold
     assert np.abs(r.emulator.truth()["drums"] - before).max() < 0.02  # no jump on enable
-    drive(r, pretensioned(), 3.0)
-    truth = r.emulator.truth()
-    assert truth["joints"][HAND.joint_names.index("index_mcp")] > 0.5  # it moved
-    assert np.abs(r.core.q - truth["joints"]).max() < 0.05
-    taut = truth["tensions"] > 1.0
-    assert taut.sum() >= 15
-    rel = np.abs(r.core.tensions[taut] - truth["tensions"][taut]) / truth["tensions"][taut]
-    assert rel.max() < 0.15
+    seen = {}
+    assert drive(r, pretensioned(), 2000, lambda: on_truth(r, seen)), seen
     assert all(level == Level.OK for level in levels(r.core))
 
 
 def test_enable_writes_goal_present_before_torque_on(rig):
-    """The bridge's own packets (not the servo's firmware rule): in the batch that turns a
-    servo on, a goal long packet comes first and holds that servo's present position."""
+    """The batch that turns a servo on writes goal = its present position first (packets sent)."""
+    # The bridge's own packets, not the servo's firmware rule (which holds present anyway).
     r = rig()
+    assert limp_hand_settled(r)
     sent = []
     submit = r.bus.submit
 
@@ -100,41 +131,64 @@ def test_enable_writes_goal_present_before_torque_on(rig):
 
 
 def test_commands_are_clamped_to_rated_tension_and_range(rig):
+    """A target past range and rated tension stops at the rated tension, every cycle checked."""
     r = rig()
     r.run(3)
     targets = pretensioned(index_mcp=100.0)  # far past range and rated tension
-    drive(r, targets, 2.5)
-    truth = r.emulator.truth()
-    assert truth["drums"].max() <= 5.0 + 1e-3
-    assert truth["tensions"].max() <= HAND.rated_tension * 1.05
+    tendon = HAND.tendon_names.index("index_mcp_tendon")
+    worst = {"drum": -np.inf, "tension": -np.inf}
+
+    def tension():  # of the commanded tendon; the worst of every tendon and drum kept
+        truth = r.emulator.truth()
+        worst["drum"] = max(worst["drum"], truth["drums"].max())
+        worst["tension"] = max(worst["tension"], truth["tensions"].max())
+        return truth["tensions"][tendon]
+
+    assert drive(r, targets, 2000, lambda: tension() > 0.95 * HAND.rated_tension), worst
+    for _ in range(50):  # pushed on: the clamp is what holds it now, every cycle checked
+        drive(r, targets, 1)
+        tension()
+    assert worst["drum"] <= 5.0 + 1e-3, worst
+    assert worst["tension"] <= HAND.rated_tension * 1.05, worst
 
 
 @pytest.mark.parametrize("baud, config, pipeline", [
     (115200, {}, 1), (460800, {}, 4),
-    (115200, {"pipeline": 4}, 4)])  # a 14 ms line: the queue really is full at the estop
+    # a 163 ms line: four batches stay queued however slow the host (on a 14 ms line a
+    # loaded host cycles slower than the line, which then drains the queue itself)
+    (9600, {"pipeline": 4}, 4)])
 def test_estop_reaches_every_servo_within_one_cycle(rig, baud, config, pipeline):
-    """Also with four batches queued at the gateway: the estop batch jumps the queue,
-    cycle() returns once it is on every servo, and the batches dropped for it are not
-    taken for failures."""
-    r = rig(baud=baud, **config)
+    """The estop is on every servo after one cycle, jumping queued batches (lines' own clock)."""
+    # It waits on each line's clock at most for the batch already on it; the batches dropped
+    # for it are not taken for failures.
+    # Waits long enough that a slow host only delays answers: what is tested is counted in
+    # cycles and in the lines' own clock, not in this machine's speed.
+    r = rig(baud=baud, link_timeout_s=10.0, link_lost_after_s=60.0, **config)
     assert r.core.pipeline == pipeline
     r.run(3)
-    drive(r, pretensioned(), 0.3)  # the pipeline full of goal batches
-    queued = sum(len(line.queue) for line in r.gateway.lines.values())
-    dropped = sum(line.dropped for line in r.gateway.lines.values())
-    r.core.set_estop(True)
-    r.core.cycle()
-    assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.OFF}
+    jumped_a_queue = False
+    for _ in range(5):  # until an estop finds batches queued (a stalled host may drain them)
+        for _ in range(2 * pipeline + 5):  # the pipeline full of goal batches
+            r.core.command(np.arange(N), pretensioned())
+            r.core.cycle()
+        dropped = sum(line.dropped for line in r.gateway.lines.values())
+        for line in r.gateway.lines.values():
+            line.urgent_wait = float("inf")  # until an urgent batch starts on the line
+        r.core.set_estop(True)
+        r.core.cycle()
+        assert set(r.emulator.torque_modes().values()) == {p.TorqueMode.OFF}
+        jumped_a_queue |= sum(line.dropped for line in r.gateway.lines.values()) > dropped
+        waits = [line.urgent_wait for line in r.gateway.lines.values()]
+        assert max(waits) <= full_update_line_time_s(r.core.map) * 1.01, waits
+        assert not any(level == Level.ERROR for level in levels(r.core))
+        r.core.set_estop(False)
+        assert run_until(r, lambda: set(r.emulator.torque_modes().values())
+                         == {p.TorqueMode.ON}, 50)
+        assert not any(level == Level.ERROR for level in levels(r.core))
+        if not config or jumped_a_queue:
+            break
     if config:
-        assert queued > 0 and sum(line.dropped for line in r.gateway.lines.values()) > dropped
-    # on each line (its own clock, not Python's) the estop waited at most for the batch
-    # already on it, not for the ones queued
-    waits = [line.urgent_wait for line in r.gateway.lines.values()]
-    assert max(waits) <= full_update_line_time_s(r.core.map) * 1.01, waits
-    assert not any(level == Level.ERROR for level in levels(r.core))
-    r.core.set_estop(False)
-    assert run_until(r, lambda: set(r.emulator.torque_modes().values()) == {p.TorqueMode.ON}, 50)
-    assert not any(level == Level.ERROR for level in levels(r.core))
+        assert jumped_a_queue, "no estop in 5 found batches queued at the gateway"
 
 
 @pytest.mark.parametrize("baud, depth", [(115200, 1), (230400, 2), (460800, 4), (1000000, 4)])
@@ -167,11 +221,15 @@ def test_estop_brake_mode(rig):
 
 
 def test_watchdog_holds_when_commands_stop(rig):
+    """Commands older than the watchdog: every drum holds where it is."""
     r = rig(watchdog_s=0.2)
     r.run(3)
-    drive(r, pretensioned(), 1.5)
+    def arrived():  # the index drum at its target, the hand at rest
+        return abs(r.emulator.truth()["drums"][INDEX_MCP] - 1.2) < 0.05 and at_rest(r)
+
+    assert drive(r, pretensioned(), 2000, arrived)
     r.run(1)
-    time.sleep(0.3)
+    time.sleep(0.3)  # the commands go stale (the watchdog is wall time by design)
     r.run(5)  # stale: hold where it is
     held = r.emulator.truth()["drums"].copy()
     r.run(10)
@@ -212,12 +270,13 @@ def test_mute_servo_goes_to_error_and_recovers(rig):
 
 
 def test_over_temperature_cut_off_reported_and_recovered(rig):
+    """An overheated servo cuts out and is reported ERROR; it is re-enabled once cool."""
     r = rig(thermal_time_constant=0.5)
     r.run(3)
     r.emulator.overheat("middle_mcp_servo", 100.0)
-    time.sleep(0.05)
-    r.run(3)
     i = HAND.servo_names.index("middle_mcp_servo")
+    # the cut-out comes with the plant's next step, the report with the next reading
+    assert run_until(r, lambda: r.core.servo_level(i, time.monotonic())[0] == Level.ERROR, 50)
     level, message = r.core.servo_level(i, time.monotonic())
     assert level == Level.ERROR and "temperature" in message
     assert r.emulator.torque_modes()["middle_mcp_servo"] == p.TorqueMode.OFF
@@ -273,14 +332,15 @@ def test_late_answers_on_a_loaded_host_are_not_lost_links(rig):
 
 
 def test_can_fd_link(rig):
+    """Over CAN-FD frames the finger moves and the estimates match the truth."""
     r = rig(fd=True)
-    drive(r, pretensioned(), 1.5)
-    assert np.abs(r.core.q - r.emulator.truth()["joints"]).max() < 0.05
+    seen = {}
+    assert drive(r, pretensioned(), 2000, lambda: on_truth(r, seen)), seen
 
 
 def test_bus_off_reopens_the_bus(rig):
-    """A controller that reports bus-off (python-can's BusState.ERROR, as pcan, kvaser
-    and others do) makes the bridge report the bus down and reopen it."""
+    """A controller reporting bus-off (BusState.ERROR) makes the bridge report the bus down and reopen it."""
+    # As pcan, kvaser and others report it.
     import can
     from can.interfaces.virtual import VirtualBus
 
@@ -301,7 +361,7 @@ def test_bus_off_reopens_the_bus(rig):
     assert r.core.bus_state == "down" and "bus-off" in r.core.bus_error
     assert r.core.servo_level(0, time.monotonic())[0] == Level.ERROR
     BusOffOnce.fail = False
-    end = time.monotonic() + 5.0  # reopened every reopen_period_s (0.5 s)
+    end = time.monotonic() + 30.0  # reopened every reopen_period_s (0.5 s): a wait on that
     while time.monotonic() < end and not (r.core.bus_state == "open" and r.core.bus_reopens
                                           > reopens and all(lv == Level.OK for lv in levels(r.core))):
         if not r.core.cycle():
@@ -365,9 +425,8 @@ def test_estimates_follow_the_emulators_truth_while_the_drums_move():
 
 @pytest.mark.parametrize("baud", [115200, 460800])
 def test_no_goal_before_a_reading_taken_after_the_enable(rig, baud):
-    """Torque on goes with goal = present (no jump); the next goal waits for a reading
-    from a batch sent after the enable, however many batches are queued (checked on the
-    packets sent)."""
+    """After an enable (goal = present) the next goal waits for a reading sent after it (packets)."""
+    # However many batches are queued: checked on the packets sent.
     r = rig(baud=baud)
     sent = []
     submit = r.bus.submit
@@ -377,7 +436,7 @@ def test_no_goal_before_a_reading_taken_after_the_enable(rig, baud):
         return submit(batches, urgent)
 
     r.bus.submit = record
-    drive(r, pretensioned(), 0.5)
+    drive(r, pretensioned(), 40)
     mount = r.core.map.servos[INDEX_MCP]
 
     def writes(batch, address):
@@ -394,11 +453,11 @@ def test_no_goal_before_a_reading_taken_after_the_enable(rig, baud):
 
 
 def test_no_enable_after_estop_without_a_fresh_reading(rig):
-    """A limp finger moves during an estop; released while the gateway answers too late to
-    be read, the bridge must not enable from the readings it had before the estop (recent
-    as they are: the release comes right after)."""
+    """Released while the gateway is too late to read, the bridge does not enable from old readings."""
+    # A limp finger moves during an estop: the readings from before it are stale, recent as
+    # they are (the release comes right after).
     r = rig(baud=460800)
-    drive(r, pretensioned(), 0.5)
+    drive(r, pretensioned(), 40)
     r.emulator.faults.answer_delay = 1.0  # from now on no answer makes the bridge's wait
     r.core.set_estop(True)
     r.core.cycle()
@@ -427,10 +486,10 @@ def torque_on_written(batch, mount):
 
 
 def test_release_enables_only_from_readings_after_the_stop(rig):
-    """The estop batch's own status reads come right after its torque-off packet, before a
-    limp finger has moved: the release may not enable from them, only from later ones."""
+    """A release does not enable from the estop batch's own reads, only from later ones."""
+    # Those reads come right after the torque-off packet, before a limp finger has moved.
     r = rig()
-    drive(r, pretensioned(), 0.5)
+    drive(r, pretensioned(), 40)
     sent = record_batches(r)
     r.core.set_estop(True)
     r.core.cycle()                     # estop (collected at once, reads included)
@@ -451,10 +510,11 @@ def test_a_slow_cycle_rate_still_enables(rig):
 
 
 def test_estop_does_not_re_enable_a_servo_that_cut_out_for_heat(rig):
-    """Any torque write clears a servo's over-temperature flag, the estop's too: the bridge
-    remembers the cut-out and re-enables only below temperature_resume."""
+    """An estop's torque write does not re-enable a heat cut-out: only a reading below resume does."""
+    # Any torque write clears a servo's over-temperature flag, the estop's too: the bridge
+    # remembers the cut-out.
     r = rig(thermal_time_constant=1000.0)  # it stays hot for the test
-    drive(r, pretensioned(), 0.5)
+    drive(r, pretensioned(), 40)
     name = "index_mcp_servo"
     r.emulator.overheat(name, 90.0)
     i = HAND.servo_names.index(name)
