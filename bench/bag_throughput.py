@@ -6,8 +6,17 @@
    over real DDS on loopback. Every published message must be in the bag.
 2. Writer: the recorded messages, as bytes, are fed to our BagWriter and to a raw
    mcap Writer (same compression and chunk size) in this process: MB/s, msgs/s, ratio.
-   Goal (issue 12): ours >= 0.7x raw.
-3. Replay: `player_node --rate 0` plays the bag (as fast as possible): msgs/s.
+   Goal (issue 12): ours >= 0.7x raw. Ours also syncs to disk and rewrites
+   metadata.yaml on every flush (power-cut safety), so the live recorder's cost is in
+   part 1.
+3. Reading: our BagReader (the mcap library's indexed, time-ordered reader) against the
+   raw mcap reader, msgs/s and ratio; then `player_node --rate 0` plays the bag (as fast
+   as possible): msgs/s.
+4. Replay timing: a bag with the sim's schedule (250 Hz, 2 ms apart) played by
+   player_node and recorded again by recorder_node: the worst publish time and the p99
+   log time off schedule, against a 5 ms budget (a loaded machine shows in them).
+
+Both ends run on rclpy (the PyPI wheels, Fast DDS on the loopback profile).
 
     python bench/bag_throughput.py [--seconds 8] [--compression zstd]
 """
@@ -16,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import random
 import shutil
 import subprocess
 import sys
@@ -23,32 +33,37 @@ import tempfile
 import time
 from pathlib import Path
 
-os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# A domain of its own: other processes on this machine must not add to what is counted.
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 99)))
+from hand_runtime.loopback import apply_loopback_default  # noqa: E402
+
+apply_loopback_default()  # this process's children (publisher, recorder, player) too
 
 GOAL = 0.7
 
 PUBLISHER = r'''
 import struct, sys, time
+import rclpy
+from rclpy.duration import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import TransformStamped, WrenchStamped
+from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from tf2_msgs.msg import TFMessage
 import numpy as np
-import hand_runtime as rt
-from hand_runtime import messages
 
 seconds = float(sys.argv[1])
-rt.init(args=[])
-node = rt.Node("bag_bench_source")
+rclpy.init(args=[])
+node = rclpy.create_node("bag_bench_source")
 def js(names):
-    m = rt.msg_type("sensor_msgs/msg/JointState")(name=names, position=np.zeros(len(names)),
-        velocity=np.zeros(len(names)), effort=np.zeros(len(names)))
-    return m
+    zeros = [0.0] * len(names)
+    return JointState(name=names, position=zeros, velocity=zeros, effort=zeros)
 joints = [f"{f}_{j}" for f in ("thumb", "index", "middle", "ring", "little")
           for j in ("abd", "mcp", "pip", "dip")] + ["forearm_roll", "wrist_yaw", "wrist_pitch"]
-w = rt.msg_type("geometry_msgs/msg/WrenchStamped")()
-tf = rt.msg_type("tf2_msgs/msg/TFMessage")(transforms=[
-    rt.msg_type("geometry_msgs/msg/TransformStamped")(child_frame_id=f"link{i}")
-    for i in range(20)])
-diag = rt.msg_type("diagnostic_msgs/msg/DiagnosticArray")(status=[
-    rt.msg_type("diagnostic_msgs/msg/DiagnosticStatus")(name="hand_sim", message="ok")])
+tf = TFMessage(transforms=[TransformStamped(child_frame_id=f"link{i}") for i in range(20)])
+diag = DiagnosticArray(status=[DiagnosticStatus(name="hand_sim", message="ok")])
 yy, xx = np.mgrid[0:480, 0:640]
 def rgb(k):  # a smooth scene with a moving blob and sensor noise: compresses like a camera
     blob = np.exp(-(((xx - 200 - 8 * k) / 60.0) ** 2 + ((yy - 240) / 60.0) ** 2))
@@ -58,36 +73,33 @@ def rgb(k):  # a smooth scene with a moving blob and sensor noise: compresses li
 def depth(k):
     d = 900 + 0.5 * xx + 300 * np.exp(-(((xx - 200 - 8 * k) / 60.0) ** 2))
     return (d + np.random.default_rng(k).integers(0, 4, d.shape)).astype(np.uint16)
-Image = rt.msg_type("sensor_msgs/msg/Image")
-frames = [messages.serialize(Image(height=480, width=640, encoding="rgb8", step=1920,
+frames = [serialize_message(Image(height=480, width=640, encoding="rgb8", step=1920,
           data=rgb(k).tobytes())) for k in range(4)]
-depths = [messages.serialize(Image(height=480, width=640, encoding="16UC1", step=1280,
+depths = [serialize_message(Image(height=480, width=640, encoding="16UC1", step=1280,
           data=depth(k).tobytes())) for k in range(4)]
-info = messages.serialize(rt.msg_type("sensor_msgs/msg/CameraInfo")(width=640, height=480))
-state = {"/hand/joint_states": messages.serialize(js(joints)),
-         "/hand/actuator_states": messages.serialize(js([n + "_servo" for n in joints])),
-         "/hand/tendon_forces": messages.serialize(js([n + "_tendon" for n in joints[:20]]))}
+info = serialize_message(CameraInfo(width=640, height=480))
+state = {"/hand/joint_states": serialize_message(js(joints)),
+         "/hand/actuator_states": serialize_message(js([n + "_servo" for n in joints])),
+         "/hand/tendon_forces": serialize_message(js([n + "_tendon" for n in joints[:20]]))}
 for f in ("thumb", "index", "middle", "ring", "little"):
-    state[f"/hand/{f}/tip_wrench"] = messages.serialize(w)
-types = {t: ("geometry_msgs/msg/WrenchStamped" if "wrench" in t else "sensor_msgs/msg/JointState")
-         for t in state}
-def pub(topic, type_name, depth):
-    return node.create_publisher(rt.msg_type(type_name), topic, rt.QoSProfile(depth=depth))
-pubs = {t: pub(t, types[t], 1000) for t in state}
-clock_pub = pub("/clock", "rosgraph_msgs/msg/Clock", 1000)
-tf_pub = pub("/tf", "tf2_msgs/msg/TFMessage", 1000)
-diag_pub = pub("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", 100)
-cam = {"/camera/rgb/image_raw": pub("/camera/rgb/image_raw", "sensor_msgs/msg/Image", 100),
+    state[f"/hand/{f}/tip_wrench"] = serialize_message(WrenchStamped())
+def pub(topic, cls, depth):
+    return node.create_publisher(cls, topic, QoSProfile(depth=depth))
+pubs = {t: pub(t, WrenchStamped if "wrench" in t else JointState, 1000) for t in state}
+clock_pub = pub("/clock", Clock, 1000)
+tf_pub = pub("/tf", TFMessage, 1000)
+diag_pub = pub("/diagnostics", DiagnosticArray, 100)
+cam = {"/camera/rgb/image_raw": pub("/camera/rgb/image_raw", Image, 100),
        "/camera/depth_registered/image_raw": pub("/camera/depth_registered/image_raw",
-                                                 "sensor_msgs/msg/Image", 100),
-       "/camera/rgb/camera_info": pub("/camera/rgb/camera_info", "sensor_msgs/msg/CameraInfo", 100)}
+                                                 Image, 100),
+       "/camera/rgb/camera_info": pub("/camera/rgb/camera_info", CameraInfo, 100)}
 every = [*pubs.values(), clock_pub, tf_pub, diag_pub, *cam.values()]
 deadline = time.monotonic() + 60
 while time.monotonic() < deadline and not all(p.get_subscription_count() for p in every):
-    rt.spin_once(node, timeout_sec=0.05)
+    rclpy.spin_once(node, timeout_sec=0.05)
 print("READY", flush=True)
 time.sleep(1.0)
-tf_bytes, diag_bytes = messages.serialize(tf), messages.serialize(diag)
+tf_bytes, diag_bytes = serialize_message(tf), serialize_message(diag)
 def stamped(data, ns):  # every message distinct: its header stamp (bytes 4..12) moves
     b = bytearray(data)
     b[4:12] = struct.pack("<iI", *divmod(ns, 1_000_000_000))
@@ -98,7 +110,7 @@ def send(topic, p, data):
     counts[topic] = counts.get(topic, 0) + 1
 start = time.monotonic_ns()
 tick, frame, next_frame = 0, 0, 0.0
-clock_tpl = messages.serialize(rt.msg_type("rosgraph_msgs/msg/Clock")())
+clock_tpl = serialize_message(Clock())
 while True:
     due = start + tick * 1_000_000
     now = time.monotonic_ns()
@@ -124,10 +136,11 @@ while True:
         send("/camera/rgb/camera_info", cam["/camera/rgb/camera_info"], stamped(info, tick * 1_000_000))
     tick += 1
 elapsed = (time.monotonic_ns() - start) / 1e9
-time.sleep(1.0)  # let reliable delivery finish before the writers go
+for p in every:  # reliable delivery finishes before the writers go
+    p.wait_for_all_acked(Duration(seconds=10))
 print("COUNTS", repr(counts), elapsed, flush=True)
 node.destroy_node()
-rt.shutdown()
+rclpy.shutdown()
 '''
 
 
@@ -137,7 +150,7 @@ def write_ours(path: Path, msgs: list, topics: dict, compression: str) -> float:
     w = BagWriter(path, compression=compression)
     for name, t in topics.items():
         w.add_topic(name, t.type, t.qos, type_hash=t.type_hash,
-                    message_definition=t.schema_text)
+                    message_definition=t.schema_text, schema_encoding=t.schema_encoding)
     for m in msgs:
         w.write(m.topic, m.data, m.log_time, m.publish_time)
     w.close()
@@ -155,7 +168,7 @@ def write_raw(path: Path, msgs: list, topics: dict, compression: str) -> float:
         ids = {}
         for name, t in topics.items():
             ids[name] = w.register_channel(name, "cdr", w.register_schema(
-                t.type, "ros2msg", t.schema_text.encode()))
+                t.type, t.schema_encoding, t.schema_text.encode()))
         for i, m in enumerate(msgs):
             w.add_message(ids[m.topic], m.log_time, m.data, m.publish_time, i)
         w.finish()
@@ -181,6 +194,95 @@ def compare_writers(work: Path, label: str, msgs: list, topics: dict,
     print(f"    ratio ours/raw = {ratio:.2f} (goal >= {GOAL}): "
           f"{'OK' if ratio >= GOAL else 'BELOW GOAL'}")
     return ratio
+
+
+def compare_readers(bag: Path, files: list[Path]) -> float:
+    """Median of 3 interleaved passes: every message of the bag through our BagReader and
+    through the mcap library's own reader (per file, log-time order); ours/raw."""
+    from mcap.reader import make_reader
+
+    from hand_bag.bag_reader import BagReader
+
+    def ours() -> int:
+        return sum(1 for _ in BagReader(bag).messages())
+
+    def raw() -> int:
+        n = 0
+        for file in files:
+            with open(file, "rb") as f:
+                n += sum(1 for _ in make_reader(f).iter_messages(log_time_order=True))
+        return n
+    times: dict[str, list[float]] = {"raw mcap reader": [], "hand_bag BagReader": []}
+    counts = {}
+    for _ in range(3):
+        for name, fn in (("raw mcap reader", raw), ("hand_bag BagReader", ours)):
+            t0 = time.perf_counter()
+            counts[name] = fn()
+            times[name].append(time.perf_counter() - t0)
+    results = {name: sorted(t)[1] for name, t in times.items()}
+    for name, t in results.items():
+        print(f"    {name:<20} {counts[name] / t:9.0f} msgs/s ({counts[name]} messages)")
+    return results["raw mcap reader"] / results["hand_bag BagReader"]
+
+
+TIMING_BUDGET_MS = 5.0
+
+
+def replay_timing(work: Path) -> tuple[float, float]:
+    """Play a bag with the sim's timing (JointState and WrenchStamped at 250 Hz, 2 ms
+    apart) while recorder_node records it again; how far the messages are off the bag's
+    schedule, ms: (worst publish time, the player's DDS write stamp; p99 of log time,
+    the recording's receive time). Each is measured against the typical (median) offset."""
+    import numpy as np
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from hand_bag.bag_reader import BagReader
+    from hand_bag.bag_writer import BagWriter
+
+    source, again = work / "timing_source", work / "timing_again"
+    qos = [{"history": "keep_last", "depth": 10, "reliability": "reliable",
+            "durability": "volatile"}]
+    writer = BagWriter(source)
+    writer.add_topic("/hand/joint_states", "sensor_msgs/msg/JointState", qos)
+    writer.add_topic("/hand/index/tip_wrench", "geometry_msgs/msg/WrenchStamped", qos)
+    state = serialize_message(JointState(name=[f"j{i}" for i in range(23)],
+                                         position=[0.0] * 23))
+    wrench = serialize_message(WrenchStamped())
+    t0, schedule = 1_700_000_000_000_000_000, []
+    for i in range(500):
+        for topic, data, t in (("/hand/joint_states", state, t0 + i * 4_000_000),
+                               ("/hand/index/tip_wrench", wrench, t0 + i * 4_000_000 + 2_000_000)):
+            writer.write(topic, data, t, t)
+            schedule.append(t)
+    writer.close()
+    rec = subprocess.Popen([sys.executable, "-m", "hand_bag.recorder_node", "-o", str(again),
+                            "/hand/joint_states", "/hand/index/tip_wrench",
+                            "--progress-period", "0"],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        subprocess.run([sys.executable, "-m", "hand_bag.player_node", str(source),
+                        "--wait-for-subscribers", "30"], capture_output=True, timeout=120)
+        time.sleep(0.5)
+    finally:
+        rec.send_signal(2)
+        rec.communicate(timeout=60)
+    got = sorted(BagReader(again).messages(), key=lambda m: m.publish_time)
+    if len(got) != len(schedule):
+        print(f"  recorded {len(got)} of {len(schedule)} messages")
+        return float("inf"), float("inf")
+    orig = np.array(schedule, dtype=np.int64)
+
+    def off_schedule(stamps: list[int]) -> np.ndarray:
+        offset = np.array(stamps, dtype=np.int64) - orig
+        return np.abs(offset - np.median(offset)) / 1e6
+    sent = off_schedule([m.publish_time for m in got]).max()
+    logged = float(np.percentile(off_schedule([m.log_time for m in got]), 99))
+    for what, ms in (("publish time, worst", sent), ("log time, p99", logged)):
+        print(f"    {what:<20} {ms:6.2f} ms off schedule (budget {TIMING_BUDGET_MS} ms): "
+              f"{'OK' if ms < TIMING_BUDGET_MS else 'OVER BUDGET'}")
+    return sent, logged
 
 
 def main() -> int:
@@ -231,15 +333,18 @@ def main() -> int:
         ratio = min(compare_writers(work, "demo mix + RGB-D", msgs, topics, args.compression),
                     compare_writers(work, "demo mix alone", small, topics, args.compression))
 
-        print("== replay: player_node --rate 0 (no subscriber), and BagReader alone")
-        t0 = time.perf_counter()
-        n = sum(1 for _ in BagReader(bag).messages())
-        dt = time.perf_counter() - t0
-        print(f"  BagReader            {n / dt:9.0f} msgs/s ({n} messages)")
+        print("== reading: BagReader (indexed, time-ordered) against the raw mcap reader")
+        read_ratio = compare_readers(bag, reader.files)
+        print("== replay: player_node --rate 0 (no subscriber)")
         play = subprocess.run([sys.executable, "-m", "hand_bag.player_node", str(bag),
                                "--rate", "0"], capture_output=True, text=True, timeout=300)
         played = [ln for ln in (play.stdout + play.stderr).splitlines() if "played" in ln]
         print(f"  player_node          {played[-1].split(']: ')[-1] if played else play.stderr}")
+        print("== replay timing: player_node plays the sim's schedule, recorder_node records it")
+        sent, logged = replay_timing(work)
+        print(f"ratios: writer ours/raw {ratio:.2f} (goal >= {GOAL}), reader ours/raw "
+              f"{read_ratio:.2f}, timing budget/worst publish {TIMING_BUDGET_MS / sent:.2f}, "
+              f"budget/p99 log {TIMING_BUDGET_MS / logged:.2f} (goal >= 1)")
         ok = not lost and ratio >= GOAL
         if not ok:
             print(rec_out[-1500:])

@@ -23,7 +23,8 @@ def _stamp(ns: int) -> str:
 
 def describe(path: str | Path) -> str:
     """A text report: files, size, duration, start/end, compression, and per topic its type,
-    count, rate and QoS; damage, if any, with its offset."""
+    count, rate, QoS and serialization format; damage, if any, with its offset. A bag of
+    another storage (sqlite3) raises BagFormatError (a ValueError)."""
     reader = BagReader(path)
     reader.scan_topics()
     start, end = reader.time_range()
@@ -41,17 +42,25 @@ def describe(path: str | Path) -> str:
         f"End:               {_stamp(end)}",
         f"Messages:          {total}",
         f"Compression:       {', '.join(sorted(compressions)) or 'unknown (no summary)'}",
-        f"Summary:           {'yes' if reader.complete else 'missing in some files (read by scanning)'}",
+        "Summary:           " + ("yes" if reader.complete else "missing in some files (read "
+                                 "by scanning; hand bag reindex makes them whole)"),
         "Topic information:",
     ]
     width = max((len(t) for t in reader.topics), default=0)
+    foreign = []
     for name in sorted(reader.topics):
         t = reader.topics[name]
         rate = f"{t.message_count / duration:.1f} Hz" if duration > 0 and t.message_count > 1 \
             else "-"
         qos = ", ".join(sorted({f"{q['reliability']}/{q['durability']}" for q in t.qos})) or "?"
         lines.append(f"  {name:<{width}}  {t.type}  count {t.message_count}  rate {rate}  "
-                     f"qos {qos}  schema {t.schema_encoding or 'none'}")
+                     f"qos {qos}  format {t.message_encoding}  schema "
+                     f"{t.schema_encoding or 'none'}")
+        if t.message_encoding != "cdr":
+            foreign.append(f"{name} ({t.message_encoding})")
+    if foreign:
+        lines.append(f"Not CDR:           {', '.join(foreign)}: serialized in a foreign "
+                     "format; hand bag play skips them")
     for err in reader.errors:
         lines.append(f"Damage:            {err}")
     return "\n".join(lines)

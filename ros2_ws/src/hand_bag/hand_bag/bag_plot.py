@@ -14,9 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
 
-from hand_bag import schemas
 from hand_bag.bag_reader import BagReader
 
 _STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[([^\]]+)\]")
@@ -62,22 +60,30 @@ def _steps(text: str) -> list[tuple[str, str]]:
 
 
 class BagSeries:
-    """Decoded messages of a bag's topics, with times in seconds from the bag start."""
+    """Decoded messages of a bag's topics (the generated rclpy classes), with times in
+    seconds from the bag start."""
 
     def __init__(self, path: str | Path) -> None:
         self.reader = BagReader(path)
         self.reader.scan_topics()
-        self.store = get_typestore(Stores.ROS2_JAZZY)
-        for t in self.reader.topics.values():
-            if t.type not in self.store.fielddefs and t.schema_text:
-                schemas.register_schema(self.store, t.type, t.schema_encoding, t.schema_text)
         self.start, _ = self.reader.time_range()
 
     def messages(self, topic: str) -> tuple[np.ndarray, list[Any]]:
+        from rclpy.serialization import deserialize_message
+
+        from hand_bag.ros_types import MessageError, message_class
+
+        info = self.reader.topics.get(topic)
+        if info is None:
+            return np.asarray([]), []
+        try:
+            cls = message_class(info.type)
+        except MessageError as exc:
+            raise ValueError(f"cannot decode {topic}: {exc}") from None
         times, msgs = [], []
         for m in self.reader.messages({topic}):
             times.append((m.log_time - self.start) / 1e9)
-            msgs.append(self.store.deserialize_cdr(m.data, m.type))
+            msgs.append(deserialize_message(m.data, cls))
         return np.asarray(times), msgs
 
 

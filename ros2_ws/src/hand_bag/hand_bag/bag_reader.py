@@ -1,31 +1,35 @@
-"""Read ROS 2 MCAP bags: ours, `ros2 bag record -s mcap`'s, or any ROS 2 profile MCAP file.
+"""Read ROS 2 MCAP bags: ours, `ros2 bag record`'s, or any ROS 2 profile MCAP file.
 
-Plain Python, no middleware. Messages come out as the serialised bytes stored in the file.
-Records are scanned in file order with their byte offsets known, so a truncated file
-(a recorder killed mid-write) or a corrupt chunk gives every message before the damage
-and then a `BagCorruptError` that names the file and the offset, instead of nothing.
+Plain Python, no middleware. Messages come out as the serialised bytes stored in the file,
+in log-time order: each file through the mcap library's indexed reader
+(`iter_messages(log_time_order=True)`, which orders overlapping chunks and out-of-order
+writes), the files of a split bag merged by log time. A file without an index (a recorder
+killed before it wrote its summary) is read by the recovery scanner of `bag_repair`, which
+gives every message before the damage and a `BagCorruptError` naming the file and offset;
+`hand bag reindex` makes such a file whole.
 """
 
 from __future__ import annotations
 
 import heapq
-import io
 import os
-import struct
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO, Iterator
+from typing import Any, Iterator
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
-from mcap.opcode import Opcode
 from mcap.reader import make_reader
-from mcap.records import Channel, Chunk, Message, Schema
+from mcap.records import Channel, Chunk, Schema
 from mcap.stream_reader import breakup_chunk
 
 from hand_bag import metadata, qos_profiles
 
 MAGIC = b"\x89MCAP0\r\n"
+SQLITE_MAGIC = b"SQLite format 3\x00"
+# What a broken file or record can raise from the mcap library and the stdlib underneath.
+READ_ERRORS = (McapError, ValueError, EOFError, KeyError, IndexError, UnicodeDecodeError,
+               RuntimeError, OSError, MemoryError)
 
 
 class BagCorruptError(ValueError):
@@ -37,6 +41,10 @@ class BagCorruptError(ValueError):
         self.reason = reason
         super().__init__(f"{path}: {reason} at byte offset {offset}; the messages before "
                          "it were read")
+
+
+class BagFormatError(ValueError):
+    """A bag that hand_bag cannot read at all (another storage format)."""
 
 
 @dataclass
@@ -54,7 +62,7 @@ class BagTopic:
     message_count: int = 0
 
 
-@dataclass
+@dataclass(slots=True)
 class BagMessage:
     topic: str
     type: str
@@ -64,14 +72,29 @@ class BagMessage:
     sequence: int = 0
 
 
+def _sqlite_error(where: Path) -> BagFormatError:
+    return BagFormatError(
+        f"{where} is a rosbag2 sqlite3 bag: hand_bag reads only MCAP storage (convert it "
+        "with `ros2 bag convert`, output storage_id mcap, or record with -s mcap)")
+
+
 def bag_files(path: str | os.PathLike) -> list[Path]:
-    """The MCAP files of a bag directory (metadata.yaml's order, else by name) or a file."""
+    """The MCAP files of a bag directory (metadata.yaml's order, else by split index) or
+    a file. A bag of another storage (sqlite3) is a BagFormatError."""
     p = Path(path)
     if p.is_file():
+        with open(p, "rb") as f:
+            if f.read(len(SQLITE_MAGIC)) == SQLITE_MAGIC:
+                raise _sqlite_error(p)
         return [p]
     if not p.is_dir():
         raise FileNotFoundError(f"no bag at {p} (expected a bag directory or an .mcap file)")
     info = metadata.read(p)
+    storage = (info or {}).get("storage_identifier") or ""
+    if storage == "sqlite3" or (not info and list(p.glob("*.db3"))):
+        raise _sqlite_error(p)
+    if storage and storage != "mcap":
+        raise BagFormatError(f"{p} has storage '{storage}': hand_bag reads only MCAP bags")
     if info and info.get("relative_file_paths"):
         files = [p / f for f in info["relative_file_paths"]]
         missing = [str(f) for f in files if not f.is_file()]
@@ -90,86 +113,27 @@ def _split_index(path: Path) -> tuple[int, str]:
     return (int(stem[1]) if len(stem) == 2 and stem[1].isdigit() else -1, path.name)
 
 
-class _FileScan:
-    """Records of one MCAP file in order, each with its byte offset."""
+def _read_summary(file: Path) -> Any:
+    """The file's summary section, or None (no summary, or not readable)."""
+    try:
+        with open(file, "rb") as f:
+            return make_reader(f).get_summary()
+    except READ_ERRORS:
+        return None
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.size = path.stat().st_size
-        self.schemas: dict[int, Schema] = {}
-        self.channels: dict[int, Channel] = {}
-        self.footer_seen = False
 
-    def messages(self) -> Iterator[tuple[Channel, Message]]:
-        """(channel, message) for every message, chunked or not."""
-        with open(self.path, "rb") as f:
-            magic = f.read(len(MAGIC))
-            if magic != MAGIC:
-                raise BagCorruptError(self.path, 0, "not an MCAP file (bad magic)"
-                                      if len(magic) == len(MAGIC) else "file is empty or "
-                                      "shorter than the MCAP magic")
-            offset = len(MAGIC)
-            while True:
-                opcode, body, next_offset = self._record(f, offset)
-                if opcode is None:
-                    return
-                try:
-                    if opcode == Opcode.CHUNK:
-                        chunk = Chunk.read(ReadDataStream(io.BytesIO(body)))
-                        records = breakup_chunk(chunk, validate_crc=True)
-                    else:
-                        records = [self._parse(opcode, body)]
-                except (McapError, ValueError, struct.error, EOFError, KeyError,
-                        UnicodeDecodeError, RuntimeError) as exc:
-                    raise BagCorruptError(self.path, offset, f"damaged record (opcode "
-                                          f"0x{opcode:02x}): {exc or type(exc).__name__}") \
-                        from None
-                for record in records:
-                    if isinstance(record, Schema):
-                        self.schemas[record.id] = record
-                    elif isinstance(record, Channel):
-                        self.channels[record.id] = record
-                    elif isinstance(record, Message):
-                        channel = self.channels.get(record.channel_id)
-                        if channel is None:
-                            raise BagCorruptError(self.path, offset, "message on channel "
-                                                  f"{record.channel_id}, never declared")
-                        yield channel, record
-                if opcode == Opcode.FOOTER:
-                    self.footer_seen = True
-                    return
-                offset = next_offset
-
-    def _record(self, f: BinaryIO, offset: int) -> tuple[int | None, bytes, int]:
-        header = f.read(9)
-        if not header:
-            # Clean end without a footer: a recording that stopped between records.
-            raise BagCorruptError(self.path, offset, "file ends without the MCAP footer "
-                                  "(the recorder did not finish it)")
-        if len(header) < 9:
-            raise BagCorruptError(self.path, offset, "truncated record header")
-        opcode, length = struct.unpack("<BQ", header)
-        if length > self.size - offset - 9:
-            raise BagCorruptError(self.path, offset, f"truncated record (opcode "
-                                  f"0x{opcode:02x} of {length} bytes runs past the end of "
-                                  f"the {self.size}-byte file)")
-        body = f.read(length)
-        return opcode, body, offset + 9 + length
-
-    @staticmethod
-    def _parse(opcode: int, body: bytes) -> Any:
-        stream = ReadDataStream(io.BytesIO(body))
-        if opcode == Opcode.SCHEMA:
-            return Schema.read(stream)
-        if opcode == Opcode.CHANNEL:
-            return Channel.read(stream)
-        if opcode == Opcode.MESSAGE:
-            return Message.read(stream, len(body))
-        return None  # indexes, statistics, metadata, attachments: not needed to play
+def _indexed(summary: Any) -> bool:
+    """The indexed reader can serve the file: it has a summary with chunk indexes (or it
+    has no messages at all)."""
+    if summary is None:
+        return False
+    if summary.chunk_indexes:
+        return True
+    return summary.statistics is not None and summary.statistics.message_count == 0
 
 
 class BagReader:
-    """A ROS 2 MCAP bag (directory or file): its topics, its messages in time order."""
+    """A ROS 2 MCAP bag (directory or file): its topics, its messages in log-time order."""
 
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = Path(path)
@@ -180,18 +144,25 @@ class BagReader:
         self.topics: dict[str, BagTopic] = {}
         self.summaries: dict[Path, Any] = {}
         for file in self.files:
-            self._read_summary(file)
+            summary = _read_summary(file)
+            if _indexed(summary):
+                self.summaries[file] = summary
+                self._add_summary_topics(summary)
+        if not self.complete:
+            self._check_magic()
 
-    def _read_summary(self, file: Path) -> None:
-        """Topics and counts from the file's summary section, when it has one."""
-        try:
+    def _check_magic(self) -> None:
+        for file in self.files:
+            if file in self.summaries:
+                continue
             with open(file, "rb") as f:
-                summary = make_reader(f).get_summary()
-        except Exception:  # noqa: BLE001 - no usable summary: a scan finds the topics
-            summary = None
-        if summary is None:
-            return
-        self.summaries[file] = summary
+                magic = f.read(len(MAGIC))
+            if magic != MAGIC:
+                self._note(BagCorruptError(file, 0, "not an MCAP file (bad magic)"
+                                           if len(magic) == len(MAGIC) else
+                                           "file is empty or shorter than the MCAP magic"))
+
+    def _add_summary_topics(self, summary: Any) -> None:
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
         for channel in summary.channels.values():
             topic = self._topic(channel, summary.schemas.get(channel.schema_id))
@@ -213,14 +184,17 @@ class BagReader:
 
     @property
     def complete(self) -> bool:
-        """Every file has its summary (finished cleanly)."""
+        """Every file has its summary and indexes (finished cleanly)."""
         return len(self.summaries) == len(self.files)
 
     def messages(self, topics: set[str] | None = None,
                  start_ns: int | None = None) -> Iterator[BagMessage]:
-        """Messages of the chosen topics in log-time order across files. Damage in a file
-        ends that file's messages and is appended to `self.errors`."""
+        """Messages of the chosen topics (all if None) at or after `start_ns` (all if None),
+        in log-time order across files. Damage in a file ends that file's messages and is
+        appended to `self.errors`."""
         self.errors.clear()
+        if not self.complete:
+            self._check_magic()
         streams = [self._file_messages(f, topics, start_ns) for f in self.files]
         if len(streams) == 1:
             yield from streams[0]
@@ -229,7 +203,48 @@ class BagReader:
 
     def _file_messages(self, file: Path, topics: set[str] | None,
                        start_ns: int | None) -> Iterator[BagMessage]:
-        scan = _FileScan(file)
+        if file in self.summaries:
+            yield from self._indexed_messages(file, topics, start_ns)
+        else:
+            yield from self._recovered_messages(file, topics, start_ns)
+
+    def _indexed_messages(self, file: Path, topics: set[str] | None,
+                          start_ns: int | None) -> Iterator[BagMessage]:
+        with open(file, "rb") as f:
+            reader = make_reader(f, validate_crcs=True)
+            try:
+                for _schema, channel, message in reader.iter_messages(
+                        topics=None if topics is None else list(topics),
+                        start_time=start_ns, log_time_order=True):
+                    yield BagMessage(channel.topic, self.topics[channel.topic].type,
+                                     message.data, message.log_time, message.publish_time,
+                                     message.sequence)
+            except READ_ERRORS as exc:
+                self._note(self._locate_damage(file, exc))
+
+    def _locate_damage(self, file: Path, exc: BaseException) -> BagCorruptError:
+        """The first chunk of `file` that does not read back whole (file order), named by
+        its offset; the mcap library's own error does not say where."""
+        summary = self.summaries[file]
+        with open(file, "rb") as f:
+            for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+                try:
+                    f.seek(index.chunk_start_offset + 9)
+                    chunk = Chunk.read(ReadDataStream(f))
+                    list(breakup_chunk(chunk, validate_crc=True))
+                except READ_ERRORS as chunk_exc:
+                    return BagCorruptError(file, index.chunk_start_offset,
+                                           f"damaged chunk: {chunk_exc or type(chunk_exc).__name__}")
+        return BagCorruptError(file, 0, f"unreadable: {exc or type(exc).__name__}")
+
+    def _recovered_messages(self, file: Path, topics: set[str] | None,
+                            start_ns: int | None) -> Iterator[BagMessage]:
+        """A file without its index, read record by record up to its end or its damage,
+        then ordered by log time (as the mcap library orders an unindexed file)."""
+        from hand_bag.bag_repair import RecoveryScan
+
+        scan = RecoveryScan(file)
+        found = []
         try:
             for channel, message in scan.messages():
                 if topics is not None and channel.topic not in topics:
@@ -239,25 +254,29 @@ class BagReader:
                 topic = self.topics.get(channel.topic)
                 if topic is None:
                     topic = self._topic(channel, scan.schemas.get(channel.schema_id))
-                    topic.message_count = 0
-                yield BagMessage(channel.topic, topic.type, message.data, message.log_time,
-                                 message.publish_time, message.sequence)
+                found.append(BagMessage(channel.topic, topic.type, message.data,
+                                        message.log_time, message.publish_time,
+                                        message.sequence))
         except BagCorruptError as exc:
             self._note(exc)
+        found.sort(key=lambda m: m.log_time)  # stable: equal times keep file order
+        yield from found
 
     def _note(self, exc: BagCorruptError) -> None:
         if not any((e.path, e.offset) == (exc.path, exc.offset) for e in self.errors):
             self.errors.append(exc)
 
     def scan_topics(self) -> None:
-        """Find the topics of files without a summary by reading them (counts included)."""
+        """Find the topics and counts of files without an index by reading them."""
         if self.complete:
             return
+        from hand_bag.bag_repair import RecoveryScan
+
         counts: dict[str, int] = {}
         for file in self.files:
             if file in self.summaries:
                 continue
-            scan = _FileScan(file)
+            scan = RecoveryScan(file)
             try:
                 for channel, _message in scan.messages():
                     if channel.topic not in self.topics:
@@ -269,16 +288,33 @@ class BagReader:
             self.topics[name].message_count += n
 
     def time_range(self) -> tuple[int, int]:
-        """(first, last) log time in ns, from the summaries, else by reading."""
+        """(first, last) log time in ns. From the summaries, taking each chunk's own
+        range as well as the statistics (a writer's statistics may start after the first
+        message); files without a summary are read."""
         first, last = None, None
         for file in self.files:
-            stats = self.summaries[file].statistics if file in self.summaries else None
-            if stats is not None:
-                times = [stats.message_start_time, stats.message_end_time] \
-                    if stats.message_count else []
+            summary = self.summaries.get(file)
+            if summary is not None:
+                times = []
+                stats = summary.statistics
+                if stats is not None and stats.message_count:
+                    times += [stats.message_start_time, stats.message_end_time]
+                for index in summary.chunk_indexes:
+                    if index.message_index_offsets:  # a chunk that holds messages
+                        times += [index.message_start_time, index.message_end_time]
             else:
-                times = [m.log_time for m in self._file_messages(file, None, None)]
+                times = [m.log_time for m in self._recovered_messages(file, None, None)]
             if times:
                 first = min(times) if first is None else min(first, min(times))
                 last = max(times) if last is None else max(last, max(times))
         return (first or 0), (last or 0)
+
+    def first_log_time(self) -> int | None:
+        """The log time of the bag's first message, as the time-ordered reader gives it
+        (None for a bag without messages): playback's origin."""
+        stream = self.messages()
+        try:
+            first = next(stream, None)
+        finally:
+            stream.close()
+        return None if first is None else first.log_time

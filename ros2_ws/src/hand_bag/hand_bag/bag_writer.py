@@ -7,8 +7,10 @@ channel metadata `offered_qos_profiles` and `topic_type_hash`), with message ind
 summary, so `ros2 bag`, Foxglove, `mcap` and `rosbags` open them.
 
 Crash safety: bytes go straight to the kernel (no user-space buffer), so every chunk that
-was finished before a SIGKILL is in the file; `flush()` finishes the chunk in progress,
-and the recorder calls it periodically, which bounds what a crash can lose.
+was finished before a SIGKILL is in the file. `flush()` finishes the chunk in progress,
+`fdatasync`s the file and rewrites metadata.yaml atomically (temporary file, fsync,
+rename, directory fsync); the recorder calls it periodically, which bounds what a crash
+or a power cut can lose to one flush period.
 """
 
 from __future__ import annotations
@@ -72,6 +74,14 @@ class _FileSink:
     def flush(self) -> None:
         """Nothing is buffered here; the kernel has every byte written."""
 
+    def sync(self) -> None:
+        """Make what the kernel has durable: it survives a power cut."""
+        try:
+            os.fdatasync(self._fd)
+        except OSError as exc:
+            raise BagWriteError(exc.errno, _write_failure(self.path, self.offset, exc)) \
+                from None
+
     def close(self) -> None:
         if self._fd >= 0:
             os.close(self._fd)
@@ -88,6 +98,7 @@ def _write_failure(path: Path, offset: int, exc: OSError) -> str:
 @dataclass
 class _Topic:
     record: TopicRecord
+    schema_encoding: str
     schema_text: str
     channel_id: int = 0  # in the current file
     sequence: int = 0
@@ -117,6 +128,7 @@ class BagWriter:
         self.message_count = 0
         self.bytes_in = 0
         self._metadata_stale = False
+        self._metadata_count = -1  # messages that metadata.yaml counts
         self._create_directory()
         self._open_file()
         self._write_metadata()
@@ -138,6 +150,7 @@ class BagWriter:
     def _open_file(self) -> None:
         name = f"{self.directory.name}_{len(self._files)}.mcap"
         self._sink = _FileSink(self.directory / name)
+        metadata.sync_directory(self.directory)  # the new file's name survives a power cut
         self._files.append(FileRecord(name))
         self._writer = Writer(self._sink, chunk_size=self.chunk_size,
                               compression=COMPRESSION[self.compression])
@@ -147,7 +160,8 @@ class BagWriter:
 
     def _register(self, topic: _Topic) -> None:
         rec = topic.record
-        schema_id = self._writer.register_schema(rec.type, "ros2msg", topic.schema_text.encode())
+        schema_id = self._writer.register_schema(rec.type, topic.schema_encoding,
+                                                 topic.schema_text.encode())
         topic.channel_id = self._writer.register_channel(
             rec.name, "cdr", schema_id,
             {"offered_qos_profiles": qos_profiles.dump(rec.qos),
@@ -155,14 +169,23 @@ class BagWriter:
 
     # -- the hot path ------------------------------------------------------------------------
     def add_topic(self, name: str, type_name: str, qos: list[dict[str, Any]] | None = None,
-                  *, type_hash: str = "", message_definition: str | None = None) -> None:
-        """Declare a topic before writing its messages (its schema and channel)."""
+                  *, type_hash: str | None = None, message_definition: str | None = None,
+                  schema_encoding: str = "ros2msg") -> None:
+        """Declare a topic before writing its messages (its schema and channel). The schema
+        and type hash default to those of the installed interface files; a type that no
+        file describes gets an empty schema of encoding "unknown", as rosbag2 writes it."""
         self._check()
         if name in self._topics:
             return
-        text = message_definition if message_definition is not None \
-            else schemas.message_definition(type_name)
-        topic = _Topic(TopicRecord(name, type_name, list(qos or []), type_hash), text)
+        if message_definition is None:
+            try:
+                schema_encoding, message_definition = schemas.message_definition(type_name)
+            except schemas.DefinitionNotFound:
+                schema_encoding, message_definition = "unknown", ""
+        if type_hash is None:
+            type_hash = schemas.type_hash(type_name)
+        topic = _Topic(TopicRecord(name, type_name, list(qos or []), type_hash),
+                       schema_encoding, message_definition)
         self._topics[name] = topic
         self._guard(self._register, topic)
         self._metadata_stale = True  # written at the next flush, split or close
@@ -213,10 +236,12 @@ class BagWriter:
 
     # -- durability --------------------------------------------------------------------------
     def flush(self) -> None:
-        """Finish the chunk in progress: what was written so far survives a crash."""
+        """Finish the chunk in progress and sync the file to disk, then metadata.yaml:
+        what was written so far survives a crash or a power cut."""
         self._check()
         self._guard(self._writer.flush)
-        if self._metadata_stale:
+        self._guard(self._sink.sync)
+        if self._metadata_stale or self._metadata_count != self.message_count:
             self._write_metadata()
 
     def split(self) -> None:
@@ -228,6 +253,7 @@ class BagWriter:
 
     def _finish_file(self) -> None:
         self._writer.finish()
+        self._sink.sync()
         self._sink.close()
 
     def close(self) -> None:
@@ -259,6 +285,7 @@ class BagWriter:
 
     def _write_metadata(self, quiet: bool = False) -> None:
         self._metadata_stale = False
+        self._metadata_count = self.message_count
         try:
             metadata.write(self.directory, [t.record for t in self._topics.values()],
                            self._files)

@@ -37,7 +37,8 @@ class FileRecord:
 
 
 def write(directory: Path, topics: list[TopicRecord], files: list[FileRecord]) -> None:
-    """Write metadata.yaml atomically (a crash leaves the old one or the new one)."""
+    """Write metadata.yaml atomically (a crash or power cut leaves the old one or the new
+    one, never a torn file)."""
     counted = [f for f in files if f.message_count]
     start = min((f.start_ns for f in counted), default=0)
     end = max((f.end_ns for f in counted), default=0)
@@ -69,9 +70,33 @@ def write(directory: Path, topics: list[TopicRecord], files: list[FileRecord]) -
         "ros_distro": "jazzy",
     }
     text = yaml.dump({"rosbag2_bagfile_information": info}, Dumper=_Dumper, sort_keys=False)
-    tmp = directory / (METADATA_FILE + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, directory / METADATA_FILE)
+    write_atomically(directory / METADATA_FILE, text.encode())
+
+
+def write_atomically(path: Path, data: bytes) -> None:
+    """Replace `path` so that a crash or a power cut leaves the old file or the new one,
+    whole: the data goes to a temporary file, is synced to disk, renamed over `path`,
+    and the directory (which holds the rename) is synced too."""
+    tmp = path.with_name(path.name + ".tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    os.replace(tmp, path)
+    sync_directory(path.parent)
+
+
+def sync_directory(directory: Path) -> None:
+    """fsync a directory: new names and renames in it survive a power cut."""
+    fd = os.open(directory, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def read(directory: Path) -> dict[str, Any] | None:

@@ -29,8 +29,9 @@ def parameter_help(specs: Sequence[ParameterSpec]) -> str:
     width = max(len(s.name) for s in specs)
     lines = ["node parameters (each flag above sets one; also --ros-args -p name:=value):"]
     lines += [f"  {s.name:<{width}}  {s.description} (default: {s.default!r})" for s in specs]
-    lines.append("environment: ROS_DOMAIN_ID, HAND_RMW=rclpy|dds, "
-                 "ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST: DDS stays on loopback)")
+    lines.append("environment: ROS_DOMAIN_ID; DDS stays on loopback unless "
+                 "ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET or FASTRTPS_DEFAULT_PROFILES_FILE names "
+                 "a profile of your own")
     return "\n".join(lines)
 
 
@@ -39,7 +40,7 @@ def run_with_flags(node_cls: Any, parser: argparse.ArgumentParser,
                    argv: Sequence[str] | None, *, executable: str) -> int:
     """Parse flags, then run the node with them as parameter overrides; the exit code.
     `to_parameters` returns (parameter values, extra ROS arguments such as remaps)."""
-    import hand_runtime as rt
+    from rclpy.parameter import Parameter
 
     argv = list(sys.argv[1:] if argv is None else argv)
     split = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
@@ -55,7 +56,7 @@ def run_with_flags(node_cls: Any, parser: argparse.ArgumentParser,
             print(exc.code, file=sys.stderr)
             return 2
         return int(exc.code or 0)
-    overrides = [rt.Parameter(k, value=v) for k, v in values.items()]
+    overrides = [Parameter(k, value=v) for k, v in values.items()]
     if extra:
         ros_args = (ros_args or ["--ros-args"]) + extra
     holder: dict[str, Any] = {}

@@ -5,10 +5,6 @@ from __future__ import annotations
 import time
 from typing import Callable
 
-# Bag time going back by more than this is a new timeline (a sim reset recorded with
-# use_sim_time), not a wall clock's jitter: the recorder and the player say so.
-BACK_STEP_NS = 100_000_000
-
 
 class PlaybackClock:
     """Maps bag timestamps to monotonic wall deadlines.

@@ -6,21 +6,23 @@ import argparse
 import gc
 import itertools
 import os
-import signal
 import sys
 import threading
 import time
 from typing import Any, Sequence
 
-import hand_runtime as rt
-from hand_bag import qos_profiles, schemas
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+
+from hand_bag import qos_profiles, ros_types
 from hand_bag.bag_reader import BagReader, BagTopic
 from hand_bag.node_cli import make_parser, run_with_flags
-from hand_bag.playback_clock import BACK_STEP_NS, PlaybackClock
+from hand_bag.playback_clock import PlaybackClock
 from hand_bag.read_ahead import ReadAhead
-from hand_bag.recorder_node import _rt_profile
 from hand_bag.selection import TopicSelection
-from hand_runtime import messages
+from hand_runtime import ParameterSpec, declare_parameters
 
 _DRAIN_S = 0.5  # after the last message, time for reliable readers to receive it
 # The last stretch before a deadline is busy-waited (yielding the CPU): a sleep wakes up
@@ -28,31 +30,33 @@ _DRAIN_S = 0.5  # after the last message, time for reliable readers to receive i
 _SPIN_NS = 300_000
 
 
-class PlayerNode(rt.Node):
+class PlayerNode(Node):
     """Play an MCAP bag (a rosbag2 directory or an .mcap file) onto its topics (like
     ros2 bag play): recorded timing scaled by rate, QoS as recorded, optional /clock,
-    pause and resume through the ~/pause, ~/resume and ~/toggle_paused services."""
+    pause and resume through the ~/pause, ~/resume and ~/toggle_paused services. Each
+    topic whose type is installed plays (service event topics too); a topic of another
+    type, or not CDR, is skipped with a warning."""
 
     PARAMETERS = [
-        rt.ParameterSpec("bag", "", "bag directory or .mcap file to play"),
-        rt.ParameterSpec("rate", 1.0, "playback speed factor (0: as fast as possible)"),
-        rt.ParameterSpec("loop", False, "start again at the end"),
-        rt.ParameterSpec("start_offset", 0.0, "seconds into the bag to start at"),
-        rt.ParameterSpec("topics", "", "topics to play, separated by commas or spaces "
-                         "(empty with no regex: all)"),
-        rt.ParameterSpec("regex", "", "also play topics matching this regular expression"),
-        rt.ParameterSpec("exclude", "", "do not play topics matching this regular expression"),
-        rt.ParameterSpec("clock", 0.0, "publish /clock from bag time at this rate, Hz "
-                         "(0: off)"),
-        rt.ParameterSpec("delay", 0.0, "seconds to wait after creating the publishers"),
-        rt.ParameterSpec("wait_for_subscribers", 0.0, "wait up to this many seconds until "
-                         "every topic has a subscriber"),
-        rt.ParameterSpec("start_paused", False, "start paused (resume with ~/resume)"),
+        ParameterSpec("bag", "", "bag directory or .mcap file to play"),
+        ParameterSpec("rate", 1.0, "playback speed factor (0: as fast as possible)"),
+        ParameterSpec("loop", False, "start again at the end"),
+        ParameterSpec("start_offset", 0.0, "seconds into the bag to start at"),
+        ParameterSpec("topics", "", "topics to play, separated by commas or spaces "
+                      "(empty with no regex: all)"),
+        ParameterSpec("regex", "", "also play topics matching this regular expression"),
+        ParameterSpec("exclude", "", "do not play topics matching this regular expression"),
+        ParameterSpec("clock", 0.0, "publish /clock from bag time at this rate, Hz "
+                      "(0: off)"),
+        ParameterSpec("delay", 0.0, "seconds to wait after creating the publishers"),
+        ParameterSpec("wait_for_subscribers", 0.0, "wait up to this many seconds until "
+                      "every topic has a subscriber"),
+        ParameterSpec("start_paused", False, "start paused (resume with ~/resume)"),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("hand_bag_player", **kwargs)
-        self.p = rt.declare_parameters(self, self.PARAMETERS)
+        self.p = declare_parameters(self, self.PARAMETERS)
         self.exit_code = 0
         if not self.p["bag"]:
             raise ValueError("no bag given (player_node BAG, or -p bag:=BAG)")
@@ -72,12 +76,14 @@ class PlayerNode(rt.Node):
             wanted = [t for t in wanted if t.name != "/clock"]
         self._bag_publishers = {t.name: self._publisher(t) for t in wanted}
         self._bag_publishers = {k: v for k, v in self._bag_publishers.items() if v is not None}
-        self._clock_pub = self.create_publisher(
-            rt.msg_type("rosgraph_msgs/msg/Clock"), "/clock", 10) if self.p["clock"] else None
-        trigger = rt.srv_type("std_srvs/srv/Trigger")
+        # Playback's origin is the bag's first message as the time-ordered reader gives it,
+        # not a summary's start time (which a writer may put after that message).
+        self._origin = self.reader.first_log_time()
+        self._clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=10)) \
+            if self.p["clock"] else None
         for name, action in (("pause", self.playback.pause), ("resume", self.playback.resume),
                              ("toggle_paused", self.playback.toggle)):
-            self.create_service(trigger, f"~/{name}", self._service(name, action))
+            self.create_service(Trigger, f"~/{name}", self._service(name, action))
         self.played = 0
         # The play thread must get the GIL back promptly when a deadline comes (default
         # hand-off interval: 5 ms, the size of the timing budget).
@@ -87,29 +93,20 @@ class PlayerNode(rt.Node):
         self._thread.start()
 
     def _publisher(self, topic: BagTopic) -> Any:
+        """A publisher of the generated class of the topic's type (serialised messages
+        are published as they are), or None, with a warning, when it cannot be played."""
         if topic.message_encoding != "cdr":
-            self.get_logger().warn(f"not playing {topic.name}: encoding "
-                                   f"'{topic.message_encoding}' is not CDR")
+            self.get_logger().warning(f"not playing {topic.name}: its serialization format "
+                                      f"is '{topic.message_encoding}', not CDR")
             return None
         try:
-            msg_class = self._message_class(topic)
-        except (messages.MessageError, ValueError, KeyError) as exc:
-            self.get_logger().warn(f"not playing {topic.name}: {exc}")
+            msg_class = ros_types.message_class(topic.type)
+        except ros_types.MessageError as exc:
+            self.get_logger().warning(f"not playing {topic.name}: {exc} (its package is not "
+                                      "installed here)")
             return None
         qos = qos_profiles.playback_profile(topic.qos)
-        return self.create_publisher(msg_class, topic.name, _rt_profile(qos))
-
-    @staticmethod
-    def _message_class(topic: BagTopic) -> Any:
-        try:
-            return rt.msg_type(topic.type)
-        except messages.MessageError:
-            if rt.BACKEND != "dds" or not topic.schema_text:
-                raise
-        # A type we do not know: its definition travels in the bag's schema.
-        schemas.register_schema(messages.registry().store, topic.type,
-                                topic.schema_encoding, topic.schema_text)
-        return rt.msg_type(topic.type)
+        return self.create_publisher(msg_class, topic.name, ros_types.to_rclpy(qos))
 
     def _service(self, name: str, action: Any) -> Any:
         def handle(_request: Any, response: Any) -> Any:
@@ -141,7 +138,7 @@ class PlayerNode(rt.Node):
             self.get_logger().error(f"playback failed: {exc}")
         finally:
             if not self._stop.is_set():
-                os.kill(os.getpid(), signal.SIGINT)  # end spin() in the main thread cleanly
+                self.context.try_shutdown()  # ends spin() in the main thread cleanly
 
     def _prepare(self) -> None:
         deadline = time.monotonic() + self.p["wait_for_subscribers"]
@@ -158,11 +155,14 @@ class PlayerNode(rt.Node):
         self._started = time.monotonic()
 
     def _play_once(self) -> None:
-        start, _end = self.reader.time_range()
-        start_ns = start + int(self.p["start_offset"] * 1e9)
+        if self._origin is None:
+            return  # a bag without messages
+        offset = int(self.p["start_offset"] * 1e9)
+        start_ns = self._origin + offset
         clock_period = int(1e9 / self.p["clock"]) if self.p["clock"] else 0
         self._next_clock = 0
-        with ReadAhead(self.reader.messages(set(self._bag_publishers), start_ns),
+        with ReadAhead(self.reader.messages(set(self._bag_publishers),
+                                            start_ns if offset else None),
                        size=lambda m: len(m.data)) as ahead:
             messages = iter(ahead)
             first = next(messages, None)  # the first chunk is read before the clock starts
@@ -170,19 +170,11 @@ class PlayerNode(rt.Node):
             if first is None:
                 return
             for msg in itertools.chain((first,), messages):
-                if msg.log_time < self.playback.last_bag_ns - BACK_STEP_NS:
-                    self._warn_back_step(msg.log_time, self.playback.last_bag_ns)
                 if not self._wait_for(msg.log_time, clock_period):
                     return
                 self._bag_publishers[msg.topic].publish(msg.data)
                 self.playback.last_bag_ns = msg.log_time
                 self.played += 1
-
-    def _warn_back_step(self, bag_ns: int, last_ns: int) -> None:
-        self.get_logger().warning(
-            f"bag time goes back {1e-9 * (last_ns - bag_ns):.3f} s (to {1e-9 * bag_ns:.3f} s): "
-            "recorded with use_sim_time across a sim reset? What follows is played as fast "
-            "as it comes, in recorded order", throttle_duration_sec=5.0)
 
     def _wait_for(self, bag_ns: int, clock_period: int) -> bool:
         """Sleep until bag time `bag_ns` is due, publishing /clock meanwhile; False when
@@ -207,7 +199,7 @@ class PlayerNode(rt.Node):
             return
         self._next_clock = now + period
         t = self.playback.bag_now()
-        msg = rt.msg_type("rosgraph_msgs/msg/Clock")()
+        msg = Clock()
         msg.clock.sec, msg.clock.nanosec = divmod(t, 1_000_000_000)
         self._clock_pub.publish(msg)
 

@@ -94,3 +94,12 @@ def subscription_profile(profiles: list[dict[str, Any]], depth: int) -> dict[str
     latched = bool(profiles) and all(p["durability"] == "transient_local" for p in profiles)
     return profile("reliable" if reliable else "best_effort",
                    "transient_local" if latched else "volatile", "keep_last", depth)
+
+
+def compatible(reader: dict[str, Any], writer: dict[str, Any]) -> bool:
+    """DDS matches a reader with a writer: a reliable reader needs a reliable writer, a
+    transient-local reader a transient-local writer (the other way round is fine)."""
+    if reader["reliability"] == "reliable" and writer["reliability"] == "best_effort":
+        return False
+    return not (reader["durability"] == "transient_local"
+                and writer["durability"] == "volatile")

@@ -2,42 +2,66 @@
 
 from __future__ import annotations
 
+import importlib
 import sys
 import time
+from functools import lru_cache
 from pathlib import Path
 
-import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 
 from hand_bag.bag_writer import BagWriter
-from hand_runtime import messages
 from hand_runtime.testing import NodeProcess
 
-REPO = Path(__file__).resolve().parents[4]
-ROSBAG2_BAGS = REPO.parent / "shared" / "testdata" / "rosbag2"
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+ROSBAG2_BAGS = FIXTURES / "rosbag2"  # rosbag2's own test bags
+JAZZY_BAGS = FIXTURES / "jazzy"  # written here by ROS 2 Jazzy's rosbag2
 RELIABLE = {"history": "keep_last", "depth": 10, "reliability": "reliable",
             "durability": "volatile"}
 JS = "sensor_msgs/msg/JointState"
 WRENCH = "geometry_msgs/msg/WrenchStamped"
 
 
+# rclpy's serialize_message leaves CDR padding bytes uninitialised: the same message
+# serialises to different bytes from call to call. Each test message is made once.
+@lru_cache(maxsize=None)
 def joint_state(i: int) -> bytes:
-    msg = messages.msg_type(JS)(name=["a", "b", "c"], position=np.array([i, -i, 0.5 * i]),
-                                velocity=np.array([1.0, 2.0, 3.0]))
+    msg = JointState(name=["a", "b", "c"], position=[float(i), float(-i), 0.5 * i],
+                     velocity=[1.0, 2.0, 3.0])
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 4_000_000, 1_000_000_000)
     msg.header.frame_id = f"f{i}"
-    return messages.serialize(msg)
+    return serialize_message(msg)
 
 
+@lru_cache(maxsize=None)
 def wrench(i: int) -> bytes:
-    msg = messages.msg_type(WRENCH)()
+    msg = WrenchStamped()
     msg.wrench.force.z = float(i)
-    return messages.serialize(msg)
+    return serialize_message(msg)
+
+
+def generated_class(type_name: str):
+    """The generated class of a type, looked up here without hand_bag's help (None when
+    it is not installed): a service event type `pkg/srv/Name_Event` is in `pkg.srv`."""
+    package, kind, name = type_name.split("/")
+    try:
+        return getattr(importlib.import_module(f"{package}.{kind}"), name)
+    except (ImportError, AttributeError):
+        return None
+
+
+def decoded(data: bytes, type_name: str):
+    """What the bytes mean, to compare messages: the same message can serialise to other
+    bytes (uninitialised CDR padding, DDS padding a payload it forwards)."""
+    return deserialize_message(bytes(data), generated_class(type_name))
 
 
 def write_bag(directory: Path, n: int = 200, period_ns: int = 4_000_000, **kwargs) -> dict:
     """A two-topic bag; returns {topic: [(log_time, data), ...]} of what was written."""
     writer = BagWriter(directory, **kwargs)
-    writer.add_topic("/hand/joint_states", JS, [RELIABLE], type_hash=messages.type_hash(JS))
+    writer.add_topic("/hand/joint_states", JS, [RELIABLE])
     writer.add_topic("/hand/index/tip_wrench", WRENCH, [RELIABLE])
     written: dict[str, list] = {"/hand/joint_states": [], "/hand/index/tip_wrench": []}
     t0 = 1_700_000_000_000_000_000

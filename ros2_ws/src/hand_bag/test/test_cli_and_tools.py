@@ -1,16 +1,16 @@
 """`hand bag info | plot | record | play` from the `hand` command, and the small cores."""
 
-import numpy as np
 import pytest
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-import hand_runtime as rt
-from bag_helpers import JS, RELIABLE, write_bag
+from bag_helpers import JAZZY_BAGS, JS, RELIABLE, write_bag
 from hand_bag.bag_plot import BagSeries, FieldPath
 from hand_bag.bag_writer import BagWriter
 from hand_bag.playback_clock import PlaybackClock
 from hand_bag.selection import TopicSelection
 from hand_bringup.cli import main as hand
-from hand_runtime import messages
 
 T0 = 1_700_000_000_000_000_000
 NAMES = ["index_mcp", "index_pip", "middle_mcp"]
@@ -21,22 +21,20 @@ def hand_bag(directory):
     w.add_topic("/hand/joint_states", JS, [RELIABLE])
     w.add_topic("/hand/tendon_forces", JS, [RELIABLE])
     w.add_topic("/hand/joint_targets", "trajectory_msgs/msg/JointTrajectory", [RELIABLE])
-    traj = rt.msg_type("trajectory_msgs/msg/JointTrajectory")
-    point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")
     for i in range(50):
         t = T0 + i * 10_000_000
-        q = np.array([0.02 * i, 0.01 * i, 0.0])
-        w.write("/hand/joint_states", messages.serialize(
-            rt.msg_type(JS)(name=NAMES, position=q)), t)
-        w.write("/hand/tendon_forces", messages.serialize(
-            rt.msg_type(JS)(name=[n + "_tendon" for n in NAMES], effort=q * 100)), t)
+        q = [0.02 * i, 0.01 * i, 0.0]
+        w.write("/hand/joint_states", serialize_message(JointState(name=NAMES, position=q)), t)
+        w.write("/hand/tendon_forces", serialize_message(JointState(
+            name=[n + "_tendon" for n in NAMES], effort=[100 * x for x in q])), t)
         if i % 10 == 0:
-            w.write("/hand/joint_targets", messages.serialize(traj(
-                joint_names=NAMES, points=[point(positions=np.array([1.0, 0.5, 0.0]))])), t)
+            w.write("/hand/joint_targets", serialize_message(JointTrajectory(
+                joint_names=NAMES, points=[JointTrajectoryPoint(positions=[1.0, 0.5, 0.0])])), t)
     w.close()
 
 
 def test_info_lists_topics_counts_and_compression(tmp_path, capsys):
+    """`hand bag info` shows counts, compression, types, duration; a missing bag is exit 2."""
     write_bag(tmp_path / "b", n=50, compression="lz4")
     assert hand(["bag", "info", str(tmp_path / "b")]) == 0
     out = capsys.readouterr().out
@@ -48,6 +46,7 @@ def test_info_lists_topics_counts_and_compression(tmp_path, capsys):
 
 
 def test_info_reports_damage(tmp_path, capsys):
+    """A truncated file: info still reports, with the damage and its offset."""
     write_bag(tmp_path / "b", n=300, chunk_size=2048)
     (path,) = (tmp_path / "b").glob("*.mcap")
     path.write_bytes(path.read_bytes()[:9000])
@@ -57,6 +56,7 @@ def test_info_reports_damage(tmp_path, capsys):
 
 
 def test_plot_writes_a_png_with_the_panels(tmp_path, capsys):
+    """`hand bag plot` draws the panels into a PNG that is not blank."""
     hand_bag(tmp_path / "b")
     out = tmp_path / "p.png"
     assert hand(["bag", "plot", str(tmp_path / "b"), "-o", str(out),
@@ -73,6 +73,7 @@ def test_plot_writes_a_png_with_the_panels(tmp_path, capsys):
 
 
 def test_field_paths_read_what_the_message_says(tmp_path):
+    """Field paths index by number or by joint name into the decoded messages."""
     hand_bag(tmp_path / "b")
     series = BagSeries(tmp_path / "b")
     topics = list(series.reader.topics)
@@ -89,6 +90,7 @@ def test_field_paths_read_what_the_message_says(tmp_path):
 
 
 def test_record_and_play_have_teaching_help(capsys):
+    """record and play --help teach their flags; a bad flag value is exit 2."""
     assert hand(["bag", "record", "--help"]) == 0
     out = capsys.readouterr().out
     assert "usage: hand bag record" in out and "--max-bag-size" in out and "examples:" in out
@@ -99,6 +101,7 @@ def test_record_and_play_have_teaching_help(capsys):
 
 
 def test_playback_clock_rate_pause_resume():
+    """Bag time maps to wall time by rate; pause freezes it, resume continues."""
     now = [0]
     clock = PlaybackClock(2.0, now_ns=lambda: now[0])
     clock.start(1_000)
@@ -118,6 +121,7 @@ def test_playback_clock_rate_pause_resume():
 
 
 def test_topic_selection():
+    """Names, regex and exclude select topics as ros2 bag does."""
     everything = TopicSelection()
     assert everything.wants("/any") and everything.everything
     chosen = TopicSelection.from_text("/a, /b", regex="^/hand/", exclude="wrench")
@@ -125,3 +129,21 @@ def test_topic_selection():
     assert not chosen.wants("/c") and not chosen.wants("/hand/index/tip_wrench")
     with pytest.raises(ValueError, match="regex"):
         TopicSelection(regex="(")
+
+
+def test_info_on_rosbag2_bags_names_service_events_and_foreign_formats(capsys):
+    """info names rosbag2's service event topic and a topic that is not CDR."""
+    assert hand(["bag", "info", str(JAZZY_BAGS / "topics_and_services")]) == 0
+    out = capsys.readouterr().out
+    assert "/hand/sim/reset/_service_event  std_srvs/srv/Trigger_Event" in out
+    assert "/empty" in out and "test_msgs/msg/Empty" in out and "Not CDR" not in out
+    assert hand(["bag", "info", str(JAZZY_BAGS / "json_format")]) == 0
+    out = capsys.readouterr().out
+    assert "format json" in out and "Not CDR:           /as_json (json)" in out
+
+
+def test_info_on_a_sqlite3_bag_says_so_and_exits_2(capsys):
+    """A sqlite3 bag is named as sqlite3 and unsupported, with exit 2, not read as MCAP."""
+    assert hand(["bag", "info", str(JAZZY_BAGS / "sqlite3_storage")]) == 2
+    err = capsys.readouterr().err
+    assert "sqlite3" in err and "MCAP" in err and "bad magic" not in err

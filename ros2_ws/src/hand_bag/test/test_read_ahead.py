@@ -11,6 +11,7 @@ from hand_bag.read_ahead import ReadAhead
 
 
 def test_yields_a_bags_messages_in_order(tmp_path):
+    """The read-ahead thread yields the reader's messages, same order."""
     write_bag(tmp_path / "b", n=700)
     direct = [(m.topic, m.log_time, m.data) for m in BagReader(tmp_path / "b").messages()]
     with ReadAhead(BagReader(tmp_path / "b").messages(), batch=64,
@@ -20,6 +21,7 @@ def test_yields_a_bags_messages_in_order(tmp_path):
 
 
 def test_reads_at_most_depth_batches_ahead():
+    """It reads at most `depth` batches ahead of the consumer."""
     produced = []
 
     def source():
@@ -37,6 +39,7 @@ def test_reads_at_most_depth_batches_ahead():
 
 
 def test_bytes_bound_what_is_read_ahead():
+    """Batches end at a byte budget, so big messages bound memory."""
     produced = []
 
     def source():  # 1 kB items: a batch of 4 kB is 4 of them
@@ -53,6 +56,7 @@ def test_bytes_bound_what_is_read_ahead():
 
 
 def test_an_error_in_the_source_comes_after_the_items_before_it():
+    """A source's error is raised after the items that preceded it."""
     def source():
         yield 1
         yield 2
@@ -66,6 +70,7 @@ def test_an_error_in_the_source_comes_after_the_items_before_it():
 
 
 def test_close_stops_an_endless_source_and_runs_its_cleanup():
+    """close() stops the thread and runs the source's own cleanup."""
     cleaned = threading.Event()
 
     def endless():

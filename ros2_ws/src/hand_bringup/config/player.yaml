@@ -1,4 +1,6 @@
-# Parameters of the bag player (ROS 2 params-file format).
+# Parameters of the bag player (ROS 2 params-file format). Any rosbag2 MCAP bag plays
+# (service event topics too); a topic whose type is not installed, or not CDR, is skipped
+# with a warning.
 #   hand run hand_bag player_node --ros-args --params-file ros2_ws/src/hand_bringup/config/player.yaml -p bag:=<bag>
 /**/hand_bag_player:  # in any namespace (/hand by default)
   ros__parameters:
