@@ -18,6 +18,7 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
+  <test_depend>hand_sim</test_depend>  <!-- the simulated demonstrator: images with ground truth -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

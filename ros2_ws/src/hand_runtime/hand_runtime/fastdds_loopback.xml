@@ -18,6 +18,9 @@
     <transport_descriptor>
       <transport_id>hand_shm</transport_id>
       <type>SHM</type>
+      <!-- room for a few 0.9 MB RGB-D frames: with the 512 KB default a best-effort
+           reader got 2.5 of 15 images/s (measured), at 4 MB all of them -->
+      <segment_size>4194304</segment_size>
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="hand_loopback" is_default_profile="true">

@@ -21,13 +21,19 @@ every few seconds, and nothing is published from it.
 
 from __future__ import annotations
 
+import array
 import time
 from typing import Any
 
 import cv2
 import numpy as np
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
 
-import hand_runtime as rt
+from hand_runtime import ParameterSpec, declare_parameters, run_node
 from hand_skill_capture import skeleton as sk
 from hand_skill_capture.camera_calibration import CameraCalibration, DepthModel
 from hand_skill_capture.capture_pipeline import JOINT_NAMES, CaptureFrame, HandCapture
@@ -56,33 +62,33 @@ def _check_parameters(p: dict[str, Any]) -> None:
         raise ValueError("; ".join(problems))
 
 
-class CaptureNode(rt.Node):
+class CaptureNode(Node):
     PARAMETERS = [
-        rt.ParameterSpec("retarget", False, "also publish joint_targets for the robot hand"),
-        rt.ParameterSpec("retarget_file", "", "retargeting YAML (empty: hand_bringup's "
-                         "config/retarget_pupin.yaml)"),
-        rt.ParameterSpec("calibration_file", "", "camera YAML from `hand-capture calibrate` "
-                         "(empty: intrinsics from camera_info, no depth correction)"),
-        rt.ParameterSpec("subject_file", "", "the subject's skeleton YAML (empty: calibrate "
-                         "at start: hold the hand flat, then move the fingers)"),
-        rt.ParameterSpec("subject_save", "", "write the skeleton calibrated at start here"),
-        rt.ParameterSpec("calibration_flat_frames", 15, "frames of the flat, still hand"),
-        rt.ParameterSpec("calibration_motion_frames", 40, "frames of finger motion used"),
-        rt.ParameterSpec("sync_slop", 0.02, "most seconds between colour and depth stamps"),
-        rt.ParameterSpec("min_cutoff", 1.5, "One Euro filter cutoff at rest, Hz"),
-        rt.ParameterSpec("beta", 0.3, "One Euro filter speed coefficient, s/rad"),
-        rt.ParameterSpec("marker_radius", 0.005, "radius of the marker spheres, m"),
-        rt.ParameterSpec("debug_image", True, "publish capture/debug_image"),
-        rt.ParameterSpec("min_confidence", 0.3, "tracking confidence (palm markers seen x "
-                         "skeleton agreement with the markers) below which no joint targets "
-                         "are published: the estimate is garbage; fingers hidden but "
-                         "predicted from the seen ones do not stop them"),
+        ParameterSpec("retarget", False, "also publish joint_targets for the robot hand"),
+        ParameterSpec("retarget_file", "", "retargeting YAML (empty: hand_bringup's "
+                      "config/retarget_pupin.yaml)"),
+        ParameterSpec("calibration_file", "", "camera YAML from `hand-capture calibrate` "
+                      "(empty: intrinsics from camera_info, no depth correction)"),
+        ParameterSpec("subject_file", "", "the subject's skeleton YAML (empty: calibrate "
+                      "at start: hold the hand flat, then move the fingers)"),
+        ParameterSpec("subject_save", "", "write the skeleton calibrated at start here"),
+        ParameterSpec("calibration_flat_frames", 15, "frames of the flat, still hand"),
+        ParameterSpec("calibration_motion_frames", 40, "frames of finger motion used"),
+        ParameterSpec("sync_slop", 0.02, "most seconds between colour and depth stamps"),
+        ParameterSpec("min_cutoff", 1.5, "One Euro filter cutoff at rest, Hz"),
+        ParameterSpec("beta", 0.3, "One Euro filter speed coefficient, s/rad"),
+        ParameterSpec("marker_radius", 0.005, "radius of the marker spheres, m"),
+        ParameterSpec("debug_image", True, "publish capture/debug_image"),
+        ParameterSpec("min_confidence", 0.3, "tracking confidence (palm markers seen x "
+                      "skeleton agreement with the markers) below which no joint targets "
+                      "are published: the estimate is garbage; fingers hidden but "
+                      "predicted from the seen ones do not stop them"),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", "/hand")
         super().__init__("hand_capture", **kwargs)
-        self.p = rt.declare_parameters(self, self.PARAMETERS)
+        self.p = declare_parameters(self, self.PARAMETERS)
         _check_parameters(self.p)
         self.calibration = (CameraCalibration.from_yaml_checked(self.p["calibration_file"])
                             if self.p["calibration_file"] else None)
@@ -98,29 +104,25 @@ class CaptureNode(rt.Node):
         self.detector = MarkerDetector(marker_radius=float(self.p["marker_radius"]))
         self.labeller = MarkerLabeller()
         self.sync = ApproximateSync(float(self.p["sync_slop"]))
-        self.info: Any = None
+        self.info: CameraInfo | None = None
         self._warned: dict[str, float] = {}
         self._announced_calibration = subject is not None
-        image = rt.msg_type("sensor_msgs/msg/Image")
-        sensor = rt.qos_profile_sensor_data  # best effort: matches any camera driver
         # images: the newest two only. With the sensor profile's 5 a frame that takes
         # longer than the camera period queues the next ones, and each target is then
         # computed from an image up to 5 frames old (measured: 0.2-0.5 s behind the hand
-        # on a loaded machine); dropping the stale ones keeps the lag one frame.
-        images = rt.QoSProfile(depth=2, reliability=rt.ReliabilityPolicy.BEST_EFFORT)
-        self.create_subscription(image, "/camera/rgb/image_raw", self._on_rgb, images)
-        self.create_subscription(image, "/camera/depth_registered/image_raw", self._on_depth,
+        # on a loaded machine); dropping the stale ones keeps the lag one frame. Best
+        # effort: matches any camera driver, reliable or not.
+        images = QoSProfile(depth=2, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.create_subscription(Image, "/camera/rgb/image_raw", self._on_rgb, images)
+        self.create_subscription(Image, "/camera/depth_registered/image_raw", self._on_depth,
                                  images)
-        self.create_subscription(rt.msg_type("sensor_msgs/msg/CameraInfo"),
-                                 "/camera/rgb/camera_info", self._on_info, sensor)
-        self.markers_pub = self.create_publisher(
-            rt.msg_type("visualization_msgs/msg/MarkerArray"), "capture/markers", 10)
-        self.joints_pub = self.create_publisher(rt.msg_type("sensor_msgs/msg/JointState"),
-                                                "capture/human_joint_states", 10)
-        self.debug_pub = self.create_publisher(image, "capture/debug_image", 2)
-        self.targets_pub = (self.create_publisher(
-            rt.msg_type("trajectory_msgs/msg/JointTrajectory"), "joint_targets", 10)
-            if self.retargeter else None)
+        self.create_subscription(CameraInfo, "/camera/rgb/camera_info", self._on_info,
+                                 qos_profile_sensor_data)
+        self.markers_pub = self.create_publisher(MarkerArray, "capture/markers", 10)
+        self.joints_pub = self.create_publisher(JointState, "capture/human_joint_states", 10)
+        self.debug_pub = self.create_publisher(Image, "capture/debug_image", 2)
+        self.targets_pub = (self.create_publisher(JointTrajectory, "joint_targets", 10)
+                            if self.retargeter else None)
         self.frame_seconds: list[float] = []
         self._frames, self._report_at = 0, time.monotonic()
         self.get_logger().info(
@@ -136,15 +138,15 @@ class CaptureNode(rt.Node):
             self._warned[key] = now
             self.get_logger().warning(text)
 
-    def _on_info(self, msg: Any) -> None:
+    def _on_info(self, msg: CameraInfo) -> None:
         self.info = msg
 
-    def _on_rgb(self, msg: Any) -> None:
+    def _on_rgb(self, msg: Image) -> None:
         pair = self.sync.add_rgb(msg)
         if pair:
             self._frame(*pair)
 
-    def _on_depth(self, msg: Any) -> None:
+    def _on_depth(self, msg: Image) -> None:
         pair = self.sync.add_depth(msg)
         if pair:
             self._frame(*pair)
@@ -159,7 +161,7 @@ class CaptureNode(rt.Node):
         return camera_matrix(self.info)
 
     # -- one frame -----------------------------------------------------------------------
-    def _frame(self, rgb_msg: Any, depth_msg: Any) -> None:
+    def _frame(self, rgb_msg: Image, depth_msg: Image) -> None:
         start = time.perf_counter()
         try:
             k, dist, size = self._intrinsics()
@@ -215,7 +217,7 @@ class CaptureNode(rt.Node):
             self._frames, self._report_at = 0, now
 
     def _publish(self, header: Any, out: CaptureFrame) -> None:
-        js = rt.msg_type("sensor_msgs/msg/JointState")()
+        js = JointState()
         js.header.stamp = header.stamp
         js.header.frame_id = header.frame_id
         js.name = list(JOINT_NAMES)
@@ -231,32 +233,31 @@ class CaptureNode(rt.Node):
                        "published")
             return
         result = self.retargeter(out.angles)
-        traj = rt.msg_type("trajectory_msgs/msg/JointTrajectory")()
+        traj = JointTrajectory()
         # header.stamp stays 0, "start on arrival": a trajectory's stamp is its start time
         # on the receiver's clock, and the image's (camera wall time) is not the robot's
         # when the controller follows the simulator's /clock (capture.launch.yaml): the
         # controller would wait decades to start. The image stamp is on the joint states.
         traj.joint_names = list(self.retargeter.joint_names)
-        point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")()
+        point = JointTrajectoryPoint()
         point.positions = result.positions.tolist()
         traj.points = [point]
         self.targets_pub.publish(traj)
 
-    def _marker_array(self, header: Any, out: CaptureFrame) -> Any:
-        marker_cls = rt.msg_type("visualization_msgs/msg/Marker")
-        array = rt.msg_type("visualization_msgs/msg/MarkerArray")()
+    def _marker_array(self, header: Any, out: CaptureFrame) -> MarkerArray:
+        markers = MarkerArray()
         for i, (name, p, c) in enumerate(zip(sk.MARKERS, out.points, out.point_confidence)):
-            m = marker_cls()
+            m = Marker()
             m.header.stamp, m.header.frame_id = header.stamp, header.frame_id
             m.ns, m.id, m.text = "capture", i, name
-            m.type, m.action = marker_cls.SPHERE, marker_cls.ADD
+            m.type, m.action = Marker.SPHERE, Marker.ADD
             m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in p)
             m.pose.orientation.w = 1.0
             m.scale.x = m.scale.y = m.scale.z = 2 * float(self.p["marker_radius"])
             r, g, b = MARKER_COLOURS[name.removeprefix("marker_").split("_", 1)[0]]
             m.color.r, m.color.g, m.color.b, m.color.a = r, g, b, float(max(c, 0.05))
-            array.markers.append(m)
-        return array
+            markers.markers.append(m)
+        return markers
 
     def _publish_debug(self, header: Any, rgb: np.ndarray, blobs: list, out: CaptureFrame | None,
                        k: np.ndarray) -> None:
@@ -271,16 +272,20 @@ class CaptureNode(rt.Node):
                 chain = [sk.MARKERS.index(m) for m in sk.marker_chain(f)]
                 pts = np.round(uv[chain]).astype(int)
                 cv2.polylines(img, [pts.reshape(-1, 1, 2)], False, (255, 255, 255), 1)
-        msg = rt.msg_type("sensor_msgs/msg/Image")()
+        msg = Image()
         msg.header.stamp, msg.header.frame_id = header.stamp, header.frame_id
         msg.height, msg.width = img.shape[:2]
         msg.encoding, msg.step = "rgb8", img.shape[1] * 3
-        msg.data = np.ascontiguousarray(img).reshape(-1)
+        # one block copy into the uint8[] field's array.array: the generated setter takes
+        # that as it is, but copies an ndarray (and checks bytes) element by element
+        data = array.array("B")
+        data.frombytes(np.ascontiguousarray(img))
+        msg.data = data
         self.debug_pub.publish(msg)
 
 
 def main(argv: list[str] | None = None) -> int:
-    return rt.run_node(CaptureNode, executable="capture_node", description=__doc__, argv=argv)
+    return run_node(CaptureNode, executable="capture_node", description=__doc__, argv=argv)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import glob
 import sys
+import time
 from pathlib import Path
+from typing import Any, Callable
 
 import numpy as np
 
@@ -190,12 +192,20 @@ def pair_targets_with_joints(human: list[tuple], robot: list[tuple]
     return pairs
 
 
+def _spin_until(node: Any, done: Callable[[], bool], timeout: float) -> bool:
+    """Spin `node` until `done()` holds or `timeout` seconds pass; whether it held."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    deadline = time.monotonic() + timeout
+    while not done() and time.monotonic() < deadline:
+        if not node.context.ok():  # SIGINT: rclpy's handler shut the context down
+            raise ExternalShutdownException()
+        rclpy.spin_once(node, timeout_sec=min(0.05, max(deadline - time.monotonic(), 0.0)))
+    return done()
+
+
 def _save(args: argparse.Namespace) -> int:
-    import time
-
-    import hand_runtime as rt
-    from hand_runtime.testing import spin_until
-
     from .grasp_library import GraspRecording, check_name, library_dir
 
     if args.duration <= 0:
@@ -209,36 +219,42 @@ def _save(args: argparse.Namespace) -> int:
     robot: list[tuple[int, int, float, list[str], list[float]]] = []
     arrivals = iter(range(1 << 62))
 
-    def source_ns(info: object) -> int:
-        get = info.get if isinstance(info, dict) else lambda k, d=0: getattr(info, k, d)
-        return int(get("source_timestamp", 0) or 0)
-
-    def on_human(m: object, info: object) -> None:
-        human.append((source_ns(info), next(arrivals),
+    # rclpy passes a second argument, the MessageInfo dict, to a two-argument callback
+    def on_human(m: Any, info: dict) -> None:
+        human.append((int(info.get("source_timestamp", 0) or 0), next(arrivals),
                       m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec,
                       list(m.name), list(m.position)))
 
-    def on_robot(m: object, info: object) -> None:
+    def on_robot(m: Any, info: dict) -> None:
         if m.points:
-            robot.append((source_ns(info), next(arrivals), 0.0, list(m.joint_names),
-                          list(m.points[0].positions)))
+            robot.append((int(info.get("source_timestamp", 0) or 0), next(arrivals), 0.0,
+                          list(m.joint_names), list(m.points[0].positions)))
 
-    rt.init(args=[])
-    node = rt.Node("grasp_recorder")
+    from hand_runtime.loopback import apply_loopback_default
+
+    apply_loopback_default()  # before rclpy creates the DDS participant
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+
+    rclpy.init(args=[])
+    node = rclpy.create_node("grasp_recorder")
     try:
-        node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
-                                 f"{ns}/capture/human_joint_states", on_human, 50)
-        node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
-                                 f"{ns}/joint_targets", on_robot, 50)
-        if not spin_until(node, lambda: bool(robot), args.wait):
+        node.create_subscription(JointState, f"{ns}/capture/human_joint_states", on_human, 50)
+        node.create_subscription(JointTrajectory, f"{ns}/joint_targets", on_robot, 50)
+        if not _spin_until(node, lambda: bool(robot), args.wait):
             raise ValueError(f"nothing on {ns}/joint_targets within {args.wait:g} s: is "
                              "capture_node running with retarget:=true?")
-        print(f"recording '{args.name}' for {args.duration:g} s ...")
+        print(f"recording '{args.name}' for {args.duration:g} s ...", flush=True)
         end = time.monotonic() + args.duration
-        spin_until(node, lambda: time.monotonic() > end, args.duration + 1)
+        _spin_until(node, lambda: time.monotonic() > end, args.duration + 1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print(f"hand-capture save: interrupted, {path} not written", file=sys.stderr)
+        return 130
     finally:
         node.destroy_node()
-        rt.shutdown()
+        rclpy.try_shutdown()
     pairs = pair_targets_with_joints(human, robot)
     if len(pairs) < 2:
         raise ValueError(f"only {len(pairs)} frames had both human joints and robot targets")

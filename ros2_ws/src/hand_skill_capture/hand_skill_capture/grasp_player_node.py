@@ -8,28 +8,30 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from rclpy.node import Node
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-import hand_runtime as rt
 from hand_description import load_hand
+from hand_runtime import ParameterSpec, declare_parameters, run_node
 from hand_skill_capture.grasp_library import GraspRecording, grasp_path
 
 
-class GraspPlayerNode(rt.Node):
+class GraspPlayerNode(Node):
     PARAMETERS = [
-        rt.ParameterSpec("grasp", "cylindrical", "recorded grasp: a name in the library "
-                         "($HAND_GRASP_LIBRARY or ~/.local/share/hand_skill_capture/grasps) "
-                         "or a .yaml path"),
-        rt.ParameterSpec("library", "", "grasp library directory (empty: the default)"),
-        rt.ParameterSpec("rate", 30.0, "targets per second, Hz"),
-        rt.ParameterSpec("loop", False, "replay from the start when done (false: hold the "
-                         "last posture)"),
-        rt.ParameterSpec("robot", "pupin", "hand preset whose joint limits clamp the targets"),
+        ParameterSpec("grasp", "cylindrical", "recorded grasp: a name in the library "
+                      "($HAND_GRASP_LIBRARY or ~/.local/share/hand_skill_capture/grasps) "
+                      "or a .yaml path"),
+        ParameterSpec("library", "", "grasp library directory (empty: the default)"),
+        ParameterSpec("rate", 30.0, "targets per second, Hz"),
+        ParameterSpec("loop", False, "replay from the start when done (false: hold the "
+                      "last posture)"),
+        ParameterSpec("robot", "pupin", "hand preset whose joint limits clamp the targets"),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", "/hand")
         super().__init__("grasp_player", **kwargs)
-        self.p = rt.declare_parameters(self, self.PARAMETERS)
+        self.p = declare_parameters(self, self.PARAMETERS)
         if not 0 < self.p["rate"] <= 1000:
             raise ValueError(f"parameter rate must be within (0, 1000] Hz, got {self.p['rate']}")
         self.grasp = GraspRecording.load(grasp_path(self.p["grasp"], self.p["library"] or None))
@@ -40,8 +42,7 @@ class GraspPlayerNode(rt.Node):
                              f"{missing}")
         idx = [robot.joint_names.index(n) for n in self.grasp.robot_joints]
         self.lower, self.upper = robot.joint_limits[idx].T
-        self.pub = self.create_publisher(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
-                                         "joint_targets", 10)
+        self.pub = self.create_publisher(JointTrajectory, "joint_targets", 10)
         self._t0: float | None = None
         self.create_timer(1.0 / self.p["rate"], self._tick)
         self.get_logger().info(f"playing '{self.grasp.name}' ({self.grasp.duration:.2f} s, "
@@ -55,19 +56,19 @@ class GraspPlayerNode(rt.Node):
         if self.p["loop"] and self.grasp.duration > 0:
             t %= self.grasp.duration + 1.0 / self.p["rate"]
         q = np.clip(self.grasp.robot_at(t), self.lower, self.upper)
-        msg = rt.msg_type("trajectory_msgs/msg/JointTrajectory")()
+        msg = JointTrajectory()
         # header.stamp stays 0, "start on arrival", as the capture node's targets: a stamp is
         # a trajectory's start time, and this node's clock need not be the controller's
         # (wall time against a controller on the simulator's /clock would wait decades)
         msg.joint_names = list(self.grasp.robot_joints)
-        point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")()
+        point = JointTrajectoryPoint()
         point.positions = q.tolist()
         msg.points = [point]
         self.pub.publish(msg)
 
 
 def main(argv: list[str] | None = None) -> int:
-    return rt.run_node(GraspPlayerNode, executable="grasp_player_node", description=__doc__,
+    return run_node(GraspPlayerNode, executable="grasp_player_node", description=__doc__,
                        argv=argv)
 
 

@@ -25,14 +25,22 @@ def stamp_seconds(msg: Any) -> float:
     return float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec)
 
 
+def _bytes_view(data: Any) -> np.ndarray:
+    """The image bytes as a flat uint8 array, without a copy where the field exports a
+    buffer (rclpy's uint8[] is an array.array; bytes, memoryview, contiguous arrays too)."""
+    try:
+        return np.frombuffer(data, dtype=np.uint8)
+    except (TypeError, ValueError, BufferError):  # a list of ints, a strided array
+        return np.asarray(data, dtype=np.uint8).reshape(-1)
+
+
 def _buffer(msg: Any, itemsize: int, channels: int) -> np.ndarray:
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
     if h <= 0 or w <= 0:
         raise InputError(f"{msg.encoding} image of size {w}x{h}")
     if step < w * itemsize * channels:
         raise InputError(f"{msg.encoding} image step {step} < width {w} x {itemsize * channels} bytes")
-    data = np.frombuffer(bytes(msg.data) if not isinstance(msg.data, np.ndarray)
-                         else msg.data.tobytes(), dtype=np.uint8)
+    data = _bytes_view(msg.data)
     if data.size < step * h:
         raise InputError(f"{msg.encoding} image {w}x{h}: {data.size} bytes, expected {step * h}")
     rows = data[:step * h].reshape(h, step)[:, :w * itemsize * channels]

@@ -2,12 +2,16 @@
 demonstrator's cylindrical grasp, which never holds a flat hand): no exception, a clear
 warning, the calibration keeps waiting, nothing is published from an uncalibrated skeleton."""
 
+import re
 import sys
 
 import numpy as np
+import pytest
 import synthetic_hand as sh
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
-import hand_runtime as rt
 from hand_runtime.testing import NodeProcess, spin_until
 from hand_skill_capture import skeleton as sk
 from hand_skill_capture.capture_pipeline import HandCapture
@@ -95,29 +99,37 @@ def test_core_restarts_when_the_fit_fails(monkeypatch):
     assert "restarted" in cap.calibration_problem and cap.calibration_progress == 0.0
 
 
+@pytest.mark.timeout(300)  # two nodes on a loaded machine
 def test_node_on_cylindrical_grasp_warns_and_publishes_nothing(rt_node):
+    """A grasp with no flat hand: the node runs on, warns why at most every 5 s, publishes nothing."""
     published = []
-    for topic, type_name in [("/hand/capture/human_joint_states", "sensor_msgs/msg/JointState"),
-                             ("/hand/joint_targets", "trajectory_msgs/msg/JointTrajectory"),
-                             ("/hand/capture/markers", "visualization_msgs/msg/MarkerArray")]:
-        rt_node.create_subscription(rt.msg_type(type_name), topic, published.append, 10)
+    for topic, msg_type in [("/hand/capture/human_joint_states", JointState),
+                            ("/hand/joint_targets", JointTrajectory),
+                            ("/hand/capture/markers", MarkerArray)]:
+        rt_node.create_subscription(msg_type, topic, published.append, 10)
     seen = []
-    rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
-                                "/hand/demonstrator/joint_states", seen.append, 10)
+    rt_node.create_subscription(JointState, "/hand/demonstrator/joint_states", seen.append, 10)
     demo = NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node", "--ros-args",
                         "-p", "grasp:=cylindrical", "-p", "rate:=15.0"])
     cap = NodeProcess([sys.executable, "-m", "hand_skill_capture.capture_node", "--ros-args",
                        "-p", "retarget:=true", "-p", "calibration_flat_frames:=5"])
+    refusal = "calibration needs a flat, open hand"
     with demo, cap:
         # refused either way: markers hidden by the grasp, or all seen but the fingers bent
         # (which one depends on the demonstrator's rendering of the grasp)
-        ok = spin_until(rt_node, lambda: "calibration needs a flat, open hand" in cap.output, 60)
+        ok = spin_until(rt_node, lambda: refusal in cap.output, 120)
         assert ok, (cap.output[-3000:], demo.output[-2000:])
         n = len(seen)
-        spin_until(rt_node, lambda: len(seen) >= n + 30, 10)  # two more seconds of frames
+        # the refusal again, with frames sent to the node in between (however slow)
+        ok = spin_until(rt_node, lambda: cap.output.count(refusal) >= 2 and len(seen) >= n + 5,
+                        120)
+        assert ok, (cap.output[-3000:], demo.output[-2000:])
         assert cap.proc.poll() is None, cap.output[-3000:]
     assert "Traceback" not in cap.output and "failed" not in cap.output, cap.output[-3000:]
     assert "calibration needs a flat, open hand facing the camera" in cap.output
-    assert cap.output.count("calibration needs a flat, open hand") <= 2  # rate limited
+    # rate limited: repeats at least 5 s apart on the node's own log clock
+    stamps = [float(t) for t in re.findall(
+        r"\[WARN\] \[(\d+\.\d+)\] \[[^\]]*\]: " + re.escape(refusal), cap.output)]
+    assert len(stamps) >= 2 and np.all(np.diff(stamps) >= 5.0 - 1e-3), stamps
     assert cap.proc.returncode == 0, cap.output[-3000:]
     assert published == []

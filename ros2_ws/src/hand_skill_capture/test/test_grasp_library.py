@@ -1,13 +1,13 @@
-"""Grasp library: the file format, `hand-capture save` and grasp_player_node over DDS."""
+"""Grasp library: the file format, `hand-capture save` and grasp_player_node over rclpy."""
 
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-import hand_runtime as rt
 from hand_description import load_hand
 from hand_runtime.testing import NodeProcess, spin_until
 from hand_skill_capture.capture_pipeline import JOINT_NAMES
@@ -41,47 +41,60 @@ def test_round_trip_and_interpolation(tmp_path):
 
 
 def test_save_records_what_the_capture_publishes(tmp_path, rt_node):
-    js_pub = rt_node.create_publisher(rt.msg_type("sensor_msgs/msg/JointState"),
-                                      "/hand/capture/human_joint_states", 10)
-    jt_pub = rt_node.create_publisher(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
-                                      "/hand/joint_targets", 10)
+    """`save` writes the frames that had targets, each row its own frame's pair, in order, at its stamp."""
+    # deep writer histories: a reader stalled by the machine's load is resent what it missed
+    js_pub = rt_node.create_publisher(JointState, "/hand/capture/human_joint_states", 1000)
+    jt_pub = rt_node.create_publisher(JointTrajectory, "/hand/joint_targets", 1000)
     proc = subprocess.Popen([sys.executable, "-m", "hand_skill_capture.cli", "save", "--name",
                              "ramp", "--duration", "2.5", "--library", str(tmp_path)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    rec = ramp(90)
+    step = 1e-3  # rad per frame: frame i is recognised by its angle (files keep 5 decimals)
     try:
-        deadline = time.monotonic() + 40
-        while jt_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-            spin_until(rt_node, lambda: False, 0.1)
-        for i in range(len(rec.times)):
+        assert spin_until(rt_node, lambda: jt_pub.get_subscription_count() > 0
+                          and js_pub.get_subscription_count() > 0, 60)
+        i = 0
+        # frames until the save has finished, however many its 2.5 s take on this machine
+        while proc.poll() is None and i < 20000:
             sec, nsec = 100 + i // 30, (i % 30) * 33_333_333
-            js = rt.msg_type("sensor_msgs/msg/JointState")()
+            js = JointState()
             js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
-            js.name, js.position = list(JOINT_NAMES), rec.human[i].tolist()
+            js.name = list(JOINT_NAMES)
+            js.position = [0.0] * len(JOINT_NAMES)
+            js.position[JOINT_NAMES.index("index_mcp")] = i * step
             # as capture_node publishes: the joint states with the image stamp, then the
             # targets with stamp 0 ("start on arrival"), and no targets at all for a
             # frame tracked too poorly (every 7th here)
-            jt = rt.msg_type("trajectory_msgs/msg/JointTrajectory")()
+            jt = JointTrajectory()
             jt.joint_names = PUPIN.joint_names
-            point = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")()
-            point.positions = rec.robot[i].tolist()
+            point = JointTrajectoryPoint()
+            point.positions = [0.0] * len(PUPIN.joint_names)
+            point.positions[MCP] = i * step
             jt.points = [point]
             js_pub.publish(js)
             if i % 7 != 3:
                 jt_pub.publish(jt)
             spin_until(rt_node, lambda: False, 1 / 30)
+            i += 1
         out, err = proc.communicate(timeout=60)
     finally:
         proc.kill()
     assert proc.returncode == 0, err
     saved = GraspRecording.load(tmp_path / "ramp.yaml")
-    assert len(saved.times) >= 20 and saved.robot_joints == PUPIN.joint_names
-    assert np.all(np.diff(saved.robot[:, MCP]) > 0)  # in order, nothing mixed up
+    assert saved.robot_joints == PUPIN.joint_names and len(saved.times) >= 5
+    frames = np.round(saved.robot[:, MCP] / step).astype(int)
+    np.testing.assert_allclose(saved.robot[:, MCP], frames * step, atol=1e-5)
+    # frames with targets only, in order; (nearly) all of them in the recorded span
+    assert np.all(np.diff(frames) > 0) and not np.any(frames % 7 == 3), frames
+    with_targets = [f for f in range(frames[0], frames[-1] + 1) if f % 7 != 3]
+    assert len(frames) >= 0.9 * len(with_targets), frames
     np.testing.assert_allclose(saved.human[:, JOINT_NAMES.index("index_mcp")],
-                               saved.robot[:, MCP], atol=1e-4)
+                               saved.robot[:, MCP], atol=1e-5)
+    stamps = 100 + frames // 30 + (frames % 30) * 33_333_333e-9
+    np.testing.assert_allclose(saved.times, stamps - stamps[0], atol=1e-4)  # 4 decimals
 
 
 def test_save_without_a_capture_says_so(tmp_path):
+    """With no capture running, `save` gives up after --wait with a hint, exit 2."""
     r = subprocess.run([sys.executable, "-m", "hand_skill_capture.cli", "save", "--name", "x",
                         "--wait", "1", "--library", str(tmp_path)], capture_output=True,
                        text=True, timeout=60)
@@ -89,15 +102,19 @@ def test_save_without_a_capture_says_so(tmp_path):
 
 
 def test_player_plays_the_grasp_on_joint_targets(tmp_path, rt_node):
+    """On grasp_player.yaml the player plays the grasp to its end, clamped, stamp 0; unknown: exit 2."""
+    # 45 ticks of the timer are at least 44 periods of 1/30 s: past the recording's 1 s
+    from hand_skill_capture.retarget import default_config_path
+    config = default_config_path().parent / "grasp_player.yaml"
     rec = ramp(30)
     rec.robot[:, PUPIN.joint_names.index("index_pip")] = 9.0  # past the limit: clamped
     rec.save(tmp_path / "ramp.yaml")
     got = []
-    rt_node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
-                                "/hand/joint_targets", got.append, 100)
+    rt_node.create_subscription(JointTrajectory, "/hand/joint_targets", got.append, 100)
     with NodeProcess([sys.executable, "-m", "hand_skill_capture.grasp_player_node", "--ros-args",
-                      "-p", "grasp:=ramp", "-p", f"library:={tmp_path}"]) as player:
-        assert spin_until(rt_node, lambda: len(got) >= 45, 40), player.output[-2000:]
+                      "--params-file", str(config), "-p", "grasp:=ramp",
+                      "-p", f"library:={tmp_path}"]) as player:
+        assert spin_until(rt_node, lambda: len(got) >= 45, 90), player.output[-2000:]
     q = np.array([m.points[0].positions for m in got])
     assert list(got[0].joint_names) == PUPIN.joint_names
     # "start on arrival": a controller on the simulator's /clock must not wait for a
@@ -114,6 +131,7 @@ def test_player_plays_the_grasp_on_joint_targets(tmp_path, rt_node):
 
 @pytest.mark.parametrize("name", ["../evil", "a/b", "/tmp/x", "x.yaml", "", "a b", ".."])
 def test_save_refuses_a_name_that_is_not_a_name(tmp_path, name):
+    """A grasp name that is a path or empty is refused (exit 2) and nothing is written."""
     r = subprocess.run([sys.executable, "-m", "hand_skill_capture.cli", "save", "--name", name,
                         "--wait", "0.1", "--library", str(tmp_path / "lib")],
                        capture_output=True, text=True, timeout=60)

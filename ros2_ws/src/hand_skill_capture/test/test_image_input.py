@@ -1,4 +1,5 @@
-"""Camera message checks and the colour/depth synchroniser (plain objects, no DDS)."""
+"""Camera message checks and the colour/depth synchroniser (plain objects and generated
+messages, no DDS)."""
 
 from types import SimpleNamespace
 
@@ -62,3 +63,33 @@ def test_sync_pairs_close_stamps_and_skips_stale_frames():
     pair = s.add_depth(msg("16UC1", z, 1.035))
     assert pair is not None and pair[0].header.stamp.nanosec == 33_000_000
     assert len(s.rgb) == 0 and len(s.depth) == 0  # the stale 1.000 frame is gone
+
+
+def real_image(encoding: str, array: np.ndarray, step_pad: int = 0):
+    """A generated sensor_msgs/Image as a subscriber gets it: serialized, deserialized."""
+    import array as pyarray
+
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import Image
+    rows = np.ascontiguousarray(array).view(np.uint8).reshape(array.shape[0], -1)
+    rows = np.pad(rows, ((0, 0), (0, step_pad)))
+    m = Image(encoding=encoding, height=array.shape[0], width=array.shape[1],
+              step=rows.shape[1], is_bigendian=int(array.dtype.byteorder == ">"))
+    m.data = pyarray.array("B", rows.tobytes())
+    return deserialize_message(serialize_message(m), Image)
+
+
+def test_generated_image_messages_decode_as_views_of_their_buffer():
+    """Received rclpy Images decode as views of their buffer, bgr8, big-endian, padded alike."""
+    rng = np.random.default_rng(1)
+    img = rng.integers(0, 255, (48, 64, 3), dtype=np.uint8)
+    msg = real_image("rgb8", img)
+    rgb = decode_rgb(msg)
+    np.testing.assert_array_equal(rgb, img)
+    assert np.shares_memory(rgb, np.frombuffer(msg.data, np.uint8))  # a view, no copy
+    np.testing.assert_array_equal(decode_rgb(real_image("bgr8", img[..., ::-1])), img)
+    np.testing.assert_array_equal(decode_rgb(real_image("rgb8", img, step_pad=4)), img)
+    mm = rng.integers(1, 4000, (48, 64)).astype("<u2")
+    for depth in (mm, mm.astype(">u2")):
+        np.testing.assert_allclose(decode_depth(real_image("16UC1", depth, step_pad=2)),
+                                   mm / 1000.0)
