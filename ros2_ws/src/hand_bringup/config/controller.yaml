@@ -20,3 +20,10 @@
     max_velocity: 3.0         # rad/s for set-point approaches
     max_acceleration: 40.0    # rad/s^2
     max_effort: 0.2           # N m feed-forward limit
+    # control_msgs/action/FollowJointTrajectory (~/follow_joint_trajectory), defaults for
+    # goals that give no tolerance of their own (0: not checked)
+    path_tolerance: 0.0       # rad while moving
+    goal_tolerance: 0.05      # rad at the end
+    stopped_velocity_tolerance: 0.05  # rad/s at the end
+    goal_time: 1.0            # s after the last point to get inside the goal tolerance (0: no limit)
+    action_monitor_rate: 20.0 # Hz of feedback

@@ -19,9 +19,16 @@ from typing import Sequence
 
 import numpy as np
 
+from hand_runtime.command_validation import CommandRejected, CommandValidator
+
 
 class TrajectoryRejected(ValueError):
-    """The whole message is refused; the text says why."""
+    """The whole message is refused; the text says why. `invalid_joints`: because of its
+    joint names (empty, unknown or repeated), as FollowJointTrajectory tells apart."""
+
+    def __init__(self, text: str, invalid_joints: bool = False) -> None:
+        super().__init__(text)
+        self.invalid_joints = invalid_joints
 
 
 @dataclass
@@ -58,33 +65,45 @@ class TrajectoryFollower:
         self.names = list(names)
         self._index = {n: i for i, n in enumerate(self.names)}
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
+        # names, NaN and the limits get the same reaction as every other command topic
+        self._validator = CommandValidator(self.names, self.lower, self.upper)
         self.vmax, self.amax, self.emax = max_velocity, max_acceleration, max_effort
         self.plans: list[_Plan] = []
         self.clamped: tuple[str, ...] = ()
         self.stretched = 0.0
 
-    def hold(self, q: np.ndarray, t: float) -> None:
-        """Forget every trajectory; stay at q (clamped to the limits), no effort."""
-        n = len(self.names)
+    def hold(self, q: np.ndarray, t: float, joints: np.ndarray | None = None) -> None:
+        """Stay at q (clamped to the limits), no effort: every joint, forgetting every
+        trajectory, or only `joints` (indices; the others keep what they follow)."""
         q = np.clip(np.asarray(q, float), self.lower, self.upper)
-        self.plans = [_Plan(np.arange(n), np.array([t]), q[None].copy(), np.zeros((1, n)),
-                            np.zeros((1, n)))]
+        if joints is None:
+            joints, self.plans = np.arange(len(self.names)), []
+        joints = np.asarray(joints, dtype=int)
+        self._release(joints)
+        m = len(joints)
+        self.plans.append(_Plan(joints, np.array([t]), q[joints][None].copy(),
+                                np.zeros((1, m)), np.zeros((1, m))))
+
+    def stop(self, q: np.ndarray, t: float, joints: np.ndarray) -> None:
+        """Bring `joints` (indices) to rest at q (clamped to the limits) as soon as the
+        velocity and acceleration limits allow from where the reference is now; the other
+        joints keep what they follow."""
+        names = [self.names[j] for j in joints]
+        self.set(t, None, names, [TrajectoryPoint(0.0, np.asarray(q, float)[joints])])
 
     def set(self, t_now: float, start: float | None, names: Sequence[str],
-            points: Sequence[TrajectoryPoint]) -> None:
-        """Follow a new trajectory (pre-empting what the named joints followed)."""
-        joints, pts = self._validate(names, points)
+            points: Sequence[TrajectoryPoint]) -> float:
+        """Follow a new trajectory (pre-empting what the named joints followed); the time
+        its last point is reached (node clock, after any stretching to the limits)."""
+        joints, pos, clamped = self.validate(names, points)
         if not self.plans:
             raise TrajectoryRejected("no current state yet (waiting for joint states)")
+        pts = list(points)
         t0 = t_now if start is None else max(t_now, start)
         now = self.sample(t_now)
         m = len(joints)
         tfs = np.array([p.time_from_start for p in pts])
-        pos = np.array([np.asarray(p.positions, float) for p in pts])
-        clipped = np.clip(pos, self.lower[joints], self.upper[joints])
-        self.clamped = tuple(self.names[joints[j]] for j in range(m)
-                             if np.any(clipped[:, j] != pos[:, j]))
-        pos = clipped
+        self.clamped = clamped
         times = np.concatenate([[t_now], t0 + tfs])
         P = np.vstack([now.position[joints], pos])
         given_vel = [len(p.velocities) == m for p in pts]
@@ -103,12 +122,17 @@ class TrajectoryFollower:
         need = max(_min_duration(P[0], V[0], P[1], V[1], self.vmax, self.amax), 1e-6)
         self.stretched = max(0.0, need - (times[1] - times[0]))
         times[1:] += self.stretched
+        self._release(joints)
+        self.plans.append(_Plan(joints, times, P, V, E))
+        return float(times[-1])
+
+    def _release(self, joints: np.ndarray) -> None:
+        """The plans stop driving `joints` (a plan left with none is dropped)."""
         for plan in self.plans:
             keep = ~np.isin(plan.joints, joints)
             plan.joints, plan.pos, plan.vel, plan.effort = (
                 plan.joints[keep], plan.pos[:, keep], plan.vel[:, keep], plan.effort[:, keep])
         self.plans = [p for p in self.plans if len(p.joints)]
-        self.plans.append(_Plan(joints, times, P, V, E))
 
     def sample(self, t: float) -> Reference:
         n = len(self.names)
@@ -123,36 +147,39 @@ class TrajectoryFollower:
         ref.acceleration = np.where(inside, ref.acceleration, 0.0)
         return ref
 
-    def _validate(self, names: Sequence[str], points: Sequence[TrajectoryPoint]
-                  ) -> tuple[np.ndarray, list[TrajectoryPoint]]:
+    def validate(self, names: Sequence[str], points: Sequence[TrajectoryPoint]
+                  ) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+        """Joint indices, the (K, m) positions clamped to the limits and the clamped
+        names; TrajectoryRejected if the whole trajectory is refused. Changes nothing."""
         names = list(names)
         if not names:
-            raise TrajectoryRejected("no joint_names")
-        unknown = [n for n in names if n not in self._index]
-        if unknown:
-            raise TrajectoryRejected(f"unknown joint name(s): {', '.join(unknown[:5])}")
-        if len(set(names)) != len(names):
-            raise TrajectoryRejected("a joint name appears twice")
+            raise TrajectoryRejected("no joint_names", invalid_joints=True)
+        bad_names = len(set(names)) != len(names) or not set(names) <= self._index.keys()
         if not points:
-            raise TrajectoryRejected("no points")
+            raise TrajectoryRejected("no points", invalid_joints=bad_names)
         m, last = len(names), -np.inf
+        rows, clamped = [], set()
         for k, p in enumerate(points):
-            if len(p.positions) != m:
-                raise TrajectoryRejected(f"point {k}: {len(p.positions)} positions for "
-                                         f"{m} joint names")
+            try:
+                cmd = self._validator.check(names, p.positions)
+            except CommandRejected as exc:
+                raise TrajectoryRejected(f"point {k}: {exc}", invalid_joints=bad_names) from None
+            rows.append(cmd.values)
+            clamped.update(cmd.clamped)
             for field in ("velocities", "accelerations", "effort"):
                 size = len(getattr(p, field))
                 if size not in (0, m):
                     raise TrajectoryRejected(f"point {k}: {size} {field} for {m} joint names")
             values = np.concatenate([np.asarray(getattr(p, f), float).reshape(-1) for f in
-                                     ("positions", "velocities", "accelerations", "effort")])
+                                     ("velocities", "accelerations", "effort")])
             if not np.all(np.isfinite(values)) or not np.isfinite(p.time_from_start):
                 raise TrajectoryRejected(f"point {k}: NaN or infinite value")
             if p.time_from_start < 0 or p.time_from_start <= last:
                 raise TrajectoryRejected(f"point {k}: time_from_start must be >= 0 and "
                                          "increase from point to point")
             last = p.time_from_start
-        return np.array([self._index[n] for n in names], dtype=int), list(points)
+        joints = cmd.indices
+        return joints, np.array(rows), tuple(n for n in names if n in clamped)
 
 
 def _estimate_velocity(p: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -8,17 +8,26 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import JointState as JS
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory as TRAJ
+from trajectory_msgs.msg import JointTrajectoryPoint as POINT
 
-import hand_runtime as rt
 from hand_description import load_hand
-from hand_runtime.testing import NodeProcess, spin_until
+from hand_runtime.estop import LATCHED
+from hand_runtime.testing import NodeProcess, call_service, spin_until
 
 HAND = load_hand("pupin")
 J = HAND.joint_names
-JS = rt.msg_type("sensor_msgs/msg/JointState")
-TRAJ = rt.msg_type("trajectory_msgs/msg/JointTrajectory")
-POINT = rt.msg_type("trajectory_msgs/msg/JointTrajectoryPoint")
 FLEX = [i for i, n in enumerate(J) if n.endswith(("_mcp", "_pip", "_dip"))]
+
+
+def floats(values) -> list[float]:
+    """Python floats for a float64[] field (rclpy with ROS_PYTHON_CHECK_FIELDS=1 takes no
+    numpy arrays)."""
+    return np.asarray(values, dtype=float).tolist()
 
 
 def sim_process(*params: str) -> NodeProcess:
@@ -48,13 +57,10 @@ class Probe:
         self.diagnostics: list = []
         node.create_subscription(JS, "/hand/joint_states", self._on_state, 100)
         node.create_subscription(JS, "/hand/actuator_commands", self._on_command, 100)
-        node.create_subscription(rt.msg_type("diagnostic_msgs/msg/DiagnosticArray"),
-                                 "/diagnostics", self.diagnostics.append, 50)
+        node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 50)
         self.targets = node.create_publisher(TRAJ, "/hand/joint_targets", 10)
-        self.estop = node.create_publisher(rt.msg_type("std_msgs/msg/Bool"), "/hand/estop",
-                                           rt.qos_profile_latched)
-        self.reset_client = node.create_client(rt.srv_type("std_srvs/srv/Trigger"),
-                                               "/hand/sim/reset")
+        self.estop = node.create_publisher(Bool, "/hand/estop", LATCHED)
+        self.reset_client = node.create_client(Trigger, "/hand/sim/reset")
 
     def _on_state(self, msg):
         order = [list(msg.name).index(n) for n in J]
@@ -79,9 +85,13 @@ class Probe:
         return self.states[-1][1]
 
     def reset(self) -> None:
-        assert self.reset_client.wait_for_service(20)
-        assert self.reset_client.call(rt.srv_type("std_srvs/srv/Trigger").Request(), 10).success
-        self.wait(0.2)
+        assert self.reset_client.wait_for_service(timeout_sec=20)
+        before = self.sim_time()
+        response = call_service(self.node, self.reset_client, Trigger.Request(), 10)
+        assert response is not None and response.success
+        # states from before the reset may still be in flight: wait for the clock to go back
+        # (right after the sim started there is too little time to tell, nor to matter)
+        assert before < 0.05 or spin_until(self.node, lambda: self.sim_time() < before, 20)
         self.states.clear()
         assert spin_until(self.node, lambda: len(self.states) > 5, 20)
 
@@ -91,11 +101,11 @@ class Probe:
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(round(start * 1e9)),
                                                                     1_000_000_000)
         for k, t in enumerate(times):
-            point = POINT(positions=np.asarray(positions[k], float))
+            point = POINT(positions=floats(positions[k]))
             if velocities is not None:
-                point.velocities = np.asarray(velocities[k], float)
+                point.velocities = floats(velocities[k])
             if efforts is not None:
-                point.effort = np.asarray(efforts[k], float)
+                point.effort = floats(efforts[k])
             point.time_from_start.sec, point.time_from_start.nanosec = divmod(
                 int(round(t * 1e9)), 1_000_000_000)
             msg.points.append(point)
@@ -132,9 +142,21 @@ def track_closing(probe: Probe, duration: float, knots: int = 25) -> float:
     return float(np.sqrt(np.mean(err ** 2)))
 
 
+def assert_sole_publisher(node, topic: str) -> None:
+    """Exactly one writer on `topic`: a second one means another test session drew the
+    same ROS_DOMAIN_ID and its nodes would feed this test's oracle or controller."""
+    import os
+
+    writers = node.get_publishers_info_by_topic(topic)
+    assert len(writers) == 1, (f"{len(writers)} publishers of {topic} on ROS_DOMAIN_ID "
+                               f"{os.environ.get('ROS_DOMAIN_ID')}: "
+                               f"{[(w.node_namespace, w.node_name) for w in writers]}")
+
+
 @pytest.fixture(scope="session")
 def loop():
     """The helpers above, for test modules (pytest's importlib mode imports no siblings)."""
     return SimpleNamespace(HAND=HAND, J=J, FLEX=FLEX, Probe=Probe, sim_process=sim_process,
+                           assert_sole_publisher=assert_sole_publisher,
                            controller_process=controller_process, closing_goal=closing_goal,
                            track_closing=track_closing, minimum_jerk=minimum_jerk)

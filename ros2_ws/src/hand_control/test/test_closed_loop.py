@@ -1,4 +1,4 @@
-"""Closed loop over real DDS: hand_sim and controller_node in separate processes, the
+"""Closed loop over real rclpy: hand_sim and controller_node in separate processes, the
 test's node sending /hand/joint_targets and judging /hand/joint_states against its own
 reference (the controller's own error topic is not used as the oracle)."""
 
@@ -75,6 +75,6 @@ def test_computed_torque_beats_pd_on_a_fast_closing(probe, loop):
                 ctl.output[-3000:]
             results[mode] = loop.track_closing(probe, 0.6)
         probe.commands.clear()
-    print(f"\n0.6 s closing (drum speeds near the servo limit): RMS computed torque {results['computed_torque']:.4f} rad, "
-          f"PD + gravity {results['pd']:.4f} rad")
+    print(f"\n0.6 s closing (drum speeds near the servo limit): RMS computed torque "
+          f"{results['computed_torque']:.4f} rad, PD + gravity {results['pd']:.4f} rad")
     assert results["computed_torque"] < results["pd"]
