@@ -1,6 +1,11 @@
 """Closed loop over real rclpy: hand_sim and controller_node in separate processes, the
 test's node sending /hand/joint_targets and judging /hand/joint_states against its own
-reference (the controller's own error topic is not used as the oracle)."""
+reference (the controller's own error topic is not used as the oracle).
+
+The sim runs at half real time: the controller is on sim time (use_sim_time), so each
+control period gets twice its wall time, and the limits judge the control law, not how
+busy the 2-core test machine is (a loaded host missed them at real time, by 2-3 control
+periods of loop delay; the speed itself is bench/control_cycle.py's)."""
 
 import numpy as np
 import pytest
@@ -21,7 +26,7 @@ STEPS = {"index_mcp": (1.0, 0.6, 0.0), "index_pip": (1.4, 0.4, 0.0),
 
 @pytest.fixture(scope="module")
 def sim(loop):
-    with loop.sim_process() as proc:
+    with loop.sim_process("real_time_factor:=0.5") as proc:
         yield proc
 
 

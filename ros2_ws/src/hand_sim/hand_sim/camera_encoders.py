@@ -1,32 +1,35 @@
-"""Fast CDR encoders for the camera topics: sensor_msgs/Image and constant stamped messages.
+"""A fast CDR encoder for sensor_msgs/Image with a fixed frame, size and encoding.
 
-A 640x480 rgb8 Image is 0.9 MB; going through the general codec per frame builds a
-Python message and copies the pixels several times. Here everything but the stamp and
-the pixels is encoded once (by `hand_runtime.messages`, so the bytes are the general
-codec's, checked in test_camera_encoders.py) and each frame costs one join. Works for
-both backends: publishers on either take serialized bytes.
+A 640x480 rgb8 Image is 0.9 MB. Published as a generated message, the pixels are copied
+into an `array.array`, then converted and serialized by the type support; here everything
+but the stamp and the pixels is laid out once and each frame is one join, which rclpy's
+`publisher.publish(bytes)` sends as it is (bench/camera_render.py compares both). The
+bytes decode with rclpy's own deserializer to the message the generated class would
+serialize (test_camera_encoders.py); unlike that serializer, padding is always zero.
 """
 
 from __future__ import annotations
 
 import struct
-from typing import Any
 
 import numpy as np
 
-from hand_runtime import messages
-
 _STAMP = struct.Struct("<iI")
-_U32 = struct.Struct("<I")
-_CDR_HEADER = b"\x00\x01\x00\x00"
+_CDR_HEADER = b"\x00\x01\x00\x00"  # CDR, little-endian, no options
 
 
-def _template(msg: Any) -> bytes:
-    """msg serialized; its header.stamp (the first field) is bytes 4..12."""
-    data = messages.serialize(msg)
-    if data[:4] != _CDR_HEADER:
-        raise ValueError("expected little-endian CDR")
-    return data
+def _middle(frame_id: str, height: int, width: int, encoding: str, step: int,
+            length: int) -> bytes:
+    """Image's fields after the stamp up to the pixels: frame_id, height, width, encoding,
+    is_bigendian (0), step, the data length. Alignment counts from after the CDR header;
+    the stamp before them is 8 bytes."""
+    frame, enc = frame_id.encode() + b"\0", encoding.encode() + b"\0"
+    offset = 8 + 4 + len(frame)  # stamp, frame_id length and text
+    pad_frame = -offset % 4  # height is a uint32
+    offset += pad_frame + 4 + 4 + 4 + len(enc) + 1  # height, width, encoding, is_bigendian
+    pad_flag = -offset % 4  # step is a uint32
+    return struct.pack(f"<I{len(frame)}s{pad_frame}xIII{len(enc)}sB{pad_flag}xII",
+                       len(frame), frame, height, width, len(enc), enc, 0, step, length)
 
 
 class ImageEncoder:
@@ -42,31 +45,12 @@ class ImageEncoder:
         self.shape = (height, width, channels) if channels > 1 else (height, width)
         self.dtype = np.dtype(dtype).newbyteorder("<")
         step = width * channels * self.dtype.itemsize
-        image = messages.msg_type("sensor_msgs/msg/Image")
-        header = messages.msg_type("std_msgs/msg/Header")
-        empty = _template(image(header=header(frame_id=frame_id), height=height, width=width,
-                                encoding=encoding, is_bigendian=0, step=step,
-                                data=np.zeros(0, dtype=np.uint8)))
-        # The empty message ends with the data length 0: keep what lies between the stamp
-        # and that length; the pixels follow the length without padding (uint8[]).
-        self._middle = empty[12:-4]
-        self._length = _U32.pack(step * height)
+        # uint8[] data: its length, then the pixels with no padding
+        self._middle = _middle(frame_id, height, width, encoding, step, step * height)
 
     def encode(self, sec: int, nanosec: int, pixels: np.ndarray) -> bytes:
         if pixels.shape != self.shape:
             raise ValueError(f"image must have shape {self.shape}, got {pixels.shape}")
         data = np.ascontiguousarray(pixels, dtype=self.dtype)
-        return b"".join((_CDR_HEADER, _STAMP.pack(sec, nanosec), self._middle, self._length,
+        return b"".join((_CDR_HEADER, _STAMP.pack(sec, nanosec), self._middle,
                          memoryview(data).cast("B")))
-
-
-class StampedEncoder:
-    """Any message whose only changing field is header.stamp (e.g. CameraInfo)."""
-
-    def __init__(self, msg: Any) -> None:
-        if not hasattr(msg, "header"):
-            raise ValueError("message has no header")
-        self._rest = _template(msg)[12:]
-
-    def encode(self, sec: int, nanosec: int) -> bytes:
-        return _CDR_HEADER + _STAMP.pack(sec, nanosec) + self._rest

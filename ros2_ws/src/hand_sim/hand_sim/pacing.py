@@ -25,6 +25,12 @@ from __future__ import annotations
 import math
 
 BURST_TICKS = 2  # a tick steps at most twice its nominal share of sim time
+# Unpaced (factor 0: as fast as possible), a tick runs this many tick periods of sim time:
+# each tick costs rclpy's executor a wait-set rebuild (0.3-0.5 ms, measured: more than a
+# publish period's physics), so one period per tick halved the throughput; 25 leave it
+# under 10 % while callbacks (commands, estop, services) still run every ~5 ms of wall
+# time (100 ms of sim time).
+UNPACED_TICKS = 25
 MAX_LAG_S = 0.5  # wall seconds behind beyond which the lag is dropped, not caught up
 BEHIND_WINDOWS = 2  # consecutive slow diagnostics windows that count as "cannot keep up"
 SLOW_FRACTION = 0.9  # a window is slow below this fraction of the wanted factor
@@ -46,9 +52,9 @@ class RealTimePacer:
 
     @property
     def nominal_steps(self) -> int:
-        """Steps a tick owes when on time (at least one); unpaced (factor 0), one tick
-        period of sim time per tick."""
-        factor = self.real_time_factor or 1.0
+        """Steps a tick owes when on time (at least one); unpaced (factor 0),
+        UNPACED_TICKS tick periods of sim time per tick."""
+        factor = self.real_time_factor or UNPACED_TICKS
         return max(1, math.ceil(factor * self.tick_period / self.timestep - 1e-9))
 
     @property

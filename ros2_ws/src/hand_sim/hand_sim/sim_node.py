@@ -12,66 +12,73 @@ use_sim_time:=true (for the node's own ROS time) never waits on the /clock it pu
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+from std_srvs.srv import SetBool, Trigger
 
-import hand_runtime as rt
-from hand_runtime.estop import subscribe_any_durability
 from hand_description import HandModel, load_hand
+from hand_runtime import ParameterSpec, declare_parameters, run_node
 from hand_runtime.command_validation import CommandValidator, StampOrder, check_command_message
+from hand_runtime.estop import subscribe_any_durability
 from hand_sim.pacing import MAX_LAG_S, KeepUpMonitor, RealTimePacer
 from hand_sim.scenes import SCENES, scene_objects
 from hand_sim.simulation import HandSimulation
 from hand_sim.state_messages import StateMessages
 
 
-class SimNode(rt.Node):
+class SimNode(Node):
     # Read-only (as rclpy's ParameterDescriptor.read_only: `ros2 param describe` says so,
     # `ros2 param set` is refused): they shape the model and its rates at start.
     PARAMETERS = [
-        rt.ParameterSpec("preset", "pupin", "hand preset: pupin, dexterous17, human22, or a "
-                         "parameter YAML file (read-only: set at start)", read_only=True),
-        rt.ParameterSpec("mjcf", "", "path to any MJCF hand (overrides preset); its joint, "
-                         "tendon and actuator names appear on the topics (read-only)",
-                         read_only=True),
-        rt.ParameterSpec("scene", "empty", f"objects: {', '.join(SCENES)}, or a YAML file "
-                         "'objects: [{name, shape, size, pos, mass}]' (read-only)",
-                         read_only=True),
-        rt.ParameterSpec("present", False, "hold the scene's objects in place (a weld to "
-                         "the world, as a presenter holds an object out to the hand) until "
-                         "sim/release_object is called or release_after; sim/reset holds "
-                         "them again (false: objects are loose from the start; read-only)",
-                         read_only=True),
-        rt.ParameterSpec("release_after", 0.0, "with present: release the objects at this "
-                         "sim time, s (0: only when sim/release_object is called; "
-                         "read-only)", read_only=True),
-        rt.ParameterSpec("physics_rate", 1000.0, "physics steps per second of sim time, Hz "
-                         "(read-only)", read_only=True),
-        rt.ParameterSpec("publish_rate", 250.0, "state topics per second of sim time, Hz "
-                         "(read-only)", read_only=True),
-        rt.ParameterSpec("clock_rate", 0.0, "/clock messages per second of sim time, Hz "
-                         "(0: every physics step; read-only)", read_only=True),
-        rt.ParameterSpec("tf_rate", 50.0, "/tf messages per second of sim time, Hz (0: off; "
-                         "read-only)", read_only=True),
-        rt.ParameterSpec("real_time_factor", 1.0, "sim time per wall time (0: as fast as "
-                         "possible); settable at run time"),
-        rt.ParameterSpec("diagnostics_period", 1.0, "seconds of wall time between "
-                         "/diagnostics messages (read-only)", read_only=True),
-        rt.ParameterSpec("frame_prefix", "auto", "prefix of every /tf and tip_wrench frame "
-                         "but 'world', as robot_state_publisher's frame_prefix (auto: none "
-                         "in /hand, '<namespace>/' in any other, e.g. 'left_hand/'; "
-                         "read-only)", read_only=True),
-        rt.ParameterSpec("publish_clock", "auto", "publish /clock: true, false, or auto "
-                         "(one sim per domain owns /clock: yield it to another sim already "
-                         "publishing it whose name sorts first; read-only)", read_only=True),
+        ParameterSpec("preset", "pupin", "hand preset: pupin, dexterous17, human22, or a "
+                      "parameter YAML file (read-only: set at start)", read_only=True),
+        ParameterSpec("mjcf", "", "path to any MJCF hand (overrides preset); its joint, "
+                      "tendon and actuator names appear on the topics (read-only)",
+                      read_only=True),
+        ParameterSpec("scene", "empty", f"objects: {', '.join(SCENES)}, or a YAML file "
+                      "'objects: [{name, shape, size, pos, mass}]' (read-only)",
+                      read_only=True),
+        ParameterSpec("present", False, "hold the scene's objects in place (a weld to "
+                      "the world, as a presenter holds an object out to the hand) until "
+                      "sim/release_object is called or release_after; sim/reset holds "
+                      "them again (false: objects are loose from the start; read-only)",
+                      read_only=True),
+        ParameterSpec("release_after", 0.0, "with present: release the objects at this "
+                      "sim time, s (0: only when sim/release_object is called; "
+                      "read-only)", read_only=True),
+        ParameterSpec("physics_rate", 1000.0, "physics steps per second of sim time, Hz "
+                      "(read-only)", read_only=True),
+        ParameterSpec("publish_rate", 250.0, "state topics per second of sim time, Hz "
+                      "(read-only)", read_only=True),
+        ParameterSpec("clock_rate", 0.0, "/clock messages per second of sim time, Hz "
+                      "(0: every physics step; read-only)", read_only=True),
+        ParameterSpec("tf_rate", 50.0, "/tf messages per second of sim time, Hz (0: off; "
+                      "read-only)", read_only=True),
+        ParameterSpec("real_time_factor", 1.0, "sim time per wall time (0: as fast as "
+                      "possible); settable at run time"),
+        ParameterSpec("diagnostics_period", 1.0, "seconds of wall time between "
+                      "/diagnostics messages (read-only)", read_only=True),
+        ParameterSpec("frame_prefix", "auto", "prefix of every /tf and tip_wrench frame "
+                      "but 'world', as robot_state_publisher's frame_prefix (auto: none "
+                      "in /hand, '<namespace>/' in any other, e.g. 'left_hand/'; "
+                      "read-only)", read_only=True),
+        ParameterSpec("publish_clock", "auto", "publish /clock: true, false, or auto "
+                      "(one sim per domain owns /clock: yield it to another sim already "
+                      "publishing it whose name sorts first; read-only)", read_only=True),
     ]
 
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", "/hand")
         super().__init__("hand_sim", **kwargs)
-        self._steady = rt.steady_clock()
-        self.p = rt.declare_parameters(self, self.PARAMETERS)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.p = declare_parameters(self, self.PARAMETERS)
         self.hand = self._load_hand()
         if not self.p["release_after"] >= 0:
             raise ValueError("parameter release_after must be >= 0 s of sim time (0: only "
@@ -82,6 +89,7 @@ class SimNode(rt.Node):
         self.sim = HandSimulation(self.hand, scene_objects(self.p["scene"], self.hand),
                                   scene=not self.p["mjcf"], present=self.p["present"])
         self._configure_rates()
+        self._arm_release()
         self.validator = CommandValidator(self.hand.servo_names, self.sim.ctrl_lower,
                                           self.sim.ctrl_upper)
         self.stamp_order = StampOrder()
@@ -129,6 +137,11 @@ class SimNode(rt.Node):
         self.steps_per_tf = every(self.p["tf_rate"]) if self.p["tf_rate"] > 0 else 0
         self.steps = 0
 
+    def _arm_release(self) -> None:
+        """release_after: the sim time to let go of the presented objects (inf: never)."""
+        due = self.p["release_after"]
+        self._release_due = due if due > 0 and self.p["present"] else math.inf
+
     def _frame_prefix(self) -> str:
         prefix = self.p["frame_prefix"]
         if prefix != "auto":
@@ -164,28 +177,26 @@ class SimNode(rt.Node):
         self._clock_note = f"yielded to {owner}" if owner else ""
 
     def _wire_inputs(self) -> None:
-        js = rt.msg_type("sensor_msgs/msg/JointState")
-        self.create_subscription(js, "actuator_commands", self._on_command, 10)
-        subscribe_any_durability(self, rt.msg_type("std_msgs/msg/Bool"), "estop", self._on_estop)
-        self.create_service(rt.srv_type("std_srvs/srv/Trigger"), "sim/reset", self._on_reset)
-        self.create_service(rt.srv_type("std_srvs/srv/SetBool"), "sim/pause", self._on_pause)
-        self.create_service(rt.srv_type("std_srvs/srv/Trigger"), "sim/release_object",
-                            self._on_release)
+        self.create_subscription(JointState, "actuator_commands", self._on_command, 10)
+        subscribe_any_durability(self, Bool, "estop", self._on_estop)
+        self.create_service(Trigger, "sim/reset", self._on_reset)
+        self.create_service(SetBool, "sim/pause", self._on_pause)
+        self.create_service(Trigger, "sim/release_object", self._on_release)
 
     def _tick_period(self) -> float:
         return 1.0 / self.p["publish_rate"] if self.p["real_time_factor"] > 0 else 1e-6
 
-    def _on_set_parameters(self, params: list[Any]) -> Any:
+    def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         """real_time_factor and use_sim_time change at run time; the rest shape the model
         at start."""
-        result = rt.msg_type("rcl_interfaces/msg/SetParametersResult")
         params = [p for p in params if p.name != "use_sim_time"]  # the node's own business
         for param in params:
             if param.name != "real_time_factor":
-                return result(successful=False,
-                              reason=f"{param.name} takes effect at start: restart the node")
+                return SetParametersResult(
+                    successful=False, reason=f"{param.name} takes effect at start: restart the node")
             if param.value < 0:
-                return result(successful=False, reason="real_time_factor must be >= 0")
+                return SetParametersResult(successful=False,
+                                           reason="real_time_factor must be >= 0")
         for param in params:
             self.p[param.name] = param.value
             self.pacer.real_time_factor = param.value
@@ -194,7 +205,7 @@ class SimNode(rt.Node):
             self.destroy_timer(self._tick_timer)
             self._tick_timer = self.create_timer(self._tick_period(), self._tick,
                                                  clock=self._steady)
-        return result(successful=True)
+        return SetParametersResult(successful=True)
 
     # -- inputs --------------------------------------------------------------------------
     def _on_command(self, msg: Any) -> None:
@@ -216,6 +227,7 @@ class SimNode(rt.Node):
     def _on_reset(self, request: Any, response: Any) -> Any:
         before_ns = round(self.sim.time * 1e9)
         self.sim.reset()
+        self._arm_release()  # the objects are held again
         # Sim time restarts; commands are stamped on it only if this sim owns /clock.
         self.stamp_order.reset(clock_went_back_from_ns=before_ns if self.out.clock_enabled
                                else None)
@@ -263,8 +275,6 @@ class SimNode(rt.Node):
             self._sync_clock()
             self._restart_stats()
         sim, out = self.sim, self.out
-        events = [n for n in (self.steps_per_clock, self.steps_per_publish, self.steps_per_tf)
-                  if n]
         drops = self.pacer.drops
         remaining = self.pacer.steps_due(time.monotonic(), sim.time)
         if self.pacer.drops != drops:
@@ -272,21 +282,29 @@ class SimNode(rt.Node):
                 f"sim time fell more than {MAX_LAG_S:g} s of wall time behind "
                 f"(the process was not run): {self.pacer.dropped_s:.2f} s of sim time "
                 "given up so far rather than replayed", throttle_duration_sec=10.0)
+        per_state, per_tf, per_clock = self.steps_per_publish, self.steps_per_tf, self.steps_per_clock
         while remaining > 0:
-            # Step straight to the next step that publishes something.
-            chunk = min(remaining, *(n - self.steps % n for n in events))
+            # Step straight to the next step whose state is published (in one call, which
+            # MuJoCo runs in blocks); the /clock messages of the steps in between follow
+            # at once, in order, as a tick's always did: the tick runs in a burst anyway.
+            chunk = min(remaining, per_state - self.steps % per_state,
+                        per_tf - self.steps % per_tf if per_tf else remaining)
+            first = self.steps + 1
             sim.step(chunk)
             self.steps += chunk
             remaining -= chunk
-            if self.steps % self.steps_per_clock == 0:
-                out.publish_clock(sim.time)
-            if self.steps % self.steps_per_publish == 0:
+            if out.clock_enabled:
+                end, dt = sim.time, sim.timestep
+                for k in range(first + (-first % per_clock), self.steps + 1, per_clock):
+                    out.publish_clock(end - (self.steps - k) * dt)
+            if self.steps % per_state == 0:
                 out.publish_state(sim)
-            if self.steps_per_tf and self.steps % self.steps_per_tf == 0:
+            if per_tf and self.steps % per_tf == 0:
                 out.publish_tf(sim)
-        release_at = self.p["release_after"]
-        if release_at > 0 and sim.time >= release_at - 1e-9 and sim.presented:
-            self._release(f"release_after {release_at:g} s")
+            if sim.time >= self._release_due - 1e-9:
+                self._release_due = math.inf
+                if sim.presented:
+                    self._release(f"release_after {self.p['release_after']:g} s")
 
     def _diagnose(self) -> None:
         self._arbitrate_clock()
@@ -307,7 +325,7 @@ class SimNode(rt.Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return rt.run_node(SimNode, executable="sim_node", description=__doc__, argv=argv)
+    return run_node(SimNode, executable="sim_node", description=__doc__, argv=argv)
 
 
 if __name__ == "__main__":

@@ -1,12 +1,19 @@
-"""The simulator's outgoing topics: one preallocated message per topic, refilled per publish."""
+"""The simulator's outgoing topics. The hot ones (joint, tendon and servo states, tip
+wrenches, /clock, /tf: over 2,000 messages per second of sim time) are pre-serialized
+by the fixed-layout encoders and published as bytes; /diagnostics, once a second, is a
+generated message."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 
-import hand_runtime as rt
 from hand_description import HandModel
 from hand_runtime.fixed_layout_encoders import (
     JointStateEncoder, TFMessageEncoder, WrenchStampedEncoder, encode_clock,
@@ -26,72 +33,78 @@ def _stamp(msg_time: Any, seconds: float) -> None:
 WORLD_FRAME = "world"  # shared by every hand on a domain: never prefixed
 
 
+def _sender(publisher: Any) -> Callable[[bytes], None]:
+    """Publishes serialized bytes on `publisher`. rclpy's Publisher.publish spends about
+    half of a small message's cost (1.1 of 2.4 us, measured) on a type dispatch and a
+    guard against destruction from another thread; its handle's publish_raw is the same
+    call without them. Safe here: the sim publishes and is destroyed on the executor's
+    one thread. Falls back to publish where a handle has no publish_raw."""
+    return getattr(publisher.handle, "publish_raw", None) or publisher.publish
+
+
 class StateMessages:
     def __init__(self, node: Any, hand: HandModel, sim_frames: list[tuple[str, str]],
                  frame_prefix: str = "") -> None:
         def frame(name: str) -> str:  # as robot_state_publisher's frame_prefix does
             return name if name == WORLD_FRAME else f"{frame_prefix}{name}"
 
-        js = rt.msg_type("sensor_msgs/msg/JointState")
-        wrench = rt.msg_type("geometry_msgs/msg/WrenchStamped")
-        self._js = {
-            "joints": (node.create_publisher(js, "joint_states", 10),
-                       JointStateEncoder(hand.joint_names)),
-            "tendons": (node.create_publisher(js, "tendon_forces", 10),
-                        JointStateEncoder(hand.tendon_names)),
-            "servos": (node.create_publisher(js, "actuator_states", 10),
-                       JointStateEncoder(hand.servo_names)),
+        self.publishers = {
+            "joints": node.create_publisher(JointState, "joint_states", 10),
+            "tendons": node.create_publisher(JointState, "tendon_forces", 10),
+            "servos": node.create_publisher(JointState, "actuator_states", 10),
+            **{f"{finger}/tip_wrench": node.create_publisher(
+                WrenchStamped, f"{finger}/tip_wrench", 10) for finger in hand.finger_names},
+            "/clock": node.create_publisher(Clock, "/clock", 10),
+            "/tf": node.create_publisher(TFMessage, "/tf", 10),
         }
-        self._wrenches = [
-            (node.create_publisher(wrench, f"{finger}/tip_wrench", 10),
-             WrenchStampedEncoder(frame(tip)))
-            for finger, tip in zip(hand.finger_names, hand.tip_site_names)]
-        self._clock_pub = node.create_publisher(rt.msg_type("rosgraph_msgs/msg/Clock"),
-                                                "/clock", 10)
+        send = {key: _sender(pub) for key, pub in self.publishers.items()}
+        self._js = [(send["joints"], JointStateEncoder(hand.joint_names)),
+                    (send["tendons"], JointStateEncoder(hand.tendon_names)),
+                    (send["servos"], JointStateEncoder(hand.servo_names))]
+        self._wrenches = [(send[f"{finger}/tip_wrench"], WrenchStampedEncoder(frame(tip)))
+                          for finger, tip in zip(hand.finger_names, hand.tip_site_names)]
+        self._send_clock = send["/clock"]
         self.clock_enabled = True
         self._tf = TFMessageEncoder([(frame(p), frame(c)) for p, c in sim_frames])
-        self._tf_pub = node.create_publisher(rt.msg_type("tf2_msgs/msg/TFMessage"), "/tf", 10)
-        self._diag_pub = node.create_publisher(
-            rt.msg_type("diagnostic_msgs/msg/DiagnosticArray"), "/diagnostics", 10)
+        self._send_tf = send["/tf"]
+        self._diag_pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._node = node
         self._fingers = list(hand.finger_names)
 
     def publish_clock(self, sim_time: float) -> None:
         if self.clock_enabled:
-            self._clock_pub.publish(encode_clock(*_split(sim_time)))
+            self._send_clock(encode_clock(*_split(sim_time)))
 
     def publish_state(self, sim: HandSimulation) -> None:
+        """joint_states, tendon_forces, actuator_states and the tip wrenches of this step."""
         tensions = sim.tendon_tensions()
-        readouts = {
-            "joints": (sim.joint_positions(), sim.joint_velocities(), sim.joint_efforts(tensions)),
-            "tendons": (sim.tendon_excursions(), sim.tendon_rates(), tensions),
-            "servos": (sim.actuator_positions(), sim.actuator_velocities(),
-                       sim.actuator_efforts()),
-        }
+        readouts = (
+            (sim.joint_positions(), sim.joint_velocities(), sim.joint_efforts(tensions)),
+            (sim.tendon_excursions(), sim.tendon_rates(), tensions),
+            (sim.actuator_positions(), sim.actuator_velocities(), sim.actuator_efforts()),
+        )
         sec, nanosec = _split(sim.time)
-        for key, (pub, encoder) in self._js.items():
-            pub.publish(encoder.encode(sec, nanosec, *readouts[key]))
-        for (pub, encoder), wrench in zip(self._wrenches, sim.tip_wrenches()):
-            pub.publish(encoder.encode(sec, nanosec, wrench.tolist()))
+        for (send, encoder), values in zip(self._js, readouts):
+            send(encoder.encode(sec, nanosec, *values))
+        for (send, encoder), wrench in zip(self._wrenches, sim.tip_wrenches().tolist()):
+            send(encoder.encode(sec, nanosec, wrench))
 
     def publish_tf(self, sim: HandSimulation) -> None:
-        self._tf_pub.publish(self._tf.encode(*_split(sim.time), sim.tf_poses()))
+        self._send_tf(self._tf.encode(*_split(sim.time), sim.tf_poses()))
 
     def publish_diagnostics(self, sim: HandSimulation, achieved: float, wanted: float,
                             paused: bool, behind: bool, lag: float = 0.0,
                             dropped: float = 0.0, clock_note: str = "") -> None:
-        status_cls = rt.msg_type("diagnostic_msgs/msg/DiagnosticStatus")
-        kv = rt.msg_type("diagnostic_msgs/msg/KeyValue")
-        level = status_cls.WARN if behind or sim.estopped else status_cls.OK
+        level = DiagnosticStatus.WARN if behind or sim.estopped else DiagnosticStatus.OK
         message = ("estop active" if sim.estopped else "paused" if paused else
                    "cannot keep up with real time" if behind else "running")
         # the namespace in both, so two hands on one domain stay apart on /diagnostics
         node = self._node
-        status = status_cls(level=level,
-                            name=f"{node.get_fully_qualified_name()}: physics",
-                            message=message, hardware_id=f"mujoco{node.get_namespace()}")
+        status = DiagnosticStatus(level=level,
+                                  name=f"{node.get_fully_qualified_name()}: physics",
+                                  message=message, hardware_id=f"mujoco{node.get_namespace()}")
         self_contact = np.linalg.norm(sim.tip_self_wrenches()[:, :3], axis=1)
-        status.values = [kv(key=k, value=v) for k, v in (
+        status.values = [KeyValue(key=k, value=v) for k, v in (
             ("real_time_factor", f"{achieved:.3f}"), ("real_time_factor_goal", f"{wanted:g}"),
             ("sim_time", f"{sim.time:.3f}"),
             # behind wall time now (caught up in bounded bursts) and given up at stalls
@@ -105,7 +118,7 @@ class StateMessages:
             *[(f"{finger}_tip_self_contact_N", f"{force:.2f}")
               for finger, force in zip(self._fingers, self_contact)],
         )]
-        array = rt.msg_type("diagnostic_msgs/msg/DiagnosticArray")(status=[status])
+        array = DiagnosticArray(status=[status])
         # sim time, like every other topic of the simulator (it is the clock's source)
         _stamp(array.header.stamp, sim.time)
         self._diag_pub.publish(array)

@@ -1,26 +1,30 @@
 """demonstrator_node in its own process (started the way a user does, with `hand run`),
-watched over real DDS on loopback: rates by `hand topic hz`, content by a probe node."""
+watched over real rclpy (Fast DDS) on loopback by a probe node. Its frame rate is a
+benchmark (bench/camera_render.py --node), not a test."""
 
-import os
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from visualization_msgs.msg import MarkerArray
 
-import hand_runtime as rt
 from hand_description import load_hand
 from hand_runtime.testing import NodeProcess, spin_until
 from hand_sim.kinect import KinectIntrinsics
 
 HAND = load_hand("human22")
 TOPICS = {
-    "/camera/rgb/image_raw": "sensor_msgs/msg/Image",
-    "/camera/depth_registered/image_raw": "sensor_msgs/msg/Image",
-    "/camera/rgb/camera_info": "sensor_msgs/msg/CameraInfo",
-    "/hand/demonstrator/joint_states": "sensor_msgs/msg/JointState",
-    "/hand/demonstrator/markers": "visualization_msgs/msg/MarkerArray",
+    "/camera/rgb/image_raw": Image,
+    "/camera/depth_registered/image_raw": Image,
+    "/camera/rgb/camera_info": CameraInfo,
+    "/hand/demonstrator/joint_states": JointState,
+    "/hand/demonstrator/markers": MarkerArray,
 }
+TIMEOUT = 60.0
 
 
 @pytest.fixture(scope="module")
@@ -33,30 +37,14 @@ def demonstrator():
     assert "Traceback" not in proc.output, proc.output[-3000:]
 
 
-def hz(topic, seconds):
-    result = subprocess.run([sys.executable, "-m", "hand_bringup", "topic", "hz", topic,
-                             "--duration", str(seconds)], capture_output=True, text=True,
-                            timeout=seconds + 60)
-    assert result.returncode == 0, result.stderr
-    rates = [float(line.split()[-1]) for line in result.stdout.splitlines()
-             if line.startswith("average rate:")]
-    assert rates, result.stdout + result.stderr
-    return rates[-1], result.stdout
-
-
-def test_images_at_30_hz(demonstrator):
-    rate, report = hz("/camera/rgb/image_raw", 8)
-    assert 27.0 <= rate <= 33.0, report + demonstrator.output[-2000:]
-
-
 def test_frames_and_ground_truth_share_stamps_and_are_consistent(demonstrator, rt_node):
+    """A frame's images, camera info, joints and markers share its stamp and agree with each other."""
+    # images 640x480 rgb8 / 16UC1 mm, markers on the hand in the depth image, joints in limits
     got = {topic: [] for topic in TOPICS}
-    for topic, type_name in TOPICS.items():
-        qos = rt.qos_profile_sensor_data if "image_raw" in topic else 10
-        rt_node.create_subscription(rt.msg_type(type_name), topic,
+    for topic, msg_type in TOPICS.items():
+        qos = qos_profile_sensor_data if "image_raw" in topic else 10
+        rt_node.create_subscription(msg_type, topic,
                                     lambda msg, topic=topic: got[topic].append(msg), qos)
-    assert spin_until(rt_node, lambda: all(len(v) >= 15 for v in got.values()), 40), (
-        {k: len(v) for k, v in got.items()}, demonstrator.output[-2000:])
 
     def stamps(topic):
         if topic.endswith("markers"):
@@ -64,9 +52,20 @@ def test_frames_and_ground_truth_share_stamps_and_are_consistent(demonstrator, r
                     for m in got[topic]}
         return {(m.header.stamp.sec, m.header.stamp.nanosec) for m in got[topic]}
 
-    rgb_stamps = stamps("/camera/rgb/image_raw")
+    def shared():
+        """Stamps heard on every topic (best-effort images may be dropped, not counted)."""
+        return set.intersection(*(stamps(topic) for topic in TOPICS))
+
+    # every topic of a frame carries the frame's stamp: frames heard whole on all five
+    assert spin_until(rt_node, lambda: len(shared()) >= 3, TIMEOUT), (
+        {k: len(v) for k, v in got.items()}, demonstrator.output[-2000:])
+    # and none carries a stamp of its own (ground truth and images of the same frames),
+    # between the first and last frames every topic was heard on (topics match at
+    # different times: one may hear a frame before another was subscribed)
+    frames = stamps("/hand/demonstrator/joint_states")
+    first, last = min(shared()), max(frames)
     for topic in TOPICS:
-        assert len(rgb_stamps & stamps(topic)) >= 0.6 * len(rgb_stamps), topic
+        assert {s for s in stamps(topic) if first <= s <= last} <= frames, topic
 
     intr = KinectIntrinsics()
     rgb, depth = got["/camera/rgb/image_raw"][-1], got["/camera/depth_registered/image_raw"][-1]
@@ -97,6 +96,7 @@ def test_frames_and_ground_truth_share_stamps_and_are_consistent(demonstrator, r
 
 
 def test_bad_parameters_exit_with_one_line():
+    """An unknown grasp, a distance or rate out of range: exit 2, one line, no traceback."""
     for param, message in [("grasp:=juggle", "grasp must be one of"),
                            ("distance:=0.1", "distance"), ("rate:=500.0", "rate")]:
         result = subprocess.run([sys.executable, "-m", "hand_sim.demonstrator_node",
@@ -107,6 +107,7 @@ def test_bad_parameters_exit_with_one_line():
 
 
 def test_help_lists_parameters():
+    """--help lists every parameter and exits 0."""
     result = subprocess.run([sys.executable, "-m", "hand_sim.demonstrator_node", "--help"],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0
@@ -114,32 +115,39 @@ def test_help_lists_parameters():
         assert name in result.stdout
 
 
-def _cpu_seconds(pid):
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def test_no_rendering_without_camera_subscribers(rt_node):
-    """Ground truth keeps coming; the renderer (most of the CPU) rests until someone
-    subscribes to the images. Both phases measured in the same run: CPU per frame."""
-    got, images = [], []
+    """Without image subscribers the node renders nothing (its /diagnostics counts), with one it renders."""
+    # frames published and rendered are counts, so a slow machine changes nothing
+    got, images, diags = [], [], []
 
-    def cpu_per_frame(proc, seconds=3.0):
-        cpu0, n0 = _cpu_seconds(proc.proc.pid), len(got)
-        spin_until(rt_node, lambda: False, seconds)
-        return (_cpu_seconds(proc.proc.pid) - cpu0) / max(1, len(got) - n0), len(got) - n0
+    def camera_status():
+        """The demonstrator's latest status on /diagnostics and its values, or None."""
+        for array in reversed(diags):
+            for status in array.status:
+                if status.name == "/hand/idle_demonstrator: camera":
+                    return status, {kv.key: int(kv.value) for kv in status.values}
+        return None
 
-    with NodeProcess([sys.executable, "-m", "hand_sim.demonstrator_node"]) as proc:
-        rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/JointState"),
-                                    "/hand/demonstrator/joint_states", got.append, 10)
-        # past start-up (imports, discovery), which costs more than a few frames
-        assert spin_until(rt_node, lambda: len(got) >= 40, 60), proc.output
-        idle, idle_frames = cpu_per_frame(proc)
-        rt_node.create_subscription(rt.msg_type("sensor_msgs/msg/Image"),
-                                    "/camera/rgb/image_raw", images.append,
-                                    rt.qos_profile_sensor_data, raw=True)
-        assert spin_until(rt_node, lambda: len(images) >= 3, 20), proc.output
-        watched, _ = cpu_per_frame(proc)
-    assert idle_frames >= 20  # ground truth still published without camera subscribers
-    assert idle < 0.5 * watched, (idle, watched)
+    def idle_for(frames):
+        found = camera_status()
+        return found is not None and found[1]["frames"] >= frames
+
+    # a node and images of its own: the module's demonstrator may still be running
+    argv = [sys.executable, "-m", "hand_sim.demonstrator_node", "--ros-args",
+            "-r", "__node:=idle_demonstrator", "-r", "/camera/rgb/image_raw:=/idle/rgb",
+            "-r", "/camera/depth_registered/image_raw:=/idle/depth"]
+    with NodeProcess(argv) as proc:
+        rt_node.create_subscription(JointState, "/hand/demonstrator/joint_states",
+                                    got.append, 10)
+        rt_node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+        assert spin_until(rt_node, lambda: len(got) >= 30 and idle_for(30), TIMEOUT), \
+            proc.output
+        status, values = camera_status()
+        assert values["frames_rendered"] == 0 and status.message.startswith("idle"), status
+        rt_node.create_subscription(Image, "/idle/rgb", images.append,
+                                    qos_profile_sensor_data, raw=True)
+        assert spin_until(rt_node, lambda: len(images) >= 3, TIMEOUT), proc.output
+        before = len(diags)
+        assert spin_until(rt_node, lambda: len(diags) > before and camera_status()[1][
+            "frames_rendered"] >= len(images), TIMEOUT), proc.output
+        assert camera_status()[0].message.startswith("rendering")

@@ -3,7 +3,9 @@ whatever is due, ticks every 4 ms, and is sometimes not run at all (a stall)."""
 
 import pytest
 
-from hand_sim.pacing import BURST_TICKS, MAX_LAG_S, KeepUpMonitor, RealTimePacer
+from hand_sim.pacing import (
+    BURST_TICKS, MAX_LAG_S, UNPACED_TICKS, KeepUpMonitor, RealTimePacer,
+)
 
 DT, TICK = 0.001, 0.004
 
@@ -51,9 +53,11 @@ def test_the_factor_scales_the_share_and_the_bound():
     assert sim == pytest.approx(2.0 * wall, abs=2 * DT)
 
 
-def test_unpaced_steps_one_tick_period_per_tick():
+def test_unpaced_steps_a_batch_of_tick_periods_per_tick():
+    """Unpaced (factor 0), each tick runs UNPACED_TICKS tick periods, whatever the wall time."""
     pacer = RealTimePacer(DT, TICK, 0.0)
-    assert pacer.steps_due(100.0, 0.0) == 4
+    assert pacer.steps_due(100.0, 0.0) == UNPACED_TICKS * 4
+    assert pacer.steps_due(0.0, 1000.0) == UNPACED_TICKS * 4
 
 
 def test_a_machine_that_cannot_keep_up_is_bounded_per_tick_and_reported():
