@@ -1,142 +1,57 @@
-"""JointState round-trip latency and message rate: hand_runtime vs raw Cyclone DDS and
-vs real rclpy (ROS 2 Jazzy, rmw_cyclonedds_cpp).
+"""JointState(23) round trip between two processes: our runtime (rclpy from the PyPI
+wheels on Fast DDS, with the workspace's loopback profile: UDP on 127.0.0.1 plus shared
+memory) against the real ROS 2 Jazzy peer (its own rclpy on Cyclone DDS, run from its own
+environment), in the same run on the same machine.
 
-Two processes each way, on loopback (the default LOCALHOST Cyclone config): this process
-sends a 23-joint JointState, an echo process of the same kind sends it back. All kinds are
-measured in the same run on the same machine; the goal (issue: foundation) is that
-hand_runtime adds under 50% to raw Cyclone's p50 round trip. rclpy is measured when it
-imports here or when HAND_ROS2_JAZZY names a folder with an activate.sh (as `make bench`
-sets it); otherwise it is reported as skipped.
+This process sends a 23-joint sensor_msgs/JointState, an echo process of the same kind
+sends it back; p50 and p99 of the round trip and the largest publish rate are printed, with
+the ratios wheels/peer and against the limit of issue 19 (the round trip p99 of the deleted
+home-made DDS backend, 0.9-1.1 ms measured then: 1.1 ms is the limit). The peer is measured
+when HAND_ROS2_JAZZY names a folder with activate.sh and HAND_ROS2_JAZZY_VENV its venv (as
+`make bench` sets them); otherwise it is reported as skipped.
 
     python bench/runtime_latency.py [--trips 2000] [--rate-seconds 3]
 """
 
-
 import argparse
 import json
 import os
+import random
 import statistics
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
-
-os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
-import numpy as np  # noqa: E402
 
 N_JOINTS = 23
+DDS_BACKEND_P99_US = 1100.0  # issue 19: the dds backend's round trip p99, the limit
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-# ---- raw Cyclone side: hand-written IdlStructs with ROS 2 names ------------------------
-# Module level: Cyclone resolves the (string) annotations from this module's globals.
-from cyclonedds.idl import IdlStruct, types  # noqa: E402
-
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: types.int32 = 0
-    nanosec: types.uint32 = 0
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time = field(default_factory=Time)
-    frame_id: str = ""
-
-
-@dataclass
-class RawJointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
-    header: Header = field(default_factory=Header)
-    name: types.sequence[str] = field(default_factory=list)
-    position: types.sequence[types.float64] = field(default_factory=list)
-    velocity: types.sequence[types.float64] = field(default_factory=list)
-    effort: types.sequence[types.float64] = field(default_factory=list)
-
-
-class RawEndpoint:
-    def __init__(self, send_topic: str, recv_topic: str) -> None:
-        from cyclonedds.core import ReadCondition, SampleState, ViewState, InstanceState, WaitSet
-        from cyclonedds.domain import Domain, DomainParticipant
-        from cyclonedds.pub import DataWriter
-        from cyclonedds.qos import Policy, Qos
-        from cyclonedds.sub import DataReader
-        from cyclonedds.topic import Topic
-        from cyclonedds.util import duration
-
-        from hand_runtime.dds.config import cyclone_config, domain_id
-
-        self.JointState = RawJointState
-        self.domain = Domain(domain_id(), cyclone_config())
-        dp = DomainParticipant(domain_id())
-        qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
-                  Policy.History.KeepLast(10))
-        self.writer = DataWriter(dp, Topic(dp, send_topic, self.JointState), qos=qos)
-        self.reader = DataReader(dp, Topic(dp, recv_topic, self.JointState), qos=qos)
-        self.waitset = WaitSet(dp)
-        self.waitset.attach(ReadCondition(self.reader, SampleState.Any | ViewState.Any
-                                          | InstanceState.Any))
-
-    def sample(self):
-        return self.JointState(name=[f"joint_{i}" for i in range(N_JOINTS)],
-                               position=[0.1] * N_JOINTS, velocity=[0.0] * N_JOINTS,
-                               effort=[0.0] * N_JOINTS)
-
-    def send(self, msg) -> None:
-        self.writer.write(msg)
-
-    def receive(self, timeout_s: float) -> list:
-        self.waitset.wait(int(timeout_s * 1e9))
-        return self.reader.take(N=100)
-
-
-class RuntimeEndpoint:
-    def __init__(self, send_topic: str, recv_topic: str) -> None:
-        import hand_runtime as rt
-
-        self.rt = rt
-        rt.init(args=[])
-        self.node = rt.Node(f"bench_{os.getpid()}")
-        self.JointState = rt.msg_type("sensor_msgs/msg/JointState")
-        self.inbox: list = []
-        self.pub = self.node.create_publisher(self.JointState, send_topic, 10)
-        self.node.create_subscription(self.JointState, recv_topic, self.inbox.append, 10)
-
-    def sample(self):
-        return self.JointState(name=[f"joint_{i}" for i in range(N_JOINTS)],
-                               position=np.full(N_JOINTS, 0.1), velocity=np.zeros(N_JOINTS),
-                               effort=np.zeros(N_JOINTS))
-
-    def send(self, msg) -> None:
-        self.pub.publish(msg)
-
-    def receive(self, timeout_s: float) -> list:
-        self.rt.spin_once(self.node, timeout_sec=timeout_s)
-        got, self.inbox[:] = list(self.inbox), []
-        return got
-
-
-class RclpyEndpoint(RuntimeEndpoint):
-    """Real rclpy: the same node code path a ROS 2 user has (rclpy's JointState)."""
+class Endpoint:
+    """One rclpy node with a publisher and a subscription; the same code on either side."""
 
     def __init__(self, send_topic: str, recv_topic: str) -> None:
         import rclpy
         from rclpy.node import Node
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
 
         self.rclpy = rclpy
         rclpy.init()
-        self.node = Node(f"bench_rclpy_{os.getpid()}")
+        self.node = Node(f"bench_{os.getpid()}")
         self.JointState = JointState
-        self.inbox = []
-        self.pub = self.node.create_publisher(JointState, send_topic, 10)
-        self.node.create_subscription(JointState, recv_topic, self.inbox.append, 10)
+        self.inbox: list = []
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.node.create_publisher(JointState, send_topic, qos)
+        self.node.create_subscription(JointState, recv_topic, self.inbox.append, qos)
 
     def sample(self):
         return self.JointState(name=[f"joint_{i}" for i in range(N_JOINTS)],
                                position=[0.1] * N_JOINTS, velocity=[0.0] * N_JOINTS,
                                effort=[0.0] * N_JOINTS)
+
+    def send(self, msg) -> None:
+        self.pub.publish(msg)
 
     def receive(self, timeout_s: float) -> list:
         self.rclpy.spin_once(self.node, timeout_sec=timeout_s)
@@ -144,50 +59,22 @@ class RclpyEndpoint(RuntimeEndpoint):
         return got
 
 
-def make(kind: str, send: str, recv: str):
-    prefix = "rt" if kind == "raw" else ""  # raw Cyclone spells the ROS mangling itself
-    cls = {"raw": RawEndpoint, "runtime": RuntimeEndpoint, "rclpy": RclpyEndpoint}[kind]
-    return cls(prefix + send, prefix + recv)
-
-
-def measure_rclpy(trips: int, rate_seconds: float) -> dict | str:
-    """rclpy's numbers, measured here if it imports, else in a child with Jazzy sourced;
-    the reason as a string when neither is possible."""
-    import importlib.util
-
-    if importlib.util.find_spec("rclpy") is not None:
-        return measure("rclpy", trips, rate_seconds)
-    from hand_runtime.testing import ros2_environment
-
-    env, why = ros2_environment()
-    if env is None:
-        return why
-    done = subprocess.run([sys.executable, __file__, "--role", "measure-one", "--kind", "rclpy",
-                           "--trips", str(trips), "--rate-seconds", str(rate_seconds)],
-                          env=env, capture_output=True, text=True, timeout=600)
-    if done.returncode != 0:
-        return f"rclpy run failed: {done.stderr[-500:]}"
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-# ---- the two roles --------------------------------------------------------------------
-def echo(kind: str, seconds: float) -> None:
-    ep = make(kind, "/bench/pong", "/bench/ping")
+def echo(seconds: float) -> None:
+    ep = Endpoint("/bench/pong", "/bench/ping")
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
         for msg in ep.receive(0.1):
-            if msg.header.frame_id == "count":
-                continue  # rate test: receive only
-            ep.send(msg)
-    print("echo done", flush=True)
+            if msg.header.frame_id != "count":  # the rate test only sends
+                ep.send(msg)
 
 
-def measure(kind: str, trips: int, rate_seconds: float) -> dict:
-    child = subprocess.Popen([sys.executable, __file__, "--role", "echo", "--kind", kind,
-                              "--seconds", str(30 + trips / 300 + rate_seconds)],
+def measure(trips: int, rate_seconds: float) -> dict:
+    """Round trips against an echo child of this same interpreter and environment."""
+    child = subprocess.Popen([sys.executable, __file__, "--role", "echo",
+                              "--seconds", str(60 + trips / 200 + rate_seconds)],
                              stdout=subprocess.DEVNULL)
     try:
-        ep = make(kind, "/bench/ping", "/bench/pong")
+        ep = Endpoint("/bench/ping", "/bench/pong")
         msg = ep.sample()
         _warm_up(ep, msg)
         rtts = []
@@ -201,29 +88,49 @@ def measure(kind: str, trips: int, rate_seconds: float) -> dict:
     finally:
         child.terminate()
         child.wait(timeout=10)
+    rtts.sort()
     return {"p50_us": 1e6 * statistics.median(rtts),
-            "p99_us": 1e6 * float(np.percentile(rtts, 99)), "rate_hz": rate}
+            "p99_us": 1e6 * rtts[min(len(rtts) - 1, int(0.99 * len(rtts)))],
+            "rate_hz": rate}
 
 
 def _warm_up(ep, msg) -> None:
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 30  # discovery on loopback can take a few seconds
     while time.monotonic() < deadline:
         ep.send(msg)
         if ep.receive(0.1):
-            for _ in range(50):  # drain duplicates from the repeated warm-up sends
+            end = time.monotonic() + 1.0  # drain the echoes of the repeated sends
+            while time.monotonic() < end:
                 ep.receive(0.01)
             return
-    raise RuntimeError("echo process never answered: DDS discovery failed")
+    raise RuntimeError("the echo process never answered: DDS discovery failed")
 
 
 def _send_rate(ep, msg, seconds: float) -> float:
-    """Messages per second one publisher can put out (the echo only receives them)."""
+    """Messages per second one publisher puts out (the echo only receives them)."""
     msg.header.frame_id = "count"
     sent, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         ep.send(msg)
         sent += 1
     return sent / (time.perf_counter() - t0)
+
+
+def measure_peer(trips: int, rate_seconds: float) -> dict | str:
+    """The Jazzy peer's numbers, from a child in the peer's own environment (its python,
+    rclpy and Cyclone DDS); the reason as a string when that is not possible."""
+    sys.path.insert(0, os.path.join(HERE, "..", "ros2_ws", "src", "hand_runtime"))
+    from hand_runtime.testing import ros2_environment
+
+    env, why = ros2_environment()
+    if env is None:
+        return why
+    done = subprocess.run(["python", __file__, "--role", "measure-one", "--trips", str(trips),
+                           "--rate-seconds", str(rate_seconds)], env=env, capture_output=True,
+                          text=True, timeout=900)
+    if done.returncode != 0:
+        return f"the peer's run failed: {done.stderr[-500:]}"
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def main() -> int:
@@ -233,42 +140,46 @@ def main() -> int:
     parser.add_argument("--rate-seconds", type=float, default=3.0)
     parser.add_argument("--role", choices=["measure", "measure-one", "echo"],
                         default="measure")
-    parser.add_argument("--kind", choices=["raw", "runtime", "rclpy"], default="raw")
     parser.add_argument("--seconds", type=float, default=60.0)
     args = parser.parse_args()
     if args.role == "echo":
         try:
-            echo(args.kind, args.seconds)
-        except KeyboardInterrupt:  # SIGTERM from the measuring process: done
+            echo(args.seconds)
+        except Exception:  # noqa: BLE001 - SIGTERM from the measuring process: done
             pass
         return 0
     if args.role == "measure-one":
-        print(json.dumps(measure(args.kind, args.trips, args.rate_seconds)))
+        print(json.dumps(measure(args.trips, args.rate_seconds)))
         return 0
-    results = {}
-    for kind in ("raw", "runtime"):
-        print(f"measuring {kind}: {args.trips} round trips ...", flush=True)
-        results[kind] = measure(kind, args.trips, args.rate_seconds)
-    print(f"measuring rclpy: {args.trips} round trips ...", flush=True)
-    rclpy_result = measure_rclpy(args.trips, args.rate_seconds)
-    if isinstance(rclpy_result, str):
-        print(f"   rclpy: skipped ({rclpy_result})")
+    # A domain of its own, on loopback (network rule): the peer child gets the same id.
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 99)))
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    sys.path.insert(0, os.path.join(HERE, "..", "ros2_ws", "src", "hand_runtime"))
+    from hand_runtime.loopback import apply_loopback_default
+
+    os.environ.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+    apply_loopback_default()
+    print(f"measuring rclpy wheels (Fast DDS, loopback + shared memory): {args.trips} round "
+          "trips ...", flush=True)
+    results = {"wheels": measure(args.trips, args.rate_seconds)}
+    print(f"measuring the Jazzy peer (rclpy on Cyclone DDS): {args.trips} round trips ...",
+          flush=True)
+    peer = measure_peer(args.trips, args.rate_seconds)
+    if isinstance(peer, str):
+        print(f"    peer: skipped ({peer})")
     else:
-        results["rclpy"] = rclpy_result
-    raw, ours = results["raw"], results["runtime"]
+        results["peer"] = peer
     for kind, r in results.items():
         print(f"{kind:>8}: round trip p50 {r['p50_us']:7.0f} us  p99 {r['p99_us']:7.0f} us  "
               f"max publish rate {r['rate_hz']:8.0f} msg/s")
-    ratio = ours["p50_us"] / raw["p50_us"]
-    print(f"ratio runtime/raw p50: {ratio:.2f} (goal < 1.50: {'met' if ratio < 1.5 else 'NOT met'})")
-    print(f"ratio runtime/raw p99: {ours['p99_us'] / raw['p99_us']:.2f}")
-    print(f"ratio runtime/raw rate: {ours['rate_hz'] / raw['rate_hz']:.2f}")
-    if "rclpy" in results:
-        real = results["rclpy"]
-        print(f"ratio runtime/rclpy p50: {ours['p50_us'] / real['p50_us']:.2f} "
-              f"(below 1: faster than real rclpy)")
-        print(f"ratio runtime/rclpy p99: {ours['p99_us'] / real['p99_us']:.2f}")
-        print(f"ratio runtime/rclpy rate: {ours['rate_hz'] / real['rate_hz']:.2f}")
+    ours = results["wheels"]
+    ratio = ours["p99_us"] / DDS_BACKEND_P99_US
+    print(f"ratio wheels p99 / dds backend p99 ({DDS_BACKEND_P99_US:.0f} us, issue 19): "
+          f"{ratio:.2f} (goal <= 1.00: {'met' if ratio <= 1.0 else 'NOT met'})")
+    if "peer" in results:
+        for key, what in (("p50_us", "p50"), ("p99_us", "p99"), ("rate_hz", "rate")):
+            print(f"ratio wheels/peer {what}: {ours[key] / results['peer'][key]:.2f}"
+                  + (" (below 1: faster than the peer)" if key != "rate_hz" else ""))
     return 0
 
 

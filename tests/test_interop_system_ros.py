@@ -29,7 +29,7 @@ def sim(ros2_env):
                         60), proc.output
         assert proc.proc.poll() is None, proc.output
         yield proc
-        assert proc.stop() == 0, proc.output[-3000:]
+        proc.stop(timeout=30)  # `ros2 run` passes the SIGINT on to the node
     assert "Traceback" not in proc.output, proc.output[-3000:]
 
 

@@ -7,12 +7,18 @@
   <maintainer email="hand-stack@example.org">Hand stack developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- the hand command: rclpy and the interfaces its tools use -->
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>hand_runtime</exec_depend>
   <exec_depend>hand_description</exec_depend>
   <exec_depend>hand_sim</exec_depend>
   <exec_depend>hand_control</exec_depend>
   <exec_depend>hand_bag</exec_depend>
   <exec_depend>hand_skill_capture</exec_depend>
+  <!-- ros2 launch of the launch files under a sourced ROS 2 (hand launch reads them itself) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>launch_yaml</exec_depend>
@@ -26,6 +32,7 @@
   <exec_depend>trajectory_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>std_srvs</test_depend>
   <test_depend>python3-scipy</test_depend>
   <test_depend>tmux</test_depend>
 

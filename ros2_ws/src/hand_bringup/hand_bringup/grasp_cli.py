@@ -5,15 +5,17 @@ from __future__ import annotations
 import argparse
 import math
 import textwrap
-import time
 from typing import Any
+
+from hand_bringup.cli_node import DDS_NOTE
 
 EPILOG = """\
 Publishes one trajectory_msgs/msg/JointTrajectory on <ns>/joint_targets (reliable QoS):
 every joint of the hand, one point reached after --duration seconds, with the grip as
 feed-forward effort (N·m) when --grip is given. Waits for a subscriber (the controller),
-sends, waits until it is acknowledged, exits 0. Exits 1 when no subscriber appears
-within --timeout.
+waits for the matching to settle (a recorder gets it too), sends, waits until every
+subscriber has acknowledged it, exits 0. Exits 1 when no subscriber appears within
+--timeout.
 
 grasps (joint angles in rad; `hand grasp --list` prints them with their sources):
   open  power  precision  pinch  cylindrical  top  lateral
@@ -35,7 +37,7 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "grasp", help="send a named grasp (open, power, precision, ...) to the controller",
         description="Send one named grasp to the hand's controller as a joint setpoint.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EPILOG + DDS_NOTE, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("name", nargs="?", help="the grasp: open, power, precision, pinch, "
                         "cylindrical, top or lateral")
     parser.add_argument("--list", action="store_true", help="list the grasps and exit")
@@ -132,24 +134,21 @@ def flow_yaml(msg: Any, joint_names: str | None = None) -> str:
 def _send(topic: str, msg: Any, timeout: float, name: str) -> int:
     import sys
 
-    import hand_runtime as rt
+    from trajectory_msgs.msg import JointTrajectory
+
     from hand_bringup import joint_targets
-    from hand_bringup.cli_node import cli_node
+    from hand_bringup.cli_node import cli_node, linger, wait_for_subscribers
 
     with cli_node("grasp") as node:
-        pub = node.create_publisher(rt.msg_type(joint_targets.TRAJECTORY), topic,
-                                    joint_targets.targets_qos())
-        deadline = time.monotonic() + timeout
-        while pub.get_subscription_count() < 1:
-            if time.monotonic() >= deadline:
-                print(f"hand grasp: error: no subscriber on {topic} after {timeout:g} s; is "
-                      f"the controller running in that namespace? (check with 'hand topic "
-                      f"info {topic}')", file=sys.stderr)
-                return 1
-            time.sleep(0.05)
+        pub = node.create_publisher(JointTrajectory, topic, joint_targets.TARGETS_QOS)
+        # the controller and any recorder: all matched before the one message goes
+        if not wait_for_subscribers(pub, 1, timeout):
+            print(f"hand grasp: error: no subscriber on {topic} after {timeout:g} s; is "
+                  f"the controller running in that namespace? (check with 'hand topic "
+                  f"info {topic}')", file=sys.stderr)
+            return 1
         pub.publish(msg)
-        acked = pub.wait_for_all_acked(rt.Duration(seconds=max(1.0, min(timeout, 5.0))))
-        if not acked:
+        if not linger(pub):
             print(f"hand grasp: error: sent '{name}' on {topic} but the subscriber did not "
                   f"acknowledge it", file=sys.stderr)
             return 1

@@ -195,14 +195,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         usage="hand launch [-h] [-p] (<file> | <package> <file>) [name:=value ...]",
         help="start the nodes of a YAML launch file (like ros2 launch)",
         description="Start the nodes of a ROS 2 YAML launch file (the launch_yaml format "
-                    "`ros2 launch` reads: arg, let, node, include; $(var), $(env), "
-                    "$(find-pkg-share), $(dirname)), each node in its own process with its "
-                    "output prefixed by [<name>]. Ctrl-C stops them all: SIGINT, then "
+                    "`ros2 launch` reads: arg, let, node, include, group, "
+                    "push-ros-namespace; $(var), $(env), $(find-pkg-share), $(dirname)), "
+                    "each node in its own process with its output prefixed by [<name>]. "
+                    "Ctrl-C stops them all: SIGINT, then "
                     f"SIGTERM after {SIGTERM_TIMEOUT_S:g} s, then SIGKILL. Exits 1 if a node "
-                    "failed.",
+                    "failed. The nodes run on rclpy and inherit this environment: DDS on "
+                    "loopback (the workspace's Fast DDS profile) unless "
+                    "ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET or FASTRTPS_DEFAULT_PROFILES_FILE "
+                    "says otherwise.",
         epilog="examples:\n"
                "  hand launch hand_bringup example.launch.yaml\n"
                "  hand launch hand_bringup example.launch.yaml preset:=pupin\n"
+               "  hand launch hand_bringup sim.launch.yaml namespace:=/left_hand   "
+               "a second hand\n"
                "  hand launch ./my.launch.yaml use_sim_time:=true\n"
                "  hand launch -p hand_bringup example.launch.yaml   show the commands only",
         formatter_class=argparse.RawDescriptionHelpFormatter,

@@ -18,22 +18,35 @@ it, so one file serves both::
             - {name: gains, param: [{name: kp, value: 2.0}]}     # gains.kp
             - {from: $(find-pkg-share hand_bringup)/config/sim.yaml}
           remap: [{from: joint_states, to: /hand/joint_states}]
-          env: [{name: HAND_RMW, value: dds}]
+          env: [{name: MUJOCO_GL, value: egl}]
       - include:
           file: $(dirname)/other.launch.yaml
           arg: [{name: preset, value: $(var preset)}]
+      - group:                      # a second hand: everything below in /left_hand
+          scoped: true              # (the default) what is set inside stays inside
+          children:
+            - push-ros-namespace: {namespace: left_hand}
+            - node: {pkg: hand_sim, exec: sim_node}               # /left_hand/hand_sim
+            - node: {pkg: hand_control, exec: controller_node, namespace: ctl}  # /left_hand/ctl
 
-Actions: ``arg``, ``let``, ``node``, ``include``, each optionally with ``if``/``unless``.
-Substitutions: ``$(var n)``, ``$(env N [default])``, ``$(optenv N [default])``,
-``$(find-pkg-share pkg)``, ``$(dirname)``, ``$(filename)``. As in `ros2 launch`, an included
-file sees and changes the includer's launch configurations (no scoping), relative include
-paths are relative to the working directory, and text in ``args`` is split like a shell
-while each substitution's value stays inside one argument.
+Actions: ``arg``, ``let``, ``node``, ``include``, ``group`` (``scoped``, ``forwarding``,
+``keep``, ``children``, or just a list of actions) and ``push-ros-namespace`` (also spelt
+``push_ros_namespace``), each optionally with ``if``/``unless``. Substitutions: ``$(var n)``,
+``$(env N [default])``, ``$(optenv N [default])``, ``$(find-pkg-share pkg)``, ``$(dirname)``,
+``$(filename)``. As in `ros2 launch`, an included file sees and changes the includer's
+launch configurations (no scoping; a scoped group is what scopes), relative include paths
+are relative to the working directory, and text in ``args`` is split like a shell while
+each substitution's value stays inside one argument.
+
+Namespaces follow launch_ros: a pushed namespace is the launch configuration
+``ros_namespace``; a node's relative ``namespace`` goes under it, an absolute one replaces
+it, and a node without one gets it (or none, and keeps the namespace its code gives it).
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shlex
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -48,12 +61,16 @@ from hand_bringup.cli import UsageError
 # Actions `ros2 launch` has that this reader does not (yet): named so that the error says
 # "not supported" rather than "unknown", which would suggest a typo.
 _UNSUPPORTED_ACTIONS = frozenset({
-    "executable", "group", "timer", "log", "set_env", "unset_env", "append_env",
-    "set_parameter", "set_remap", "push_ros_namespace", "push-ros-namespace", "set_use_sim_time",
+    "executable", "timer", "log", "set_env", "unset_env", "append_env",
+    "set_parameter", "set_remap", "set_use_sim_time",
     "node_container", "load_composable_node", "composable_node", "lifecycle_node", "for",
     "reset", "shutdown",
 })
+_SUPPORTED = "arg, let, node, include, group, push-ros-namespace"
 _MAX_INCLUDE_DEPTH = 32
+ROS_NAMESPACE = "ros_namespace"  # the launch configuration launch_ros pushes namespaces in
+# rcl's namespace rule: absolute, tokens of alphanumerics and _ not starting with a digit
+_NAMESPACE = re.compile(r"/|(/[A-Za-z_][A-Za-z0-9_]*)+")
 
 
 @dataclass(frozen=True)
@@ -200,14 +217,18 @@ class _State:
                              f"got {entry!r}")
         kind, body = next(iter(entry.items()))
         handler = {"arg": self.arg, "let": self.let, "node": self.node,
-                   "include": self.include_action}.get(kind)
+                   "include": self.include_action, "group": self.group,
+                   "push-ros-namespace": self.push_ros_namespace,
+                   "push_ros_namespace": self.push_ros_namespace}.get(kind)
         if handler is None:
             if kind in _UNSUPPORTED_ACTIONS:
                 raise self.error(f"action '{kind}' is not supported by hand launch "
-                                 "(supported: arg, let, node, include)")
-            raise self.error(f"unknown action '{kind}' (supported: arg, let, node, include)")
+                                 f"(supported: {_SUPPORTED})")
+            raise self.error(f"unknown action '{kind}' (supported: {_SUPPORTED})")
         if kind == "include" and isinstance(body, str):
             body = {"file": body}  # launch_yaml's short form `- include: path`
+        if kind == "group" and isinstance(body, list):
+            body = {"children": body}  # launch_yaml's short form: the actions themselves
         if not isinstance(body, dict):
             raise self.error(f"'{kind}' must be a mapping of attributes, got {body!r}")
         if self.condition(kind, body):
@@ -286,10 +307,8 @@ class _State:
                 values = self.param(entry, "")
                 params += values
                 ordered += [("-p", f"{key}:={value}") for key, value in values]
-        namespace = None
-        if "namespace" in body:
-            namespace = self.text(body["namespace"], "node.namespace")
-            namespace = namespace if namespace.startswith("/") else "/" + namespace
+        own = self.text(body["namespace"], "node.namespace") if "namespace" in body else None
+        namespace = self.namespace(self.configs.get(ROS_NAMESPACE), own)
         self.out.nodes.append(NodeSpec(
             package=self.text(body["pkg"], "node.pkg"),
             executable=self.text(body["exec"], "node.exec"),
@@ -309,6 +328,59 @@ class _State:
             source=str(self.files[-1]),
             param_args=tuple(ordered),
         ))
+
+    def group(self, body: dict[str, Any]) -> None:
+        self.keys("group", body, {"children"}, {"scoped", "forwarding", "keep"})
+        scoped = self.flag(body, "scoped", True)
+        forwarding = self.flag(body, "forwarding", True)
+        children = body["children"] or []
+        if not isinstance(children, list):
+            raise self.error("group.children must be a list of actions")
+        # keep: launch configurations for the group, evaluated before any is cleared
+        kept = {self.text(k.get("name"), "group.keep.name"):
+                self.text(k.get("value"), "group.keep.value")
+                for k in self.entries(body, "keep", "group", {"name", "value"})}
+        outer = dict(self.configs)
+        if scoped and not forwarding:
+            self.configs.clear()
+        self.configs.update(kept)
+        try:
+            for entry in children:
+                self.action(entry)
+        finally:
+            if scoped:  # what the children set (a pushed namespace too) ends here
+                self.configs.clear()
+                self.configs.update(outer)
+
+    def push_ros_namespace(self, body: dict[str, Any]) -> None:
+        self.keys("push-ros-namespace", body, {"namespace"}, set())
+        pushed = self.text(body["namespace"], "push-ros-namespace.namespace")
+        self.configs[ROS_NAMESPACE] = self.namespace(self.configs.get(ROS_NAMESPACE), pushed)
+
+    def namespace(self, base: str | None, ns: str | None) -> str | None:
+        """launch_ros's prefix_namespace then make_namespace_absolute, checked by rcl's
+        rule: `ns` under `base` when relative, `ns` alone when absolute."""
+        if ns is None and base is None:
+            return None
+        if ns is None:
+            combined = base
+        elif not base or ns.startswith("/"):
+            combined = ns
+        else:
+            combined = ("" if base == "/" else base) + "/" + ns
+        combined = "/" + combined.strip("/")
+        if not _NAMESPACE.fullmatch(combined):
+            raise self.error(f"invalid namespace '{combined}': it must be absolute, made "
+                             "of alphanumerics and '_', no token starting with a digit")
+        return combined
+
+    def flag(self, body: dict[str, Any], key: str, default: bool) -> bool:
+        # launch_yaml takes a YAML bool here, not text (no substitutions)
+        if key not in body:
+            return default
+        if not isinstance(body[key], bool):
+            raise self.error(f"group.{key} must be true or false, got {body[key]!r}")
+        return body[key]
 
     def param(self, entry: dict[str, Any], prefix: str) -> list[tuple[str, str]]:
         if "name" not in entry or ("value" in entry) == ("param" in entry):

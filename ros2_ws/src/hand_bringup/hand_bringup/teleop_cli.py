@@ -3,8 +3,8 @@
 The shell around :class:`hand_bringup.teleop_state.Teleop`: it reads keys, publishes the
 setpoints on ``<ns>/joint_targets`` and estop on ``<ns>/estop``, and shows
 ``<ns>/joint_states`` and ``<ns>/tendon_forces`` live. curses.wrapper restores the
-terminal on every way out: q, Ctrl-C, SIGTERM (hand_runtime turns it into
-KeyboardInterrupt) and exceptions.
+terminal on every way out: q, Ctrl-C and SIGTERM (rclpy's handlers shut the context down,
+which ends the loop; the exit code is then 130 or 143) and exceptions.
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ import os
 import sys
 import time
 from typing import Any
+
+from hand_bringup.cli_node import DDS_NOTE
 
 from hand_bringup.teleop_state import help_text
 
@@ -46,7 +48,7 @@ def register(subparsers: Any) -> None:
         "teleop", help="drive the hand from the keyboard (curses terminal UI)",
         description="Jog joints, open/close fingers, call named grasps and toggle estop "
                     "from the keyboard, watching the joint angles and tendon tensions.",
-        epilog=EPILOG.format(keys=help_text()),
+        epilog=EPILOG.format(keys=help_text()) + DDS_NOTE,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--ns", default="/hand", help="the hand's namespace (default /hand)")
     parser.add_argument("--preset", default="pupin",
@@ -99,16 +101,14 @@ def cmd_teleop(args: argparse.Namespace) -> int:
 
     from hand_bringup.cli_node import cli_node
 
-    code = 0
     with cli_node("teleop") as node:
         shell = _Shell(node, teleop, topics, args.ns)
         try:
             curses.wrapper(shell.loop)
-        except KeyboardInterrupt:
-            code = 130  # Ctrl-C or SIGTERM: wrapper already put the terminal back
-    print(f"hand teleop: sent {shell.sent} setpoint(s); estop "
-          f"{'ON' if teleop.estop else 'off'}")
-    return code
+        finally:  # also after a signal: the terminal is back by now
+            print(f"hand teleop: sent {shell.sent} setpoint(s); estop "
+                  f"{'ON' if teleop.estop else 'off'}")
+    return 0
 
 
 _KEYS = {"KEY_UP": "UP", "KEY_DOWN": "DOWN", "KEY_LEFT": "LEFT", "KEY_RIGHT": "RIGHT",
@@ -120,29 +120,28 @@ class _Shell:
     """Wires Teleop to the topics and the screen."""
 
     def __init__(self, node: Any, teleop: Any, topics: dict[str, str], ns: str) -> None:
-        import hand_runtime as rt
+        from rclpy.qos import qos_profile_sensor_data
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Bool
+        from trajectory_msgs.msg import JointTrajectory
+
         from hand_bringup import joint_targets
+        from hand_runtime.estop import LATCHED, subscribe_any_durability
 
         self.node, self.teleop, self.ns = node, teleop, ns
         self.sent = 0
         self.measured: dict[str, float] | None = None
         self.tensions: dict[str, float] | None = None
         self.last_joints = -math.inf
-        js = rt.msg_type("sensor_msgs/msg/JointState")
-        boolean = rt.msg_type(joint_targets.BOOL)
-        self.bool_cls = boolean
-        self.targets_pub = node.create_publisher(rt.msg_type(joint_targets.TRAJECTORY),
-                                                 topics["joint_targets"],
-                                                 joint_targets.targets_qos())
-        self.estop_pub = node.create_publisher(boolean, topics["estop"],
-                                               joint_targets.estop_qos())
-        node.create_subscription(js, topics["joint_states"], self._on_joints,
-                                 rt.qos_profile_sensor_data)
-        node.create_subscription(js, topics["tendon_forces"], self._on_tendons,
-                                 rt.qos_profile_sensor_data)
-        from hand_runtime.estop import subscribe_any_durability
-
-        subscribe_any_durability(node, boolean, topics["estop"], self._on_estop)
+        self.targets_pub = node.create_publisher(JointTrajectory, topics["joint_targets"],
+                                                 joint_targets.TARGETS_QOS)
+        self.estop_pub = node.create_publisher(Bool, topics["estop"], LATCHED)
+        # best effort reads both kinds of publisher, and a slow screen never holds them up
+        node.create_subscription(JointState, topics["joint_states"], self._on_joints,
+                                 qos_profile_sensor_data)
+        node.create_subscription(JointState, topics["tendon_forces"], self._on_tendons,
+                                 qos_profile_sensor_data)
+        subscribe_any_durability(node, Bool, topics["estop"], self._on_estop)
 
     def _on_joints(self, msg: Any) -> None:
         if len(msg.position) == len(msg.name):
@@ -160,8 +159,11 @@ class _Shell:
     def loop(self, screen: Any) -> None:
         import curses
 
-        import hand_runtime as rt
+        import rclpy
+        from std_msgs.msg import Bool
+
         from hand_bringup import joint_targets
+        from hand_bringup.cli_node import running
 
         try:
             curses.curs_set(0)
@@ -169,8 +171,8 @@ class _Shell:
             pass  # terminals without cursor control still work
         screen.keypad(True)
         screen.timeout(50)  # redraw at 20 Hz while no key is pressed
-        while rt.ok():
-            rt.spin_once(self.node, timeout_sec=0.0)
+        while running():
+            rclpy.spin_once(self.node, timeout_sec=0.0)
             self._draw(screen)
             try:
                 key = screen.get_wch()
@@ -181,7 +183,7 @@ class _Shell:
             if action.kind == "quit":
                 return
             if action.kind == "estop":
-                self.estop_pub.publish(self.bool_cls(data=action.estop))
+                self.estop_pub.publish(Bool(data=action.estop))
             elif action.kind == "send":
                 t = self.teleop
                 self.targets_pub.publish(joint_targets.trajectory(
@@ -196,7 +198,8 @@ class _Shell:
         # a hand that stopped publishing shows "-", not its last angles as if live
         fresh = time.monotonic() - self.last_joints < 1.0
         lines = self.teleop.screen(self.measured if fresh else None,
-                                   self.tensions if fresh else None, self.ns)
+                                   self.tensions if fresh else None, self.ns,
+                                   self.targets_pub.get_subscription_count())
         screen.erase()
         height, width = screen.getmaxyx()
         for row, line in enumerate(lines[:height]):

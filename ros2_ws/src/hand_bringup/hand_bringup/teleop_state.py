@@ -187,12 +187,16 @@ class Teleop:
 
     # -- drawing --------------------------------------------------------------------------
     def screen(self, measured: dict[str, float] | None, tensions: dict[str, float] | None,
-               ns: str = "/hand") -> list[str]:
-        """The whole UI as text: a header, one row per finger, the status line, the keys."""
+               ns: str = "/hand", listeners: int | None = None) -> list[str]:
+        """The whole UI as text: a header, one row per finger, the status line, the keys.
+        `listeners`: how many subscribers the setpoints have (the controller, a recorder),
+        so an operator sees whether anyone hears them."""
         cols = ["abd", "mcp", "pip", "dip"]
         estop = "ESTOP ON" if self.estop else "estop off"
+        heard = "" if listeners is None else \
+            f"  joint_targets: {listeners} subscriber{'' if listeners == 1 else 's'}"
         lines = [f"hand teleop  {ns}  [{estop}]  step {self.step:.3f} rad  "
-                 f"grip {self.grip if self.grip else 0:g} N·m",
+                 f"grip {self.grip if self.grip else 0:g} N·m{heard}",
                  "cells: target / measured rad, tendon tension N" +
                  ("" if measured is not None else "   (no joint_states in the last second)"),
                  f"  {'':<7}" + "".join(f"{c:<18}" for c in cols)]

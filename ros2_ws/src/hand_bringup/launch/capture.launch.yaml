@@ -13,6 +13,10 @@
 #   ros2 launch hand_bringup capture.launch.yaml record:=false   (after colcon build)
 launch:
   - arg:
+      name: namespace
+      default: hand
+      description: the hand's namespace (hand - /hand; /left_hand for a second hand; a relative one goes under a namespace an includer pushed)
+  - arg:
       name: grasp
       default: cylindrical
       description: what the demonstrator does (the names of hand grasp - cylindrical, top, lateral, power, precision, pinch, open - or open_close; prehensile = power)
@@ -65,6 +69,7 @@ launch:
       pkg: hand_sim
       exec: demonstrator_node
       name: demonstrator
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/demonstrator.yaml
@@ -79,6 +84,7 @@ launch:
       pkg: hand_skill_capture
       exec: capture_node
       name: hand_capture
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/capture.yaml
@@ -91,6 +97,7 @@ launch:
       if: $(var sim)
       file: $(find-pkg-share hand_bringup)/launch/sim.launch.yaml
       arg:
+        - {name: namespace, value: $(var namespace)}
         - {name: preset, value: $(var preset)}
         - {name: scene, value: $(var scene)}
         - {name: record, value: $(var record)}

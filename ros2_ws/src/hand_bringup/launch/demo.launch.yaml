@@ -10,6 +10,10 @@
 # (out/demo/subject.yaml: the demonstrator's skeleton, written by make demo)
 launch:
   - arg:
+      name: namespace
+      default: hand
+      description: the hand's namespace (hand - /hand; /left_hand for a second hand; a relative one goes under a namespace an includer pushed)
+  - arg:
       name: grasp
       default: precision
       description: what the demonstrator does (cylindrical, top, lateral, prehensile, precision, pinch, open_close)
@@ -58,6 +62,7 @@ launch:
       pkg: hand_bag
       exec: recorder_node
       name: hand_bag_recorder
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/recorder.yaml
@@ -68,6 +73,7 @@ launch:
   - include:
       file: $(find-pkg-share hand_bringup)/launch/capture.launch.yaml
       arg:
+        - {name: namespace, value: $(var namespace)}
         - {name: grasp, value: $(var grasp)}
         - {name: subject, value: $(var subject)}
         - {name: demonstrator, value: $(var demonstrator)}
@@ -78,6 +84,7 @@ launch:
   - include:
       file: $(find-pkg-share hand_bringup)/launch/sim.launch.yaml
       arg:
+        - {name: namespace, value: $(var namespace)}
         - {name: scene, value: $(var scene)}
         - {name: present, value: $(var present)}
         - {name: record, value: "false"}

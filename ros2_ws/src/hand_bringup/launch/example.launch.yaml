@@ -4,6 +4,10 @@
 # See which commands it would run: hand launch -p hand_bringup example.launch.yaml
 launch:
   - arg:
+      name: namespace
+      default: hand
+      description: the hand's namespace (hand - /hand; /left_hand for a second hand; a relative one goes under a namespace an includer pushed)
+  - arg:
       name: preset
       default: pupin
       description: hand model preset that hand_description builds the model from
@@ -15,6 +19,7 @@ launch:
       pkg: hand_sim
       exec: sim_node
       name: hand_sim
+      namespace: $(var namespace)
       output: screen
       param:
         - name: preset

@@ -8,6 +8,10 @@
 # Bus settings: config/servo_bridge.yaml; servo wiring: config/servo_map.yaml.
 launch:
   - arg:
+      name: namespace
+      default: hand
+      description: the hand's namespace (hand - /hand; /left_hand for a second hand; a relative one goes under a namespace an includer pushed)
+  - arg:
       name: preset
       default: pupin
       description: hand model preset the controller (and emulator) build the hand from
@@ -48,6 +52,7 @@ launch:
       pkg: hand_servo_bridge
       exec: emulator_node
       name: hand_servo_emulator
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/servo_emulator.yaml
@@ -61,6 +66,7 @@ launch:
       pkg: hand_servo_bridge
       exec: bridge_node
       name: hand_servo_bridge
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/servo_bridge.yaml
@@ -76,6 +82,7 @@ launch:
       pkg: hand_servo_bridge
       exec: bridge_node
       name: hand_servo_bridge
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/servo_bridge.yaml
@@ -90,6 +97,7 @@ launch:
       pkg: hand_control
       exec: controller_node
       name: hand_control
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/controller.yaml
@@ -104,6 +112,7 @@ launch:
       pkg: hand_bag
       exec: recorder_node
       name: hand_bag_recorder
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/recorder.yaml

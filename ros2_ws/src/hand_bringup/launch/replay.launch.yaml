@@ -7,6 +7,10 @@
 #   ros2 launch hand_bringup replay.launch.yaml bag:=/tmp/grasp_bag   (after colcon build)
 launch:
   - arg:
+      name: namespace
+      default: hand
+      description: the hand's namespace (hand - /hand; /left_hand for a second hand; a relative one goes under a namespace an includer pushed)
+  - arg:
       name: bag
       description: bag directory or .mcap file to play
   - arg:
@@ -57,8 +61,12 @@ launch:
       pkg: hand_bag
       exec: player_node
       name: hand_bag_player
+      namespace: $(var namespace)
       output: screen
       args: $(var bag)  # player_node takes its bag as a command-line argument
+      remap:  # the played commands reach the hand in this namespace (for /hand: as recorded)
+        - {from: /hand/joint_targets, to: joint_targets}
+        - {from: /hand/estop, to: estop}
       param:
         - from: $(find-pkg-share hand_bringup)/config/player.yaml
         - name: topics
@@ -74,6 +82,7 @@ launch:
       if: $(var drive)
       file: $(find-pkg-share hand_bringup)/launch/sim.launch.yaml
       arg:
+        - {name: namespace, value: $(var namespace)}
         - {name: preset, value: $(var preset)}
         - {name: scene, value: $(var scene)}
         - {name: record, value: $(var record)}

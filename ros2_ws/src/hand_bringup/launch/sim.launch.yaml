@@ -7,6 +7,10 @@
 # See the commands it runs: hand launch -p hand_bringup sim.launch.yaml
 launch:
   - arg:
+      name: namespace
+      default: hand
+      description: the hand's namespace (hand - /hand; /left_hand for a second hand; a relative one goes under a namespace an includer pushed)
+  - arg:
       name: preset
       default: pupin
       description: hand model preset (pupin, dexterous17, human22) or a parameter YAML file
@@ -42,6 +46,7 @@ launch:
       pkg: hand_sim
       exec: sim_node
       name: hand_sim
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/sim.yaml
@@ -58,6 +63,7 @@ launch:
       pkg: hand_control
       exec: controller_node
       name: hand_control
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/controller.yaml
@@ -71,6 +77,7 @@ launch:
       pkg: hand_bag
       exec: recorder_node
       name: hand_bag_recorder
+      namespace: $(var namespace)
       output: screen
       param:
         - from: $(find-pkg-share hand_bringup)/config/recorder.yaml

@@ -1,5 +1,6 @@
 """The `hand` command itself: help that teaches, one-line errors, both ways to start it."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -7,6 +8,9 @@ from pathlib import Path
 import pytest
 
 from hand_bringup.cli import UsageError, build_parser, main
+from hand_runtime.loopback import PROFILE_PATH
+
+FIXTURE_PREFIX = Path(__file__).parent / "fixtures" / "prefix"
 
 HAND_SCRIPT = Path(sys.executable).parent / "hand"  # the console script setup.py declares
 
@@ -55,3 +59,35 @@ def test_usage_error_raised_by_a_command_is_reported(capsys):
     assert main(["run", "no_such_pkg", "x"]) == 2
     assert capsys.readouterr().err.startswith("hand: error: package 'no_such_pkg' not found")
     assert issubclass(UsageError, Exception)
+
+
+def test_help_says_what_the_runtime_is_and_how_dds_stays_local():
+    """hand --help names rclpy, the loopback profile and how to opt in to the network."""
+    result = subprocess.run([sys.executable, "-m", "hand_bringup", "--help"],
+                            capture_output=True, text=True, timeout=30)
+    text = " ".join(result.stdout.split())
+    assert "runtime: rclpy" in text
+    assert "FASTRTPS_DEFAULT_PROFILES_FILE" in text and "ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET" in text
+
+
+def _child_env(**extra):
+    """The environment `hand run` gives a child (it prints it, then runs the sleeper),
+    started from a shell that set none of the DDS variables."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("FASTRTPS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    env.update(AMENT_PREFIX_PATH=str(FIXTURE_PREFIX), **extra)
+    done = subprocess.run([sys.executable, "-m", "hand_bringup", "run", "--prefix",
+                           """sh -c 'env; exec "$0" "$@"'""", "fakepkg", "sleeper", "--exit",
+                           "0"], env=env, capture_output=True, text=True, timeout=30)
+    assert done.returncode == 0, done.stderr
+    return dict(line.split("=", 1) for line in done.stdout.splitlines() if "=" in line)
+
+
+def test_children_inherit_the_loopback_profile_unless_the_user_opts_out():
+    """Nodes hand runs get the loopback Fast DDS profile; SUBNET or a profile of the
+    user's own is left alone."""
+    assert _child_env()["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(PROFILE_PATH)
+    subnet = _child_env(ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
+    assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in subnet
+    own = _child_env(FASTRTPS_DEFAULT_PROFILES_FILE="/etc/my_profile.xml")
+    assert own["FASTRTPS_DEFAULT_PROFILES_FILE"] == "/etc/my_profile.xml"

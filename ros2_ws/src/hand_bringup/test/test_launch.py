@@ -1,6 +1,9 @@
 """`hand launch`: real child processes, real signals, output prefixes and exit codes."""
 
+import json
+import os
 import signal
+import subprocess
 import sys
 import textwrap
 import time
@@ -8,8 +11,11 @@ from pathlib import Path
 
 import pytest
 
+from hand_bringup.launch_file import parse_launch_file
+from hand_runtime.testing import require_ros2, spin_until
+
 sys.path.insert(0, str(Path(__file__).parent / "fixtures"))
-from hand_process import HandProcess, run_hand  # noqa: E402
+from hand_process import PREFIX, HandProcess, run_hand  # noqa: E402
 
 
 def write(tmp_path: Path, text: str, name: str = "test.launch.yaml") -> str:
@@ -158,3 +164,84 @@ def test_user_errors_exit_2_with_one_line_and_start_nothing(tmp_path, text, args
     assert result.returncode == 2
     assert result.stderr.startswith("hand: error: ") and message in result.stderr
     assert result.stderr.count("\n") == 1 and result.stdout == ""
+
+
+def test_namespace_argument_moves_the_whole_hand(rt_node):
+    """sim.launch.yaml namespace:=/left_hand: the sim and controller run as
+    /left_hand/hand_sim and /left_hand/hand_control, with /left_hand/... topics and none
+    under /hand."""
+    from sensor_msgs.msg import JointState
+
+    got = []
+    rt_node.create_subscription(JointState, "/left_hand/joint_states", got.append, 10)
+    hand = HandProcess("launch", "hand_bringup", "sim.launch.yaml", "namespace:=/left_hand",
+                       "record:=false")
+    try:
+        nodes = lambda: {f"{ns}/{n}" for n, ns in rt_node.get_node_names_and_namespaces()}
+        assert spin_until(rt_node, lambda: got and {"/left_hand/hand_sim",
+                                                    "/left_hand/hand_control"} <= nodes(),
+                          90), hand.output
+        assert len(got[-1].name) == 23
+        topics = {name for name, _ in rt_node.get_topic_names_and_types()}
+        assert {"/left_hand/joint_targets", "/left_hand/tendon_forces",
+                "/left_hand/estop"} <= topics
+        assert not [t for t in topics if t.startswith("/hand/")], topics
+    finally:
+        hand.signal(signal.SIGINT)
+        assert hand.finish(timeout=40) == 0, hand.output
+
+
+GROUPS = """
+    launch:
+      - arg: {name: side, default: left_hand}
+      - node: {pkg: fakepkg, exec: sleeper, name: top, output: screen, args: --exit 0}
+      - group:
+          scoped: true
+          children:
+            - push-ros-namespace: {namespace: $(var side)}
+            - node: {pkg: fakepkg, exec: sleeper, name: plain, output: screen,
+                     args: --exit 0}
+            - node: {pkg: fakepkg, exec: sleeper, name: rel, namespace: arm, output: screen,
+                     args: --exit 0}
+            - node: {pkg: fakepkg, exec: sleeper, name: abs, namespace: /fixed,
+                     output: screen, args: --exit 0}
+            - group:
+                - push_ros_namespace: {namespace: inner}
+                - node: {pkg: fakepkg, exec: sleeper, name: nested, output: screen,
+                         args: --exit 0}
+            - include: {file: $(dirname)/included.launch.yaml}
+      - node: {pkg: fakepkg, exec: sleeper, name: after, output: screen, args: --exit 0}
+    """
+INCLUDED = """
+    launch:
+      - node: {pkg: fakepkg, exec: sleeper, name: from_include, namespace: sub,
+               output: screen, args: --exit 0}
+    """
+
+
+def _namespaces_in(argvs: list[list[str]]) -> dict[str, str | None]:
+    """node name -> namespace, from each node's `-r __node:=` / `-r __ns:=`."""
+    out = {}
+    for argv in argvs:
+        rules = dict(a.split(":=", 1) for a in argv if a.startswith("__"))
+        out[rules["__node"]] = rules.get("__ns")
+    return out
+
+
+def test_groups_and_pushed_namespaces_match_real_ros2_launch(tmp_path):
+    """The nodes of a file with groups, pushes, relative and absolute namespaces and an
+    include get the namespaces real `ros2 launch` (Jazzy's launch_ros) gives them."""
+    env = require_ros2()
+    path = Path(write(tmp_path, GROUPS))
+    write(tmp_path, INCLUDED, "included.launch.yaml")
+    ours = {n.name: n.namespace for n in parse_launch_file(path).nodes}
+    assert ours == {"top": None, "plain": "/left_hand", "rel": "/left_hand/arm",
+                    "abs": "/fixed", "nested": "/left_hand/inner",
+                    "from_include": "/left_hand/sub", "after": None}
+    env = {**env, "AMENT_PREFIX_PATH": f"{PREFIX}{os.pathsep}{env['AMENT_PREFIX_PATH']}"}
+    done = subprocess.run(["ros2", "launch", str(path)], env=env, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    argvs = [json.loads(line.split("argv ", 1)[1]) for line in done.stdout.splitlines()
+             if "] argv [" in line]
+    assert _namespaces_in(argvs) == ours, done.stdout

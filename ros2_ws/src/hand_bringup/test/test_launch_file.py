@@ -23,6 +23,7 @@ def only_node(text, arguments=None) -> NodeSpec:
 
 
 def test_node_with_everything():
+    """Every node key reaches the command line in the order launch_ros writes it."""
     node = only_node("""
         launch:
           - node:
@@ -51,12 +52,12 @@ def test_node_with_everything():
               remap:
                 - {from: joint_states, to: /hand/joint_states}
               env:
-                - {name: HAND_RMW, value: dds}
+                - {name: MUJOCO_GL, value: egl}
         """)
     assert node.package == "hand_sim" and node.executable == "sim_node"
     assert node.namespace == "/hand"  # launch_ros makes namespaces absolute
     assert node.label == "simulator"
-    assert node.env == (("HAND_RMW", "dds"),)
+    assert node.env == (("MUJOCO_GL", "egl"),)
     assert node.argv() == [
         "--rate", "100", "--title", "two words",
         "--ros-args",
@@ -104,7 +105,8 @@ def test_substituted_value_stays_one_argument():
 
 
 def test_let_and_nested_substitutions(monkeypatch):
-    monkeypatch.setenv("HAND_TEST_VAR", "from-env")
+    """let, $(env) inside $(var) and defaults of env/optenv resolve as launch's do."""
+    monkeypatch.setenv("HAND_TEST_VAR", "from_env")
     monkeypatch.delenv("HAND_TEST_UNSET", raising=False)
     node = only_node("""
         launch:
@@ -116,7 +118,7 @@ def test_let_and_nested_substitutions(monkeypatch):
               namespace: $(var ns)
               args: "$(env HAND_TEST_UNSET 'fall back') $(optenv HAND_TEST_UNSET)x $(dirname)"
         """)
-    assert node.namespace == "/from-env"
+    assert node.namespace == "/from_env"
     assert node.args == ("fall back", "x", "/ws")
 
 
@@ -187,11 +189,109 @@ def test_choices_is_refused_as_ros2_launch_on_jazzy_refuses_it():
 
 
 def test_example_launch_file_parses():
+    """The shipped example: one sim node in /hand, its preset from the argument."""
     path = BRINGUP / "launch" / "example.launch.yaml"
     (node,) = parse_launch_file(path).nodes
     assert (node.package, node.executable, node.name) == ("hand_sim", "sim_node", "hand_sim")
+    assert node.namespace == "/hand"
     assert node.params == (("preset", "pupin"),)
     assert parse_launch_file(path, {"preset": "other"}).nodes[0].params == (("preset", "other"),)
+
+
+@pytest.mark.parametrize("file, arguments", [
+    ("sim.launch.yaml", {}), ("capture.launch.yaml", {}), ("hardware.launch.yaml", {}),
+    ("hardware.launch.yaml", {"emulated": "true"}), ("replay.launch.yaml", {"bag": "/b"}),
+    ("demo.launch.yaml", {}), ("example.launch.yaml", {}),
+])
+def test_namespace_argument_moves_every_node_of_a_launch_file(file, arguments):
+    """namespace:=/left_hand puts every node a shipped launch file starts (its includes'
+    too) in /left_hand; by default they are in /hand; a relative one goes under a pushed
+    namespace."""
+    path = BRINGUP / "launch" / file
+    default = parse_launch_file(path, arguments).nodes
+    assert default and {n.namespace for n in default} == {"/hand"}
+    moved = parse_launch_file(path, {**arguments, "namespace": "/left_hand"}).nodes
+    assert [n.label for n in moved] == [n.label for n in default]
+    assert {n.namespace for n in moved} == {"/left_hand"}
+    assert all("__ns:=/left_hand" in n.argv() for n in moved)
+    pushed = parse(f"""
+        launch:
+          - push-ros-namespace: {{namespace: robots}}
+          - include: {{file: {path}}}
+        """, {**arguments, "namespace": "left_hand"}).nodes
+    assert {n.namespace for n in pushed} == {"/robots/left_hand"}
+
+
+def namespaces(text, arguments=None):
+    return {n.label: n.namespace for n in parse(text, arguments).nodes}
+
+
+def test_group_and_push_ros_namespace_as_launch_ros_resolves_them():
+    """push-ros-namespace prefixes relative node namespaces, an absolute one wins, nested
+    pushes stack, and a scoped group's push ends with the group."""
+    assert namespaces("""
+        launch:
+          - node: {pkg: p, exec: before}
+          - group:
+              scoped: true
+              children:
+                - push-ros-namespace: {namespace: left_hand}
+                - node: {pkg: p, exec: plain}
+                - node: {pkg: p, exec: relative, namespace: arm}
+                - node: {pkg: p, exec: absolute, namespace: /fixed}
+                - node: {pkg: p, exec: empty, namespace: ""}
+                - group:
+                    - push_ros_namespace: {namespace: inner}
+                    - node: {pkg: p, exec: nested}
+                - node: {pkg: p, exec: after_inner}
+          - node: {pkg: p, exec: after}
+          - node: {pkg: p, exec: own, namespace: solo}
+        """) == {"before": None, "plain": "/left_hand", "relative": "/left_hand/arm",
+                 "absolute": "/fixed", "empty": "/left_hand", "nested": "/left_hand/inner",
+                 "after_inner": "/left_hand", "after": None, "own": "/solo"}
+
+
+def test_unscoped_group_and_top_level_push_leak_as_in_launch():
+    """An unscoped group leaves its push and launch configurations behind, as launch does;
+    a push at the top level of an included file is the includer's too (includes do not
+    scope)."""
+    assert namespaces("""
+        launch:
+          - group:
+              scoped: false
+              children:
+                - let: {name: tag, value: set_inside}
+                - push-ros-namespace: {namespace: /out}
+          - node: {pkg: p, exec: $(var tag)}
+        """) == {"set_inside": "/out"}
+
+
+def test_group_keep_forwarding_and_conditions():
+    """keep sets configurations for the group; forwarding: false hides the others; a
+    group's if/unless skips all of it."""
+    text = """
+        launch:
+          - arg: {name: hide, default: "false"}
+          - let: {name: outer, value: o}
+          - group:
+              forwarding: false
+              keep: [{name: kept, value: $(var outer)-k}]
+              children:
+                - node: {pkg: p, exec: $(var kept)}
+          - group:
+              if: $(var hide)
+              children:
+                - node: {pkg: p, exec: hidden}
+          - node: {pkg: p, exec: $(var outer)}
+        """
+    assert list(namespaces(text)) == ["o-k", "o"]
+    assert list(namespaces(text, {"hide": "true"})) == ["o-k", "hidden", "o"]
+    with pytest.raises(UsageError, match="'outer' is not set"):
+        parse("""
+            launch:
+              - let: {name: outer, value: o}
+              - group: {forwarding: false, children: [{node: {pkg: p, exec: $(var outer)}}]}
+            """)
 
 
 @pytest.mark.parametrize("text, arguments, message", [
@@ -200,7 +300,13 @@ def test_example_launch_file_parses():
     ("launch: {node: {}}", None, "'launch' must hold a list"),
     ("launch: [node]", None, "each action is a mapping with one key"),
     ("launch: [{nod: {pkg: p, exec: e}}]", None, "unknown action 'nod'"),
-    ("launch: [{group: {}}]", None, "action 'group' is not supported"),
+    ("launch: [{timer: {}}]", None, "action 'timer' is not supported"),
+    ("launch: [{group: {}}]", None, "group: missing required key 'children'"),
+    ("launch: [{group: {scoped: maybe, children: []}}]", None, "group.scoped must be true"),
+    ("launch: [{push-ros-namespace: {namespace: 'bad ns'}}]", None,
+     "invalid namespace '/bad ns'"),
+    ("launch: [{node: {pkg: p, exec: e, namespace: 1st}}]", None, "invalid namespace '/1st'"),
+    ("launch: [{push_ros_namespace: {}}]", None, "missing required key 'namespace'"),
     ("launch: [{node: {pkg: p}}]", None, "node: missing required key 'exec'"),
     ("launch: [{node: {pkg: p, exec: e, nmae: x}}]", None, "node: unknown key 'nmae'"),
     ("launch: [{node: {pkg: p, exec: e, param: [{name: a, value: 1, param: []}]}}]", None,
@@ -222,6 +328,7 @@ def test_example_launch_file_parses():
     ("launch: [{node: {pkg: p, exec: e, if: maybe}}]", None, "expected true, false, 1 or 0"),
 ])
 def test_bad_input_names_the_problem(text, arguments, message):
+    """Each mistake is one UsageError line that says what is wrong."""
     with pytest.raises(UsageError, match=message) as caught:
         parse(text, arguments)
     assert "\n" not in str(caught.value)

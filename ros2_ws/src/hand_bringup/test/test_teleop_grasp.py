@@ -10,9 +10,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+from trajectory_msgs.msg import JointTrajectory
 
-import hand_runtime as rt
 from hand_description import load_hand
+from hand_runtime.estop import LATCHED
 from hand_runtime.testing import (
     REQUIRE_ENV_VAR, NodeProcess, ros2_environment, spin_until, wait_for,
 )
@@ -42,23 +47,20 @@ class Probe:
     """What a controller would see: /hand/joint_targets and /hand/estop; plus the sim's state."""
 
     def __init__(self) -> None:
-        rt.init(args=[])
-        self.node = rt.Node("teleop_probe")
+        rclpy.init(args=[])
+        self.node = rclpy.create_node("teleop_probe")
         self.targets, self.estops = [], []
         self.joints = self.tensions = None
-        qos = rt.QoSProfile(depth=100, reliability=rt.ReliabilityPolicy.RELIABLE)
-        latched = rt.QoSProfile(depth=1, reliability=rt.ReliabilityPolicy.RELIABLE,
-                                durability=rt.DurabilityPolicy.TRANSIENT_LOCAL)
-        js = rt.msg_type("sensor_msgs/msg/JointState")
-        self.node.create_subscription(rt.msg_type("trajectory_msgs/msg/JointTrajectory"),
-                                      "/hand/joint_targets", self.targets.append, qos)
-        self.node.create_subscription(rt.msg_type("std_msgs/msg/Bool"), "/hand/estop",
-                                      lambda m: self.estops.append(m.data), latched)
-        self.node.create_subscription(js, "/hand/joint_states",
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(JointTrajectory, "/hand/joint_targets",
+                                      self.targets.append, qos)
+        self.node.create_subscription(Bool, "/hand/estop",
+                                      lambda m: self.estops.append(m.data), LATCHED)
+        self.node.create_subscription(JointState, "/hand/joint_states",
                                       lambda m: setattr(self, "joints", m), 10)
-        self.node.create_subscription(js, "/hand/tendon_forces",
+        self.node.create_subscription(JointState, "/hand/tendon_forces",
                                       lambda m: setattr(self, "tensions", m), 10)
-        self.commands = self.node.create_publisher(js, "/hand/actuator_commands", 10)
+        self.commands = self.node.create_publisher(JointState, "/hand/actuator_commands", 10)
 
     def until(self, predicate, timeout=20.0) -> bool:
         return spin_until(self.node, predicate, timeout)
@@ -76,7 +78,7 @@ def probe(sim):
     assert p.until(lambda: p.joints is not None and p.tensions is not None, 30)
     yield p
     p.node.destroy_node()
-    rt.shutdown()
+    rclpy.shutdown()
 
 
 @pytest.fixture
@@ -106,13 +108,15 @@ def _row(screen: str, finger: str) -> list[str]:
 
 
 def test_teleop_jogs_grasps_estops_shows_live_state_and_quits_cleanly(sim, probe, hand, term):
+    """The UI shows the sim's live angles and tensions and who hears its setpoints, jogs
+    from the measured posture within the limits, sends grasps, toggles estop, quits clean."""
     names = hand.joint_names
     mcp = names.index("index_mcp")
     # Close the simulated hand through its servos first: the UI must show the sim's live
     # angles and tensions (compared with what this process receives from the sim), and
     # its targets must start from that posture, not from zeros.
-    probe.commands.publish(rt.msg_type("sensor_msgs/msg/JointState")(
-        name=hand.servo_names, position=list(closing_targets(hand))))
+    probe.commands.publish(JointState(name=hand.servo_names,
+                                      position=[float(x) for x in closing_targets(hand)]))
     assert probe.until(lambda: probe.joint("index_mcp") > 0.5, 30), probe.joint("index_mcp")
     time.sleep(1.0)  # let it settle so the two readings are of the same posture
     probe.until(lambda: False, 0.3)
@@ -120,6 +124,8 @@ def test_teleop_jogs_grasps_estops_shows_live_state_and_quits_cleanly(sim, probe
     term.type(TELEOP)
     term.wait_for("hand teleop  /hand")
     term.wait_for("cells: target / measured rad, tendon tension N\n")  # joint_states live
+    # the UI's setpoint writer has matched this probe (discovery lags up to 3 s per peer)
+    term.wait_for("joint_targets: 1 subscriber\n")
     probe.until(lambda: False, 1.0)
     screen = term.screen()
     cells = _row(screen, "index")
@@ -178,8 +184,10 @@ def test_teleop_jogs_grasps_estops_shows_live_state_and_quits_cleanly(sim, probe
     _terminal_restored(term)
 
 
-@pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
-def test_teleop_restores_the_terminal_on_ctrl_c_and_sigterm(sim, term, how):
+@pytest.mark.parametrize("how, code", [("ctrl-c", 130), ("sigterm", 143)])
+def test_teleop_restores_the_terminal_on_ctrl_c_and_sigterm(sim, term, how, code):
+    """Ctrl-C and SIGTERM end the UI with the terminal back in cooked mode, exit 128 +
+    signal."""
     term.type(f"{TELEOP}; echo rc=$?")
     term.wait_for("hand teleop  /hand")
     if how == "ctrl-c":
@@ -189,7 +197,7 @@ def test_teleop_restores_the_terminal_on_ctrl_c_and_sigterm(sim, term, how):
         pids = subprocess.run(["pgrep", "-P", shell], capture_output=True, text=True).stdout
         assert len(pids.split()) == 1, pids
         subprocess.run(["kill", "-TERM", pids.strip()], check=True)
-    term.wait_for("rc=130")
+    term.wait_for(f"rc={code}")
     _terminal_restored(term)
 
 

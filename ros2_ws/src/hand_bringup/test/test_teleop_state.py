@@ -91,3 +91,12 @@ def test_odd_keys_do_nothing(hand, key):
     before = (t.group, t.joint, t.targets.copy())
     assert t.key(key).kind == "none"
     assert (t.group, t.joint) == before[:2] and np.array_equal(t.targets, before[2])
+
+
+def test_header_says_how_many_hear_the_setpoints(hand):
+    """The header counts the setpoints' subscribers (1 subscriber, 0/2 subscribers), and
+    says nothing when it is not told."""
+    t = Teleop(hand)
+    assert t.screen(None, None, "/hand", 1)[0].endswith("joint_targets: 1 subscriber")
+    assert t.screen(None, None, "/hand", 0)[0].endswith("joint_targets: 0 subscribers")
+    assert "joint_targets" not in t.screen(None, None, "/hand")[0]

@@ -30,7 +30,10 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from control_msgs.action import FollowJointTrajectory
+try:  # built at make setup; on a system Jazzy: apt install ros-jazzy-control-msgs
+    from control_msgs.action import FollowJointTrajectory
+except ImportError:  # the topic interface works without it; the action is then off
+    FollowJointTrajectory = None
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -266,6 +269,13 @@ class ControllerNode(Node):
         self._encoders = {"command": JointStateEncoder(hand.servo_names),
                           "state": JointStateEncoder(hand.joint_names),
                           "tensions": JointStateEncoder(hand.tendon_names)}
+        self.action_server = None
+        if FollowJointTrajectory is None:
+            self.get_logger().warning(
+                "control_msgs is not installed: no ~/follow_joint_trajectory action "
+                "(apt install ros-jazzy-control-msgs, or make setup without ROS 2); "
+                "joint_targets work as before")
+            return
         # The execute callback awaits a future the control updates complete, so goals
         # run on the same single-threaded executor as the loop and never block it.
         self.action_server = ActionServer(
@@ -389,7 +399,7 @@ class ControllerNode(Node):
             self.ctl.reset()
 
     # -- FollowJointTrajectory -----------------------------------------------------------
-    def _check(self, goal: FollowJointTrajectory.Goal) -> CheckedGoal:
+    def _check(self, goal: Any) -> CheckedGoal:
         """Whether the goal can start now (GoalRejected with its error code if not)."""
         if self.estopped:
             raise GoalRejected(INVALID_GOAL, "estop is active")
@@ -402,7 +412,7 @@ class ControllerNode(Node):
             _seconds(goal.goal_time_tolerance),
             multi_dof_joints=len(goal.multi_dof_trajectory.joint_names))
 
-    def _on_goal_request(self, goal: FollowJointTrajectory.Goal) -> GoalResponse:
+    def _on_goal_request(self, goal: Any) -> GoalResponse:
         """Accept a goal that can start now; as joint_trajectory_controller, one that
         cannot is rejected (the log says why, with its error code)."""
         try:
@@ -443,7 +453,7 @@ class ControllerNode(Node):
                                f"{len(state.names)} joints, its last point in "
                                f"{state.end_time - self._now():.3f} s")
 
-    async def _execute_goal(self, handle: ServerGoalHandle) -> FollowJointTrajectory.Result:
+    async def _execute_goal(self, handle: ServerGoalHandle) -> Any:
         """Wait, without blocking the executor, for the control updates to end the goal."""
         return await self._results.pop(_goal_key(handle))
 
@@ -497,7 +507,7 @@ class ControllerNode(Node):
             goal.last_feedback = now
             goal.handle.publish_feedback(self._feedback(state, now))
 
-    def _feedback(self, state: GoalState, now: float) -> FollowJointTrajectory.Feedback:
+    def _feedback(self, state: GoalState, now: float) -> Any:
         sec, nanosec = divmod(int(now * 1e9), 1_000_000_000)
         fb = FollowJointTrajectory.Feedback(joint_names=state.names)
         fb.header.stamp = Time(sec=sec, nanosec=nanosec)
