@@ -33,7 +33,6 @@ os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)  # the loopback profile de
 # Our nodes run on wheel rclpy (Fast DDS) with the workspace's loopback profile; a profile
 # a developer exported for the network must not leak into tests.
 os.environ.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
-os.environ.pop("HAND_RMW", None)
 from hand_runtime.loopback import apply_loopback_default  # noqa: E402
 
 apply_loopback_default()
