@@ -140,10 +140,7 @@ def ros2_environment() -> tuple[dict[str, str] | None, str]:
         script = (f'export PATH="{bindir}:$PATH" VIRTUAL_ENV="{os.path.dirname(bindir)}"; '
                   f'source "{activate}" >&2 && env -0')
         done = subprocess.run(["bash", "-c", script], capture_output=True, timeout=120,
-                              env={k: v for k, v in os.environ.items()
-                                   if k not in ("CYCLONEDDS_URI", "FASTRTPS_DEFAULT_PROFILES_FILE",
-                                                "VIRTUAL_ENV", "PYTHONPATH")
-                                   and not k.startswith("ROS_PYTHON")})
+                              env=_without_wheels(os.environ))
         if done.returncode != 0:
             return None, f"sourcing {activate} failed: {done.stderr.decode()[-300:]}"
         env = dict(item.split("=", 1) for item in done.stdout.decode().split("\0") if "=" in item)
@@ -156,6 +153,21 @@ def ros2_environment() -> tuple[dict[str, str] | None, str]:
                RMW_IMPLEMENTATION="rmw_cyclonedds_cpp", PYTHONUNBUFFERED="1",
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return env, ""
+
+
+def _without_wheels(environ: Any) -> dict[str, str]:
+    """This process's environment less what belongs to our venv's wheels: their library
+    path and bootstrap marker, our Fast DDS profile, our venv."""
+    env = {k: v for k, v in environ.items()
+           if k not in ("CYCLONEDDS_URI", "FASTRTPS_DEFAULT_PROFILES_FILE", "VIRTUAL_ENV",
+                        "PYTHONPATH", "_ROS_WHEELS_BOOTSTRAP_COMPLETE")
+           and not k.startswith("ROS_PYTHON")}
+    paths = [p for p in env.get("LD_LIBRARY_PATH", "").split(":")
+             if p and not p.startswith(sys.prefix)]
+    env.pop("LD_LIBRARY_PATH", None)
+    if paths:
+        env["LD_LIBRARY_PATH"] = ":".join(paths)
+    return env
 
 
 # What rmw_cyclonedds logs for an endpoint whose user data lacks a valid type hash.
