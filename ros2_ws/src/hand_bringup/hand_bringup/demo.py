@@ -158,17 +158,25 @@ def main(argv: list[str] | None = None) -> int:
     return report(hand, bags, out, started, TIME_LIMIT_S, notes)
 
 
-def hand_already_running(discovery_s: float = 2.0) -> str | None:
-    """The full name of a hand node (sim, controller, bridge) already on this domain."""
+def hand_already_running(discovery_s: float = 4.5) -> str | None:
+    """The full name of a hand node (sim, controller, bridge) already on this domain.
+    Fast DDS finds a running participant when it next announces itself (every 3 s), so
+    this looks for up to `discovery_s` and answers as soon as one is seen."""
     rclpy.init(args=[])
     node = rclpy.create_node("demo_probe")
-    try:
-        spin_until(node, lambda: False, discovery_s)  # let discovery settle
+    found: list[str] = []
+
+    def look() -> bool:
         for name, ns in node.get_node_names_and_namespaces():
             if ns == "/hand" and name in ("hand_sim", "hand_control", "hand_servo_bridge",
                                           "demonstrator", "hand_capture"):
-                return f"{ns}/{name}"
-        return None
+                found.append(f"{ns}/{name}")
+                return True
+        return False
+
+    try:
+        spin_until(node, look, discovery_s)
+        return found[0] if found else None
     finally:
         node.destroy_node()
         rclpy.shutdown()
