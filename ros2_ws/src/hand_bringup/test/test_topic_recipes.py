@@ -44,14 +44,17 @@ def test_every_pub_line_parses_and_each_has_a_hand_and_a_ros2_twin():
         assert argv[:3] in (["hand", "topic", "pub"], ["ros2", "topic", "pub"]), argv
         assert "--once" in argv
         positional = [a for a in argv[3:] if not a.startswith("-") and a not in
-                      ("1", "reliable", "transient_local")]
+                      ("1", "3", "reliable", "transient_local")]
         topic, type_name, values = positional
         message_yaml.from_yaml(type_name, values)  # raises on a bad recipe
         if topic == "/hand/estop":
             assert argv[argv.index("--qos-durability") + 1] == "transient_local"
     hand_lines = [a[3:] for _, a in lines if a[0] == "hand"]
     ros2_lines = [a[3:] for _, a in lines if a[0] == "ros2"]
-    strip = lambda a: [x for x in a if x not in ("-w", "1", "--qos-reliability", "reliable")]  # noqa: E731
+    # ros2's extras: wait for a subscriber, keep the writer 3 s (ros2 keeps it 0.1 s after
+    # --once, too short for a reliable delivery to a reader on another DDS vendor)
+    strip = lambda a: [x for x in a if x not in ("-w", "1", "--keep-alive", "3",  # noqa: E731
+                                                 "--qos-reliability", "reliable")]
     assert [strip(a) for a in hand_lines] == [strip(a) for a in ros2_lines]
 
 
