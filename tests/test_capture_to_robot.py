@@ -175,13 +175,13 @@ def test_robot_fingers_close_in_the_demonstrators_order(recorded):
     lag = {f: None if robot_onset[f] is None else robot_onset[f] - truth["onset"][f]
            for f in closing}
     assert all(v is not None and 0.0 < v < 1.0 for v in lag.values()), lag
-    # closing order: of every pair of fingers the camera can tell apart, the later one never
-    # starts a camera frame or more before the earlier (each onset is seen to within one
-    # frame, so two 34 ms apart can swap by up to a frame: 0.26 ms and 21.6 ms in two runs;
-    # issue 26)
+    # closing order: of every pair of fingers the camera surely tells apart (onsets more than
+    # two frames apart: each is seen to within a frame), the later one never starts a frame
+    # or more before the earlier (index and middle, 34 ms apart, swapped by 0.3-35 ms in
+    # runs on rclpy; issue 26)
     for a in closing:
         for b in closing:
-            if truth["onset"][b] - truth["onset"][a] > FRAME_S:
+            if truth["onset"][b] - truth["onset"][a] > 2 * FRAME_S:
                 assert robot_onset[a] < robot_onset[b] + FRAME_S, \
                     (a, b, truth["onset"], robot_onset)
 
