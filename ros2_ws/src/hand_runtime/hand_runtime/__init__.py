@@ -4,7 +4,8 @@ The runtime itself is rclpy (from PyPI's ROS 2 Jazzy wheels, or a sourced Jazzy)
 import it and the generated message classes directly. What is here:
 
 - `node_main`: `ParameterSpec`, `declare_parameters`, `run_node` (one `--help`, exit 2 on bad
-  arguments, exit 0 on SIGINT/SIGTERM through rclpy's signal handling);
+  arguments, exit 0 on SIGINT/SIGTERM through rclpy's signal handling), `build_or_destroy`
+  (a node whose __init__ fails stops what it started);
 - `loopback`: the Fast DDS profile that keeps DDS on 127.0.0.1 by default;
 - `command_validation`: named commands checked against limits, stamp order;
 - `estop`: subscribing to a latched safety topic from publishers of either durability;
@@ -13,6 +14,6 @@ import it and the generated message classes directly. What is here:
 - `testing`: helpers for tests with real processes and a real ROS 2 peer.
 """
 
-from hand_runtime.node_main import ParameterSpec, declare_parameters, run_node
+from hand_runtime.node_main import ParameterSpec, build_or_destroy, declare_parameters, run_node
 
-__all__ = ["ParameterSpec", "declare_parameters", "run_node"]
+__all__ = ["ParameterSpec", "build_or_destroy", "declare_parameters", "run_node"]

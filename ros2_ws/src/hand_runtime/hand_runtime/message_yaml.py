@@ -8,6 +8,7 @@ the ROS 2 wheels on PyPI; the errors name the field, as `ros2 topic pub` does.
 from __future__ import annotations
 
 import array
+import sys
 from typing import Any
 
 import numpy as np
@@ -21,22 +22,48 @@ def _is_message(value: Any) -> bool:
     return hasattr(type(value), "get_fields_and_field_types")
 
 
+def _type_label(t: Any) -> str:
+    """An element type as rosidl_runtime_py names it in an array summary."""
+    if isinstance(t, d.BasicType):
+        return t.typename
+    if isinstance(t, d.AbstractWString):
+        return "wstring"
+    if isinstance(t, d.AbstractString):
+        return "string"
+    if isinstance(t, d.NamespacedType):
+        return "/".join(t.namespaced_name())
+    return getattr(t, "name", "unknown")
+
+
+def _array_summary(value: Any, t: Any) -> str:
+    """`ros2 topic echo --no-arr`'s text for an array or sequence field (the wording of
+    rosidl_runtime_py's message_to_yaml)."""
+    label = _type_label(t.value_type)
+    if isinstance(t, d.Array):
+        return f"<array type: {label}[{t.size}]>"
+    if isinstance(t, d.BoundedSequence):
+        return f"<sequence type: {label}[{t.maximum_size}], length: {len(value)}>"
+    return f"<sequence type: {label}, length: {len(value)}>"
+
+
 def to_dict(msg: Any, no_arrays: bool = False) -> Any:
     """Nested dicts / lists / scalars, in field order; `no_arrays` summarises arrays and
     sequences as `ros2 topic echo --no-arr` does."""
     if _is_message(msg):
-        return {f: to_dict(getattr(msg, f), no_arrays) for f in msg.get_fields_and_field_types()}
+        out = {}
+        for name, t in zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES):
+            value = getattr(msg, name)
+            if no_arrays and isinstance(t, d.AbstractNestedType):
+                out[name] = _array_summary(value, t)
+            else:
+                out[name] = to_dict(value, no_arrays)
+        return out
     if isinstance(msg, (np.ndarray, array.array)):
-        if no_arrays:
-            dtype = msg.dtype if isinstance(msg, np.ndarray) else msg.typecode
-            return f"<array type: {dtype}, length: {len(msg)}>"
         return msg.tolist()
     if isinstance(msg, (list, tuple)):
-        if no_arrays:
-            return f"<sequence length: {len(msg)}>"
-        return [to_dict(v) for v in msg]
-    if isinstance(msg, bytes):
-        return list(msg) if len(msg) != 1 else msg[0]
+        return [to_dict(v, no_arrays) for v in msg]
+    if isinstance(msg, bytes):  # a byte, or a byte array's item: as characters, as ros2 does
+        return "".join(chr(c) for c in msg)
     if isinstance(msg, np.generic):
         return msg.item()
     return msg
@@ -44,8 +71,8 @@ def to_dict(msg: Any, no_arrays: bool = False) -> Any:
 
 def to_yaml(msg: Any, no_arrays: bool = False) -> str:
     """Block-style YAML like `ros2 topic echo` prints (without the trailing ---)."""
-    return yaml.safe_dump(to_dict(msg, no_arrays), sort_keys=False,
-                          default_flow_style=False).rstrip()
+    return yaml.safe_dump(to_dict(msg, no_arrays), sort_keys=False, allow_unicode=True,
+                          width=sys.maxsize, default_flow_style=False).rstrip()
 
 
 def flatten(msg: Any) -> list[Any]:
@@ -137,6 +164,8 @@ def _scalar(base: str, value: Any, where: str) -> Any:
         if not isinstance(value, bool):
             raise MessageError(f"field '{where}' is a bool, got {value!r}")
         return value
+    if base == "byte" and isinstance(value, str) and len(value) == 1 and ord(value) < 256:
+        return value.encode("latin-1")  # as `ros2 topic echo` prints a byte: a character
     is_float = base in ("float", "double", "long double")
     if is_float and isinstance(value, str):
         # YAML 1.1 reads 1e9 (no dot) as a string; ros2 topic pub (rosidl_runtime_py's

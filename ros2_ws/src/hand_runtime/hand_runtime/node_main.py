@@ -70,6 +70,18 @@ def _configuration_errors() -> tuple[type[BaseException], ...]:
     return (ValueError, TypeError, OSError, ParameterException, _rclpy.RCLError)
 
 
+def build_or_destroy(node: Any, build: Callable[[], None]) -> None:
+    """Run the rest of a node's __init__ (`build`); on any failure destroy the node and
+    re-raise. run_node never gets a node whose __init__ failed, so nothing else would stop
+    what `build` started (a plant or bus thread left running into interpreter exit
+    crashes it). The node's destroy_node must cope with a half-built node."""
+    try:
+        build()
+    except BaseException:
+        node.destroy_node()
+        raise
+
+
 def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
              parameters: Sequence[ParameterSpec] | None = None,
              argv: list[str] | None = None) -> int:

@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 from hand_description import load_hand
-from hand_runtime import ParameterSpec, declare_parameters, run_node
+from hand_runtime import ParameterSpec, build_or_destroy, declare_parameters, run_node
 from hand_runtime.estop import subscribe_any_durability
 from hand_runtime.command_validation import CommandValidator, StampOrder, check_command_message
 from hand_runtime.fixed_layout_encoders import JointStateEncoder
@@ -118,13 +118,7 @@ class BridgeNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", "/hand")
         super().__init__("hand_servo_bridge", **kwargs)
-        try:
-            self._build()
-        except BaseException:
-            # run_node gets no node whose __init__ failed, so none to destroy: stop here what
-            # was started (a plant or bus thread left running into interpreter exit crashes).
-            self.destroy_node()
-            raise
+        build_or_destroy(self, self._build)
 
     def _build(self) -> None:
         self.p = declare_parameters(self, self.PARAMETERS)
