@@ -109,15 +109,23 @@ def run_node(make_node: Callable[[], Any], *, executable: str, description: str,
                 for s in (signal.SIGINT, signal.SIGTERM)}
     errors = _configuration_errors()
     node = None
+    initialized = False
     try:
         try:
             rclpy.init(args=[executable, *argv])
+            initialized = True
             node = make_node()
-        except errors as exc:
-            print(f"{executable}: error: {_one_line(exc)}", file=sys.stderr)
-            return 2
         except ExternalShutdownException:
             return 0  # a signal while the node was being built
+        except Exception as exc:
+            # A signal while the node was being built invalidates the context, so the
+            # build's next rclpy call raises ("context is invalid"): that is the stop.
+            if stopped or (initialized and not rclpy.ok()):
+                return 0
+            if not isinstance(exc, errors):
+                raise
+            print(f"{executable}: error: {_one_line(exc)}", file=sys.stderr)
+            return 2
         if stopped:  # a signal before rclpy's handler was installed
             return 0
         try:

@@ -57,3 +57,25 @@ def test_twenty_signals_twenty_clean_exits():
         codes.append(proc.proc.returncode)
         assert "Traceback" not in proc.output, proc.output[-3000:]
     assert codes == [0] * 20, codes
+
+
+def test_a_signal_while_the_node_is_built_is_a_clean_exit():
+    """SIGINT or SIGTERM while __init__ still subscribes (the recorder's start-up): exit 0 and
+    no error line. rclpy's handler invalidates the context, so the next create_subscription
+    raises; that is the stop, not a configuration error (was exit 2, "rcl node's context
+    is invalid", in 9 of 60 recorder shutdowns)."""
+    rng = random.Random(26)
+    results = []
+    for i in range(10):
+        sig = signal.SIGINT if i % 2 == 0 else signal.SIGTERM
+        with NodeProcess([sys.executable, TINY, "--ros-args", "-p", "build_topics:=3000"]) as proc:
+            assert wait_for(lambda: "tiny is building" in proc.output, 30), proc.output
+            wait_for(lambda: False, rng.uniform(0.0, 0.2))
+            building = "tiny is up" not in proc.output
+            proc.proc.send_signal(sig)
+            proc.proc.wait(timeout=20)
+        results.append((proc.proc.returncode, building))
+        assert "error" not in proc.output.lower() and "Traceback" not in proc.output, \
+            proc.output[-3000:]
+    assert [code for code, _ in results] == [0] * 10, results
+    assert sum(building for _, building in results) >= 5, results  # the case was exercised
