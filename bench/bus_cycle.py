@@ -47,9 +47,9 @@ from hand_servo_bridge import protocol as p
 from hand_servo_bridge.bridge import BridgeCore
 from hand_servo_bridge.bus import full_update_line_time_s
 from hand_servo_bridge.can_bus import CanServoBus
-from hand_servo_bridge.emulator import HandEmulator
-from hand_servo_bridge.gateway_emulator import GatewayEmulator
 from hand_servo_bridge.servo_map import default_servo_map_path, load_servo_map
+from hand_servo_emulator.emulator import HandEmulator
+from hand_servo_emulator.gateway_emulator import GatewayEmulator
 from hand_runtime.testing import NodeProcess
 
 STATUS = p.REPLY_SECTIONS[p.ReplyRequest.MEMORY_42_59][1]
@@ -128,7 +128,7 @@ def measure_two_processes(hand, servo_map, seconds):
     map_file = folder / "servo_map.yaml"
     map_file.write_text(yaml.safe_dump(data))
     port = free_port()
-    emulator = NodeProcess([sys.executable, "-m", "hand_servo_bridge.emulator_node",
+    emulator = NodeProcess([sys.executable, "-m", "hand_servo_emulator.emulator_node",
                             "--ros-args", "-p", "serve:=socketcand", "-p", f"port:={port}",
                             "-p", f"servo_map:={map_file}"])
     with emulator:

@@ -37,7 +37,7 @@ POSTURE_TOL = np.deg2rad(5.0) + 0.02
 # grasp under 5 deg RMS over all joints, hidden ones as estimated).
 CAPTURE_TOL = np.deg2rad(5.0)
 # The robot can hold this posture because the retargeting's DIP scale (0.6, in
-# hand_bringup/config/retarget_pupin.yaml) keeps it within what pull-only cables can hold;
+# hand_skill_capture/config/retarget_pupin.yaml) keeps it within what pull-only cables can hold;
 # at scale 1.0 the PIP flexor would have to push and the robot settled 7-10 deg short on
 # the DIPs (hand_control's test_closed_postures solves the tensions from the sim's model).
 CLOSES_RAD = 0.3  # a finger whose summed flexion changes less than this does not close

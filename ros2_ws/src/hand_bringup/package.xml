@@ -18,6 +18,9 @@
   <exec_depend>hand_control</exec_depend>
   <exec_depend>hand_bag</exec_depend>
   <exec_depend>hand_skill_capture</exec_depend>
+  <!-- hardware.launch.yaml runs the bridge, and with emulated:=true the emulator -->
+  <exec_depend>hand_servo_bridge</exec_depend>
+  <exec_depend>hand_servo_emulator</exec_depend>
   <!-- ros2 launch of the launch files under a sourced ROS 2 (hand launch reads them itself) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

@@ -3,24 +3,21 @@
 <package format="3">
   <name>hand_servo_bridge</name>
   <version>0.1.0</version>
-  <description>Bridge to the hand's Futaba command-type servo bus (CAN gateway or RS-485), with a hardware emulator.</description>
+  <description>Bridge to the hand's Futaba command-type servo bus (CAN gateway or RS-485).</description>
   <maintainer email="hand-stack@example.org">Hand stack developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>hand_runtime</exec_depend>
   <exec_depend>hand_description</exec_depend>
-  <exec_depend>hand_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-can</exec_depend>
   <exec_depend>python3-serial</exec_depend>
 
-  <test_depend>rcl_interfaces</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
 

@@ -4,7 +4,7 @@ Plain Python, no middleware. Messages come out as the serialised bytes stored in
 in log-time order: each file through the mcap library's indexed reader
 (`iter_messages(log_time_order=True)`, which orders overlapping chunks and out-of-order
 writes), the files of a split bag merged by log time. A file without an index (a recorder
-killed before it wrote its summary) is read by the recovery scanner of `bag_repair`, which
+killed before it wrote its summary) is read by `recovery_scan.RecoveryScan`, which
 gives every message before the damage and a `BagCorruptError` naming the file and offset;
 `hand bag reindex` makes such a file whole.
 """
@@ -24,23 +24,12 @@ from mcap.records import Channel, Chunk, Schema
 from mcap.stream_reader import breakup_chunk
 
 from hand_bag import metadata, qos_profiles
+from hand_bag.recovery_scan import MAGIC, BagCorruptError, RecoveryScan
 
-MAGIC = b"\x89MCAP0\r\n"
 SQLITE_MAGIC = b"SQLite format 3\x00"
 # What a broken file or record can raise from the mcap library and the stdlib underneath.
 READ_ERRORS = (McapError, ValueError, EOFError, KeyError, IndexError, UnicodeDecodeError,
                RuntimeError, OSError, MemoryError)
-
-
-class BagCorruptError(ValueError):
-    """A bag file ends early or holds a damaged record."""
-
-    def __init__(self, path: Path, offset: int, reason: str) -> None:
-        self.path = Path(path)
-        self.offset = offset
-        self.reason = reason
-        super().__init__(f"{path}: {reason} at byte offset {offset}; the messages before "
-                         "it were read")
 
 
 class BagFormatError(ValueError):
@@ -241,8 +230,6 @@ class BagReader:
                             start_ns: int | None) -> Iterator[BagMessage]:
         """A file without its index, read record by record up to its end or its damage,
         then ordered by log time (as the mcap library orders an unindexed file)."""
-        from hand_bag.bag_repair import RecoveryScan
-
         scan = RecoveryScan(file)
         found = []
         try:
@@ -270,8 +257,6 @@ class BagReader:
         """Find the topics and counts of files without an index by reading them."""
         if self.complete:
             return
-        from hand_bag.bag_repair import RecoveryScan
-
         counts: dict[str, int] = {}
         for file in self.files:
             if file in self.summaries:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from hand_runtime.cli_errors import UsageError
+
 EPILOG = """examples:
   hand bag record -o grasp1                       every topic until Ctrl-C
   hand bag record -o grasp1 /hand/joint_states /hand/tendon_forces
@@ -58,20 +60,12 @@ def _forward(verb: str, rest: list[str]) -> int:
     return main(rest, prog="hand bag play")
 
 
-def _usage_error(message: str) -> Exception:
-    try:
-        from hand_bringup.cli import UsageError
-        return UsageError(message)
-    except ImportError:  # pragma: no cover - hand_bag used without hand_bringup
-        return SystemExit(f"hand: error: {message}")
-
-
 def _info(args: argparse.Namespace) -> int:
     from hand_bag.bag_info import describe
     try:
         print(describe(args.bag))
     except (FileNotFoundError, ValueError) as exc:
-        raise _usage_error(str(exc)) from None
+        raise UsageError(str(exc)) from None
     return 0
 
 
@@ -81,7 +75,7 @@ def _reindex(args: argparse.Namespace) -> int:
         for line in reindex(args.bag):
             print(line)
     except (FileNotFoundError, ValueError) as exc:
-        raise _usage_error(str(exc)) from None
+        raise UsageError(str(exc)) from None
     return 0
 
 
@@ -93,6 +87,6 @@ def _plot(args: argparse.Namespace) -> int:
     try:
         panels = plot(args.bag, out, args.field, args.joints, args.namespace)
     except (FileNotFoundError, ValueError) as exc:
-        raise _usage_error(str(exc)) from None
+        raise UsageError(str(exc)) from None
     print(f"wrote {out}: {'; '.join(panels)}")
     return 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import sys
 import time
@@ -12,7 +13,9 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
+from hand_bag import cli
 from hand_bag.bag_writer import BagWriter
+from hand_runtime.cli_errors import UsageError
 from hand_runtime.testing import NodeProcess
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -88,3 +91,23 @@ def wait_for_output(proc: NodeProcess, text: str, timeout: float) -> bool:
             return text in proc.output
         time.sleep(0.05)
     return False
+
+
+class _HandParser(argparse.ArgumentParser):
+    def error(self, message: str):
+        raise UsageError(message)
+
+
+def hand(argv: list[str]) -> int:
+    """`hand <argv>` with hand_bag's `bag` command alone, its mistakes reported as `hand`
+    reports them (``hand: error: ...``, exit 2). The `hand` command itself is
+    hand_bringup's, a floor above: hand_bag's tests do not import it (hand_bringup's and
+    the system tests run `hand bag` through it)."""
+    parser = _HandParser(prog="hand")
+    cli.register(parser.add_subparsers(dest="command", required=True))
+    try:
+        args = parser.parse_args(argv)
+        return int(args.func(args))
+    except UsageError as exc:
+        print(f"hand: error: {exc}", file=sys.stderr)
+        return 2

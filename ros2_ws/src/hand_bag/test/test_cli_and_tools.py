@@ -1,16 +1,15 @@
-"""`hand bag info | plot | record | play` from the `hand` command, and the small cores."""
+"""`hand bag info | plot | record | play` (hand_bag's `bag` command), and the small cores."""
 
 import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from bag_helpers import JAZZY_BAGS, JS, RELIABLE, write_bag
+from bag_helpers import JAZZY_BAGS, JS, RELIABLE, hand, write_bag
 from hand_bag.bag_plot import BagSeries, FieldPath
 from hand_bag.bag_writer import BagWriter
 from hand_bag.playback_clock import PlaybackClock
 from hand_bag.selection import TopicSelection
-from hand_bringup.cli import main as hand
 
 T0 = 1_700_000_000_000_000_000
 NAMES = ["index_mcp", "index_pip", "middle_mcp"]

@@ -222,7 +222,7 @@ def test_sigkill_leaves_the_bag_readable_up_to_the_last_flush(sim, tmp_path):
     # At most about one flush period (plus scheduling on a loaded machine) was lost.
     assert killed_at - max(m.log_time for m in got) < 2.0e9
 
-    from hand_bringup.cli import main as hand
+    from bag_helpers import hand
     assert hand(["bag", "reindex", str(bag)]) == 0
     assert BagReader(bag).complete
     with AnyReader([bag]) as any_reader:

@@ -4,7 +4,7 @@
 /**/hand_capture:  # in any namespace (/hand by default)
   ros__parameters:
     retarget: false               # true: also publish /hand/joint_targets
-    retarget_file: ""             # empty: config/retarget_pupin.yaml of hand_bringup
+    retarget_file: ""             # empty: config/retarget_pupin.yaml of hand_skill_capture
     calibration_file: ""          # `hand-capture calibrate` output; empty: camera_info
     subject_file: ""              # the subject's skeleton; empty: calibrate at start
     subject_save: ""              # where to write the skeleton calibrated at start

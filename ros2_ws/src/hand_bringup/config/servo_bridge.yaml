@@ -1,5 +1,5 @@
-# Parameters of the servo bus bridge (ROS 2 params-file format); the wiring is in
-# servo_map.yaml next to this file.
+# Parameters of the servo bus bridge (ROS 2 params-file format); the wiring is
+# hand_servo_bridge's own config/servo_map.yaml (the servo_map parameter picks another).
 #   ros2 run hand_servo_bridge bridge_node --ros-args --params-file <this file>
 /**/hand_servo_bridge:  # in any namespace (/hand by default)
   ros__parameters:

@@ -9,7 +9,7 @@ inherit that environment.
 Adding a subcommand: write a module with ``register(subparsers) -> None`` that calls
 ``subparsers.add_parser(name, help=..., description=..., epilog=...)`` and
 ``set_defaults(func=handler)``, where ``handler(args) -> int`` returns the exit code and
-raises :class:`UsageError` for anything the user got wrong; then add the module to
+raises ``hand_runtime.cli_errors.UsageError`` for anything the user got wrong; then add the module to
 ``_SUBCOMMAND_MODULES`` below.
 """
 
@@ -21,9 +21,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-
-class UsageError(Exception):
-    """The user got something wrong; `hand` prints ``hand: error: <message>`` and exits 2."""
+from hand_runtime.cli_errors import UsageError
 
 
 class Stopped(Exception):

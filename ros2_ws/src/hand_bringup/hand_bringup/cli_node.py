@@ -18,7 +18,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from hand_bringup.cli import Stopped, UsageError
+from hand_bringup.cli import Stopped
+from hand_runtime.cli_errors import UsageError
 
 # The end of each DDS tool's --help.
 DDS_NOTE = """

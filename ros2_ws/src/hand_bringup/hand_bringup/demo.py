@@ -60,12 +60,8 @@ from hand_runtime.type_names import srv_type  # noqa: E402
 from hand_sim.grasp_trajectories import GRASPS, PHASES  # noqa: E402  (the demonstrator's)
 
 from hand_bringup.demo_analysis import RELEASE_WINDOW_S  # noqa: E402
+from hand_bringup.demo_scenes import scene_for  # noqa: E402
 
-# The object presented to the robot for each demonstrated grasp (hand_sim scenes);
-# a grasp the demonstrator gains later runs on the empty scene until it is listed here.
-GRASP_SCENES = {"cylindrical": "cylinder", "top": "box", "lateral": "box",
-                "prehensile": "sphere", "precision": "sphere", "pinch": "empty",
-                "open_close": "empty"}
 DEFAULT_GRASPS = ("cylindrical", "precision")
 TIME_LIMIT_S = 180.0  # issue 14: the demo ends by itself in under 3 minutes
 PROGRESS_S = 3.0  # wall seconds between progress lines
@@ -76,11 +72,6 @@ SETTLED_SPEED = 0.1  # rad/s: every robot joint slower than this ...
 SETTLED_FOR = 0.3  # s of sim time: ... for this long, and the robot holds its grasp
 RELEASE_LATEST_S = 5.0  # s after the demonstrator began: release even if still moving
 RELEASED = re.compile(r"at sim time ([0-9.]+) s")  # hand_sim's release_object reply
-
-
-def scene_for(grasp: str) -> str:
-    """The hand_sim scene of the robot for a demonstrated grasp."""
-    return GRASP_SCENES.get(grasp, "empty")
 
 
 def _parser() -> argparse.ArgumentParser:

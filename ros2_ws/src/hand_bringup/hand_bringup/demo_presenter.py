@@ -2,12 +2,13 @@
 
 A grasping benchmark presents the object where the hand will close on it. For the
 sphere grasps (precision, prehensile) the robot's fingertips, in the demonstrator's
-closed posture mapped through the capture's own retargeting (config/retarget_pupin.yaml),
-meet 50-75 mm above the palm, not on it: a sphere lying on the palm centre (hand_sim's
-"sphere" scene) is touched by the thumb alone. So the demo presents seed 004's 2.75 cm
-sphere at the centre that best fits those fingertips at one sphere radius (least squares),
-and writes it as a hand_sim scene file. Only the presenter's placement uses the
-demonstrator's closed posture; the capture still sees only the camera images.
+closed posture mapped through the capture's own retargeting (hand_skill_capture's
+config/retarget_pupin.yaml), meet 50-75 mm above the palm, not on it: a sphere lying on
+the palm centre (hand_sim's "sphere" scene) is touched by the thumb alone. So the demo
+presents seed 004's 2.75 cm sphere at the centre that best fits those fingertips at one
+sphere radius (least squares), and writes it as a hand_sim scene file. Only the
+presenter's placement uses the demonstrator's closed posture; the capture still sees only
+the camera images.
 Other scenes (the cylinder across the palm, the box) keep hand_sim's poses.
 """
 

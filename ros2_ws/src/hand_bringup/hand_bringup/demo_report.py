@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from hand_bringup.demo_analysis import RELEASE_WINDOW_S, PhaseReport, analyse
+from hand_bringup.demo_scenes import scene_for
 
 OBJECT_FRAMES = {"sphere": "sphere", "cylinder": "cylinder", "box": "box"}  # hand_sim scenes
 # The capture stops sending targets below its min_confidence; when it sends fewer than this
@@ -82,7 +83,6 @@ def report(hand: Any, bags: list[tuple[str, Path, float | None]], out: Path, sta
            limit_s: float, notes: list[str] = ()) -> int:
     from hand_bag.bag_plot import plot
 
-    from hand_bringup.demo import scene_for
     from hand_bringup.demo_render import RecordedScene
 
     reports, plots = [], []

@@ -8,6 +8,7 @@ import textwrap
 from typing import Any
 
 from hand_bringup.cli_node import DDS_NOTE
+from hand_runtime.cli_errors import UsageError
 
 EPILOG = """\
 Publishes one trajectory_msgs/msg/JointTrajectory on <ns>/joint_targets (reliable QoS):
@@ -57,19 +58,13 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=cmd_grasp)
 
 
-def _usage(message: str) -> Exception:
-    from hand_bringup.cli import UsageError
-
-    return UsageError(message)
-
-
 def _load(preset: str) -> Any:
     from hand_description import HandParameterError, load_hand
 
     try:
         return load_hand(preset)
     except (HandParameterError, FileNotFoundError, ValueError) as exc:
-        raise _usage(f"cannot load hand preset '{preset}': {exc}") from None
+        raise UsageError(f"cannot load hand preset '{preset}': {exc}") from None
 
 
 def list_grasps(hand: Any) -> str:
@@ -97,16 +92,16 @@ def cmd_grasp(args: argparse.Namespace) -> int:
         print(list_grasps(hand))
         return 0
     if not args.name:
-        raise _usage("name a grasp, or --list to see them")
+        raise UsageError("name a grasp, or --list to see them")
     if not (math.isfinite(args.duration) and args.duration >= 0):
-        raise _usage(f"--duration must be seconds >= 0, got {args.duration}")
+        raise UsageError(f"--duration must be seconds >= 0, got {args.duration}")
     if not (math.isfinite(args.timeout) and args.timeout > 0):
-        raise _usage(f"--timeout must be seconds > 0, got {args.timeout}")
+        raise UsageError(f"--timeout must be seconds > 0, got {args.timeout}")
     try:
         topic = joint_targets.topic(args.ns, "joint_targets")
         setpoint = grasp_setpoint(hand, args.name, args.grip)
     except (GraspError, ValueError) as exc:
-        raise _usage(str(exc)) from None
+        raise UsageError(str(exc)) from None
     msg = joint_targets.trajectory(setpoint.joint_names, setpoint.positions,
                                    setpoint.efforts, args.duration)
     if args.yaml:

@@ -26,9 +26,9 @@ from pathlib import Path
 from typing import IO
 
 from hand_bringup import executables
-from hand_bringup.cli import UsageError
 from hand_bringup.launch_file import NodeSpec, parse_launch_file
 from hand_bringup.run_cli import exit_code, signals_blocked, spawn, wait_signal
+from hand_runtime.cli_errors import UsageError
 
 SIGTERM_TIMEOUT_S = 5.0  # the defaults of ros2 launch's sigterm_timeout / sigkill_timeout
 SIGKILL_TIMEOUT_S = 5.0

@@ -56,7 +56,7 @@ from typing import Any
 import yaml
 
 from hand_bringup import executables
-from hand_bringup.cli import UsageError
+from hand_runtime.cli_errors import UsageError
 
 # Actions `ros2 launch` has that this reader does not (yet): named so that the error says
 # "not supported" rather than "unknown", which would suggest a typo.

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from hand_bringup import executables
-from hand_bringup.cli import UsageError
+from hand_runtime.cli_errors import UsageError
 
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 _WAITED = STOP_SIGNALS | {signal.SIGCHLD}  # SIGCHLD wakes the wait when a child exits

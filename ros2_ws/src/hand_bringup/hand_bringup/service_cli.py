@@ -6,12 +6,12 @@ import argparse
 import sys
 from typing import Any
 
-from hand_bringup.cli import UsageError
 from hand_bringup.cli_node import (
     DDS_NOTE,     add_spin_time, call, cli_node, list_names, settled, topic_name, wait_for_server,
     yaml_mapping,
 )
 from hand_runtime import message_yaml
+from hand_runtime.cli_errors import UsageError
 from hand_runtime.type_names import MessageError, srv_type
 
 EPILOG = """examples:

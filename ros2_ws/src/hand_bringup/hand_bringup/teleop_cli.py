@@ -17,8 +17,8 @@ import time
 from typing import Any
 
 from hand_bringup.cli_node import DDS_NOTE
-
 from hand_bringup.teleop_state import help_text
+from hand_runtime.cli_errors import UsageError
 
 EPILOG = """\
 keys (also shown on screen):
@@ -65,21 +65,16 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=cmd_teleop)
 
 
-def _usage(message: str) -> Exception:
-    from hand_bringup.cli import UsageError
-
-    return UsageError(message)
-
-
 def cmd_teleop(args: argparse.Namespace) -> int:
     if not (sys.stdout.isatty() and sys.stdin.isatty()):
         which = "stdout" if not sys.stdout.isatty() else "stdin"
-        raise _usage(f"hand teleop needs an interactive terminal, but {which} is not one; "
-                     "from a script use 'hand grasp <name>' or 'hand topic pub' instead")
+        raise UsageError(f"hand teleop needs an interactive terminal, but {which} is not "
+                         "one; from a script use 'hand grasp <name>' or 'hand topic pub' instead")
     for name in ("step", "jog_time", "duration"):
         value = getattr(args, name)
         if not (math.isfinite(value) and value >= 0) or (name == "step" and value == 0):
-            raise _usage(f"--{name.replace('_', '-')} must be a positive number, got {value}")
+            raise UsageError(f"--{name.replace('_', '-')} must be a positive number, "
+                             f"got {value}")
     from hand_bringup import joint_targets
     from hand_bringup.grasp_cli import _load
     from hand_bringup.grasp_library import GraspError, grip_efforts, get_grasp, posture
@@ -93,7 +88,7 @@ def cmd_teleop(args: argparse.Namespace) -> int:
             grasp = get_grasp("power")
             grip_efforts(hand, grasp, posture(hand, grasp), args.grip)
     except (GraspError, ValueError) as exc:
-        raise _usage(str(exc)) from None
+        raise UsageError(str(exc)) from None
     teleop = Teleop(hand, step=args.step, jog_time=args.jog_time, grasp_time=args.duration,
                     grip=args.grip)
     os.environ.setdefault("ESCDELAY", "25")  # Esc quits at once, not after curses' 1 s

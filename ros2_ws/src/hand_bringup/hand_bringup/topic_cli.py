@@ -9,12 +9,12 @@ import sys
 import time
 from typing import Any
 
-from hand_bringup.cli import UsageError
 from hand_bringup.cli_node import (
     DDS_NOTE,     LINGER_S, add_spin_time, cli_node, linger, list_names, running, settled, topic_name,
     wait_for_subscribers, wait_for_type,
 )
 from hand_runtime import message_yaml
+from hand_runtime.cli_errors import UsageError
 from hand_runtime.type_names import MessageError, msg_type, type_name_of
 
 EPILOG = """examples:

@@ -1,11 +1,13 @@
 # The real hand: the servo bus bridge (hand_servo_bridge) in place of the simulator, the
 # tendon controller and, unless record:=false, a bag recorder; on the same topics as
-# sim.launch.yaml. With emulated:=true the bridge drives emulator_node (forearm gateway,
-# 23 Futaba servos, the MuJoCo hand) on an slcan adapter it serves on a pseudo-terminal.
+# sim.launch.yaml. With emulated:=true the bridge drives hand_servo_emulator's emulator_node
+# (forearm gateway, 23 Futaba servos, the MuJoCo hand) on an slcan adapter it serves on a
+# pseudo-terminal.
 #   hand launch hand_bringup hardware.launch.yaml can_interface:=socketcan can_channel:=can0
 #   hand launch hand_bringup hardware.launch.yaml emulated:=true
 #   ros2 launch hand_bringup hardware.launch.yaml emulated:=true   (after colcon build)
-# Bus settings: config/servo_bridge.yaml; servo wiring: config/servo_map.yaml.
+# Bus settings: config/servo_bridge.yaml; servo wiring: hand_servo_bridge's own
+# config/servo_map.yaml.
 launch:
   - arg:
       name: namespace
@@ -49,7 +51,7 @@ launch:
       description: log level of every node (debug, info, warn, error, fatal)
   - node:
       if: $(var emulated)
-      pkg: hand_servo_bridge
+      pkg: hand_servo_emulator
       exec: emulator_node
       name: hand_servo_emulator
       namespace: $(var namespace)

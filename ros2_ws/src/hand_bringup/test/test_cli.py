@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from hand_bringup.cli import UsageError, build_parser, main
+from hand_bringup.cli import build_parser, main
+from hand_runtime.cli_errors import UsageError
 from hand_runtime.loopback import PROFILE_PATH
 
 FIXTURE_PREFIX = Path(__file__).parent / "fixtures" / "prefix"
@@ -54,10 +55,14 @@ def test_user_errors_are_one_line_and_exit_2(argv, message, capsys):
     assert captured.err.count("\n") == 1 and captured.out == ""
 
 
-def test_usage_error_raised_by_a_command_is_reported(capsys):
-    # Other command modules raise hand_bringup.cli.UsageError; main() reports it.
+def test_usage_error_raised_by_a_command_is_reported(capsys, tmp_path):
+    # Command modules raise hand_runtime.cli_errors.UsageError; main() reports it, also
+    # for a command another package registers (hand_bag's `bag`).
     assert main(["run", "no_such_pkg", "x"]) == 2
     assert capsys.readouterr().err.startswith("hand: error: package 'no_such_pkg' not found")
+    assert main(["bag", "info", str(tmp_path / "missing")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hand: error: ") and "missing" in err and err.count("\n") == 1
     assert issubclass(UsageError, Exception)
 
 

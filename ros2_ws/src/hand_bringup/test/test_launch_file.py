@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from hand_bringup.cli import UsageError
 from hand_bringup.launch_file import NodeSpec, parse_launch_file, parse_launch_text
+from hand_runtime.cli_errors import UsageError
 
 HERE = Path(__file__).resolve().parent
 PREFIX = HERE / "fixtures" / "prefix"

@@ -13,8 +13,8 @@ sys.path.insert(0, str(Path(__file__).parent / "fixtures"))
 from hand_process import PREFIX, HandProcess, run_hand  # noqa: E402
 
 from hand_bringup import executables  # noqa: E402
-from hand_bringup.cli import UsageError  # noqa: E402
 from hand_bringup.run_cli import exit_code  # noqa: E402
+from hand_runtime.cli_errors import UsageError  # noqa: E402
 
 BRINGUP_SOURCE = Path(__file__).resolve().parents[1]
 

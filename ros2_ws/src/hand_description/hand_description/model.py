@@ -258,6 +258,17 @@ class HandModel:
         self._pose(q)
         return -tendon_jacobian(self._model, self._data)[:, self.dof_index].T.copy()
 
+    def gravity_torques(self, q: np.ndarray) -> np.ndarray:
+        """G(q) of seed 003 eq. (1): the joint torque that holds the hand still against
+        gravity at posture q (drums at 0, at rest), N*m per joint. MuJoCo's inverse
+        dynamics with zero velocity and acceleration, so it is the simulator's gravity."""
+        self._pose(q)
+        bias = np.zeros(self._model.nv)
+        self._data.qvel[:] = 0.0
+        mujoco.mj_comVel(self._model, self._data)  # at rest: no Coriolis term left in C q'
+        mujoco.mj_rne(self._model, self._data, 0, bias)
+        return bias[self.dof_index].copy()
+
     def alpha(self, q: np.ndarray) -> np.ndarray:
         """Wrap angle on each tendon's own driving pulley, rad, where the cable is anchored
         and wound (it unwinds there, it does not slide: no capstan loss; see

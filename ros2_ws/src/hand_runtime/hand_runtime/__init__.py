@@ -11,6 +11,8 @@ import it and the generated message classes directly. What is here:
 - `estop`: subscribing to a latched safety topic from publishers of either durability;
 - `fixed_layout_encoders`: pre-serialized CDR for the hot fixed-name messages;
 - `type_names`, `message_yaml`: type names and YAML for the `hand` tools;
+- `package_share`: a package's share directory, colcon-installed or pip-installed;
+- `cli_errors`: `UsageError`, the one error type of the command-line tools;
 - `testing`: helpers for tests with real processes and a real ROS 2 peer.
 """
 

@@ -1,1 +1,4 @@
-"""hand_servo_bridge: the Futaba command-type servo bus, its transports, an emulator and the bridge node."""
+"""hand_servo_bridge: the Futaba command-type servo bus, its transports and the bridge node.
+
+The emulated hardware behind the bus is a package of its own, hand_servo_emulator.
+"""

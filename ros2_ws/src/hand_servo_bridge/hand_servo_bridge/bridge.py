@@ -29,7 +29,6 @@ import time
 from dataclasses import dataclass, field
 from enum import IntEnum
 
-import mujoco
 import numpy as np
 
 from hand_description import HandModel
@@ -503,9 +502,6 @@ class BridgeCore:
         self._pulled_before = np.full(hand.n_tendons, np.nan)
         self._estimated_at = 0.0
         self.estimates = 0  # how many estimates were made (the shell publishes new ones)
-        self._mj_model = hand.make_model()
-        self._mj_data = mujoco.MjData(self._mj_model)
-        self._gravity = np.zeros(self._mj_model.nv)
 
     def _delta_h(self, q: np.ndarray) -> np.ndarray:
         """hand_description's delta_h(q) with the q = 0 lengths computed once."""
@@ -549,15 +545,9 @@ class BridgeCore:
     def _passive_torques(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """What a finger joint's tendons must hold at q, N*m: its return spring and damping
         and gravity, K (q - q_ref) + D q' + G(q), from hand_description's MuJoCo model."""
-        data, hand = self._mj_data, self.hand
-        data.qpos[hand.qpos_index] = q
-        mujoco.mj_kinematics(self._mj_model, data)
-        mujoco.mj_comPos(self._mj_model, data)
-        data.qvel[:] = 0.0
-        mujoco.mj_rne(self._mj_model, data, 0, self._gravity)
-        gravity = self._gravity[hand.dof_index]
+        hand = self.hand
         return hand.joint_stiffness * (q - hand.joint_springref) + hand.joint_damping * qd \
-            + gravity
+            + hand.gravity_torques(q)
 
     def _estimate(self, now: float | None = None) -> None:
         """Each finger's joint angles (and its tendons' tensions) from its drum angles and

@@ -73,7 +73,7 @@ def open_bus(params: dict[str, Any], servo_map: ServoMap) -> ServoBus:
 class BridgeNode(Node):
     PARAMETERS = [
         ParameterSpec("preset", "pupin", "hand preset (hand_description) or YAML file"),
-        ParameterSpec("servo_map", "", "servo map YAML (default: hand_bringup's "
+        ParameterSpec("servo_map", "", "servo map YAML (default: this package's "
                       "config/servo_map.yaml): segment, id, sign, zero, drum_radius"),
         ParameterSpec("transport", "can", "can (forearm gateway over python-can) or "
                       "serial (RS-485 adapters, one per segment)"),

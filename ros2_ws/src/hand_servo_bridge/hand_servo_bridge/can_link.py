@@ -67,9 +67,9 @@ def frame_writer(bus: can.BusABC) -> Callable[[list[can.Message], float], None]:
     """How to put several frames on the bus at once. A socketcand link is TCP: one write
     per frame costs a syscall and a wake-up of the peer each (measured: the bridge's
     largest single cost), while the protocol lets one write carry several
-    `< send ... >` commands. Our socketcand server's bus takes a list (`send_frames`);
-    python-can's socketcand client gets them as one write through its own ASCII encoder
-    and writer; any other interface gets frame after frame."""
+    `< send ... >` commands. The bus of hand_servo_emulator's socketcand server takes a
+    list (`send_frames`); python-can's socketcand client gets them as one write through
+    its own ASCII encoder and writer; any other interface gets frame after frame."""
     send_frames = getattr(bus, "send_frames", None)
     if callable(send_frames):
         return send_frames
@@ -106,8 +106,8 @@ class IsoTpLink:
         self._by_key: dict[Hashable, _Endpoint] = {}
         self.lock = threading.RLock()  # one thread may poll while another sends
         self._write = frame_writer(bus)
-        # Our socketcand server's bus writes can-isotp's frames as they are (it reads only
-        # their ID and data): no can.Message to build per frame.
+        # The bus of hand_servo_emulator's socketcand server writes can-isotp's frames as
+        # they are (it reads only their ID and data): no can.Message to build per frame.
         self._isotp_frames = bool(getattr(bus, "takes_isotp_frames", False))
         self._outbox: list[can.Message] = []  # frames of this pass, written at its end
         self._held = 0                        # inside batch(): written when it ends

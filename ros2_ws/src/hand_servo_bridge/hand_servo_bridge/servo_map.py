@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
 import yaml
 
+from hand_runtime.package_share import PackageNotFoundError, package_share_directory
 from hand_servo_bridge import protocol as p
 
 SERVO_RANGE = math.radians(150.0)  # +-150.0 deg of servo angle (memory 08h/0Ah limits)
@@ -98,20 +98,16 @@ def parse_servo_map(data: dict[str, Any], source: str = "servo map") -> ServoMap
 
 
 def default_servo_map_path() -> Path:
-    """hand_bringup's config/servo_map.yaml: in an ament prefix (colcon install, found
-    through AMENT_PREFIX_PATH as ament_index does), else in the source tree."""
-    relative = Path("share") / "hand_bringup" / "config" / "servo_map.yaml"
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if prefix and (Path(prefix) / relative).exists():
-            return Path(prefix) / relative
-    import hand_bringup
-    here = Path(hand_bringup.__file__).resolve()
-    for parent in here.parents:
-        for candidate in (parent / "config" / "servo_map.yaml", parent / relative):
-            if candidate.exists():
-                return candidate
-    raise ServoMapError("cannot find hand_bringup's config/servo_map.yaml: give the "
-                        "servo_map parameter")
+    """This package's config/servo_map.yaml, from its share directory (a colcon install,
+    or the source tree of an editable install)."""
+    try:
+        path = package_share_directory("hand_servo_bridge") / "config" / "servo_map.yaml"
+    except PackageNotFoundError as exc:
+        raise ServoMapError(f"cannot find config/servo_map.yaml ({exc}): give the "
+                            "servo_map parameter") from None
+    if not path.is_file():
+        raise ServoMapError(f"cannot find {path}: give the servo_map parameter")
+    return path
 
 
 def load_servo_map(path: str | Path | None = None) -> ServoMap:

@@ -6,10 +6,17 @@ import pytest
 
 from hand_description import load_hand
 from hand_servo_bridge.servo_map import (
-    SERVO_RANGE, ServoMapError, load_servo_map, parse_servo_map,
+    SERVO_RANGE, ServoMapError, default_servo_map_path, load_servo_map, parse_servo_map,
 )
 
 HAND = load_hand("pupin")
+
+
+def test_default_map_is_this_packages_own_file():
+    # Read from hand_servo_bridge's own share directory, never from another package's.
+    path = default_servo_map_path()
+    assert (path.name, path.parent.name, path.parent.parent.name) == \
+        ("servo_map.yaml", "config", "hand_servo_bridge")
 
 
 def test_shipped_map_covers_every_servo_with_the_mechanical_zero():

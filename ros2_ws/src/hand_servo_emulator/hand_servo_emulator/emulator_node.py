@@ -39,7 +39,7 @@ DEFAULT_LINK = "/tmp/hand_servo_emulator/can0"
 class EmulatorNode(Node):
     PARAMETERS = [
         ParameterSpec("preset", "pupin", "hand preset (hand_description) or YAML file"),
-        ParameterSpec("servo_map", "", "servo map YAML (default: hand_bringup's "
+        ParameterSpec("servo_map", "", "servo map YAML (default: hand_servo_bridge's "
                       "config/servo_map.yaml): the emulated hardware's wiring"),
         ParameterSpec("transport", "can", "can (gateway) or serial (RS-485 lines)"),
         ParameterSpec("link", DEFAULT_LINK, "path of the pseudo-terminal to create "

@@ -1,5 +1,5 @@
 """The forearm gateway, emulated: CAN (ISO-TP) on one side, the emulator's RS-485 segments
-on the other, behaving as the README's gateway spec says.
+on the other, behaving as hand_servo_bridge's README's gateway spec says.
 
 One thread does it all, as the gateway's firmware loop would: it reads CAN frames, and
 each segment's line keeps its own clock (wire time at the baud rate, return delay, reply
@@ -28,7 +28,7 @@ from hand_servo_bridge.can_link import (
 from hand_servo_emulator.emulator import HandEmulator, Segment
 
 IDLE_POLL_S = 0.005  # longest wait for CAN frames when no line has anything due
-QUEUE_WAITING = 4    # requests a segment holds behind the one on its line (README spec)
+QUEUE_WAITING = 4    # requests a segment holds behind the one on its line (the gateway spec)
 
 
 class SegmentLine:

@@ -65,7 +65,7 @@ def _check_parameters(p: dict[str, Any]) -> None:
 class CaptureNode(Node):
     PARAMETERS = [
         ParameterSpec("retarget", False, "also publish joint_targets for the robot hand"),
-        ParameterSpec("retarget_file", "", "retargeting YAML (empty: hand_bringup's "
+        ParameterSpec("retarget_file", "", "retargeting YAML (empty: this package's "
                       "config/retarget_pupin.yaml)"),
         ParameterSpec("calibration_file", "", "camera YAML from `hand-capture calibrate` "
                       "(empty: intrinsics from camera_info, no depth correction)"),

@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 
 from hand_description import HandModel, load_hand
+from hand_runtime.package_share import PackageNotFoundError, package_share_directory
 
 from .capture_pipeline import JOINT_NAMES as HUMAN_JOINTS
 
@@ -22,19 +23,17 @@ CONFIG_NAME = "retarget_pupin.yaml"
 
 
 def default_config_path() -> Path:
-    """hand_bringup's config/retarget_pupin.yaml (installed share, or the source tree)."""
-    candidates = []
+    """This package's config/retarget_pupin.yaml, from its share directory (a colcon
+    install, or the source tree of an editable install)."""
     try:
-        from hand_bringup.executables import package_share_directory
-        candidates.append(package_share_directory("hand_bringup") / "config" / CONFIG_NAME)
-    except Exception:  # noqa: BLE001 - hand_bringup absent or not found: try the tree
-        pass
-    candidates.append(Path(__file__).resolve().parents[2] / "hand_bringup" / "config" / CONFIG_NAME)
-    for c in candidates:
-        if c.is_file():
-            return c
-    raise FileNotFoundError(f"{CONFIG_NAME} not found (looked in {', '.join(map(str, candidates))});"
-                            " pass a retargeting YAML explicitly")
+        path = package_share_directory("hand_skill_capture") / "config" / CONFIG_NAME
+    except PackageNotFoundError as exc:
+        raise FileNotFoundError(f"{CONFIG_NAME} not found ({exc}); pass a retargeting YAML "
+                                "explicitly") from None
+    if not path.is_file():
+        raise FileNotFoundError(f"{CONFIG_NAME} not found at {path}; pass a retargeting YAML "
+                                "explicitly")
+    return path
 
 
 @dataclass

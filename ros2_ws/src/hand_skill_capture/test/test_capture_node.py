@@ -12,7 +12,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from hand_description import load_hand
-from hand_runtime.testing import NodeProcess, spin_until, wait_for
+from hand_runtime.testing import NodeProcess, spin_until
 from hand_skill_capture.capture_pipeline import JOINT_NAMES
 from hand_skill_capture.image_input import decode_rgb
 
@@ -309,25 +309,13 @@ def test_bad_input_warns_and_publishes_nothing(subject_file, rt_node):
     assert published == []
 
 
-def test_params_file_and_help():
-    """--help lists the parameters; capture.yaml has them all, typed, and the node starts on it."""
+def test_help_and_a_bad_subject_file():
+    """--help lists the parameters; a subject file that is not there is a one-line exit 2.
+    (hand_bringup's config/capture.yaml is checked against the parameters there.)"""
     import subprocess
-    from hand_skill_capture.retarget import default_config_path
-    config = default_config_path().parent / "capture.yaml"
     r = subprocess.run([sys.executable, "-m", "hand_skill_capture.capture_node", "--help"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "retarget" in r.stdout and "subject_file" in r.stdout
-    import yaml
-    doc = yaml.safe_load(config.read_text())["/**/hand_capture"]["ros__parameters"]
-    from hand_skill_capture.capture_node import CaptureNode
-    assert set(doc) == {p.name for p in CaptureNode.PARAMETERS}
-    for p in CaptureNode.PARAMETERS:
-        assert type(doc[p.name]) is type(p.default), (p.name, doc[p.name])
-    with NodeProcess([sys.executable, "-m", "hand_skill_capture.capture_node", "--ros-args",
-                      "--params-file", str(config)]) as node:
-        started = wait_for(lambda: "capture ready" in node.output, 60)
-        assert node.stop() == 0 and started, node.output[-2000:]
-    assert "Traceback" not in node.output, node.output[-2000:]
     bad = subprocess.run([sys.executable, "-m", "hand_skill_capture.capture_node", "--ros-args",
                           "-p", "subject_file:=/nonexistent/subject.yaml"],
                          capture_output=True, text=True, timeout=60)

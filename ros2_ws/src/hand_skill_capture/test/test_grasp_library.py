@@ -102,17 +102,16 @@ def test_save_without_a_capture_says_so(tmp_path):
 
 
 def test_player_plays_the_grasp_on_joint_targets(tmp_path, rt_node):
-    """On grasp_player.yaml the player plays the grasp to its end, clamped, stamp 0; unknown: exit 2."""
+    """At 30 Hz the player plays the grasp to its end, clamped, stamp 0; unknown: exit 2.
+    (hand_bringup's config/grasp_player.yaml is checked against the parameters there.)"""
     # 45 ticks of the timer are at least 44 periods of 1/30 s: past the recording's 1 s
-    from hand_skill_capture.retarget import default_config_path
-    config = default_config_path().parent / "grasp_player.yaml"
     rec = ramp(30)
     rec.robot[:, PUPIN.joint_names.index("index_pip")] = 9.0  # past the limit: clamped
     rec.save(tmp_path / "ramp.yaml")
     got = []
     rt_node.create_subscription(JointTrajectory, "/hand/joint_targets", got.append, 100)
     with NodeProcess([sys.executable, "-m", "hand_skill_capture.grasp_player_node", "--ros-args",
-                      "--params-file", str(config), "-p", "grasp:=ramp",
+                      "-p", "rate:=30.0", "-p", "loop:=false", "-p", "grasp:=ramp",
                       "-p", f"library:={tmp_path}"]) as player:
         assert spin_until(rt_node, lambda: len(got) >= 45, 90), player.output[-2000:]
     q = np.array([m.points[0].positions for m in got])

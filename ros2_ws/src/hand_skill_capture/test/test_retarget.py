@@ -23,9 +23,10 @@ def human(**angles):
     return q
 
 
-def test_default_config_is_the_bringup_file():
+def test_default_config_is_this_packages_own_file():
+    # Read from hand_skill_capture's own share directory, never from another package's.
     assert default_config_path().parent.name == "config"
-    assert default_config_path().parent.parent.name == "hand_bringup"
+    assert default_config_path().parent.parent.name == "hand_skill_capture"
 
 
 def test_robot_order_and_finger_by_finger(retarget):
