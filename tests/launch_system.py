@@ -36,6 +36,7 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.arrivals: dict[str, list[tuple[float, float, Any]]] = defaultdict(list)
+        self.subscriptions: dict[str, Any] = {}
         self._lock = threading.Lock()
         self._running = True
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -50,7 +51,29 @@ class Probe:
             with self._lock:
                 self.arrivals[topic].append((arrived, source, msg if keep else None))
 
-        self.node.create_subscription(msg_type(type_name), topic, on_message, qos)
+        self.subscriptions[topic] = self.node.create_subscription(msg_type(type_name), topic,
+                                                                 on_message, qos)
+
+    def publishers_matched(self, topic: str) -> int:
+        """How many writers the subscription on `topic` is matched with now."""
+        return self.subscriptions[topic].get_publisher_count()
+
+    def trigger(self, service: str, timeout: float = 20.0) -> Any:
+        """Call a std_srvs/Trigger service (answered through the probe's own spin thread)."""
+        from std_srvs.srv import Trigger
+        client = self.node.create_client(Trigger, service)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise TimeoutError(f"no service {service} within {timeout} s")
+            future = client.call_async(Trigger.Request())
+            deadline = time.monotonic() + timeout
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            if not future.done():
+                raise TimeoutError(f"{service} did not answer within {timeout} s")
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
 
     def start(self) -> "Probe":
         self._thread.start()

@@ -156,12 +156,7 @@ def _onset_after(times: np.ndarray, values: np.ndarray, level: float,
 
 def test_robot_fingers_close_in_the_demonstrators_order(recorded):
     truth = _closing(*_retargeted_truth(recorded["truth"]))
-    robot_t, robot_q = recorded["robot"]
-    robot_onset = {}
-    for f, (lo, hi) in truth["levels"].items():
-        level = lo + ONSET_FRACTION * (hi - lo)
-        robot_onset[f] = _onset_after(robot_t, _flexion(robot_q, f), level,
-                                      truth["onset"][f] - 0.3)
+    robot_onset = _robot_onsets(recorded, truth)
     closing = list(truth["levels"])
     index0 = truth["onset"]["index"]
     print("onset, ms after the index's true onset (truth / robot; None: never):",
@@ -169,12 +164,13 @@ def test_robot_fingers_close_in_the_demonstrators_order(recorded):
                None if robot_onset[f] is None else round(1e3 * (robot_onset[f] - index0)))
            for f in closing}, f"targets at {recorded['targets']:.1f} Hz")
     # the robot follows the demonstrator, it does not anticipate or wander off: each finger
-    # starts closing after its true onset and within a second of it (on rclpy the lag was
-    # 0.17-0.35 s on a quiet machine, 0.6-1.1 s in loaded runs; how fast is bench material,
-    # this proves the order and that every finger follows)
+    # starts closing after its true onset and within 2 s of it, under half the 5 s grasp
+    # cycle, so it follows this closing and not the next (on rclpy the lag was 0.17-0.37 s
+    # on a quiet machine, 0.6-1.16 s in loaded runs; how fast is bench material, this
+    # proves the order and that every finger follows)
     lag = {f: None if robot_onset[f] is None else robot_onset[f] - truth["onset"][f]
            for f in closing}
-    assert all(v is not None and 0.0 < v < 1.0 for v in lag.values()), lag
+    assert all(v is not None and 0.0 < v < 2.0 for v in lag.values()), lag
     # closing order: of every pair of fingers the camera surely tells apart (onsets more than
     # two frames apart: each is seen to within a frame), the later one never starts a frame
     # or more before the earlier (index and middle, 34 ms apart, swapped by 0.3-35 ms in
@@ -184,6 +180,17 @@ def test_robot_fingers_close_in_the_demonstrators_order(recorded):
             if truth["onset"][b] - truth["onset"][a] > 2 * FRAME_S:
                 assert robot_onset[a] < robot_onset[b] + FRAME_S, \
                     (a, b, truth["onset"], robot_onset)
+
+
+def _robot_onsets(recorded, truth) -> dict:
+    """Per closing finger: when the robot's flexion first crosses the truth's onset level,
+    from 0.3 s before the true onset (None: never)."""
+    robot_t, robot_q = recorded["robot"]
+    onsets = {}
+    for f, (lo, hi) in truth["levels"].items():
+        level = lo + ONSET_FRACTION * (hi - lo)
+        onsets[f] = _onset_after(robot_t, _flexion(robot_q, f), level, truth["onset"][f] - 0.3)
+    return onsets
 
 
 def _hold_errors(times, target, hold, series_t, series_q) -> dict:
@@ -211,12 +218,18 @@ def test_capture_targets_match_the_retargeted_grasp(recorded):
 
 def test_robot_final_posture_matches_the_retargeted_grasp(recorded):
     times, target = _retargeted_truth(recorded["truth"])
-    hold = _closing(times, target)["hold"]
+    closing = _closing(times, target)
+    hold = closing["hold"]
     assert hold[1] - hold[0] > 0.9, hold  # the hold lasts 1.2 s
-    # the last half of the hold: the robot has had 0.6 s to settle, and still holds (the
-    # release it follows comes later than the truth's)
+    # the last half of the robot's own hold: the truth's, shifted by how far the robot
+    # follows behind (median onset lag; 0.3 s quiet, over 1 s loaded), so the robot has
+    # had 0.6 s to settle whatever the machine's load
+    onsets = _robot_onsets(recorded, closing)
+    lags = [onsets[f] - closing["onset"][f] for f in onsets if onsets[f] is not None]
+    assert lags, onsets
+    lag = max(0.0, float(np.median(lags)))
     robot_t, robot_q = recorded["robot"]
-    in_hold = (robot_t >= hold[1] - 0.5) & (robot_t <= hold[1])
+    in_hold = (robot_t >= hold[1] - 0.5 + lag) & (robot_t <= hold[1] + lag)
     truth_in_hold = (times >= hold[1] - 0.5) & (times <= hold[1])
     assert in_hold.sum() > 10
     errors = {}

@@ -179,8 +179,13 @@ def test_demo_bag_replays_through_replay_launch_and_reproduces_its_joint_targets
     probe.watch("/hand/joint_targets", "trajectory_msgs/msg/JointTrajectory", keep=True)
     probe.start()
     try:
+        # Paused until this probe hears the player too (the driven controller is waited
+        # for by the launch itself): a loaded machine's discovery loses no command.
         with NodeProcess([HAND, "launch", "hand_bringup", "replay.launch.yaml", f"bag:={bag}",
-                          "scene:=sphere"]) as launch:
+                          "scene:=sphere", "start_paused:=true"]) as launch:
+            assert wait_for(lambda: probe.publishers_matched("/hand/joint_targets") > 0
+                            or launch.proc.poll() is not None, 60), launch.output[-3000:]
+            assert probe.trigger("/hand/hand_bag_player/resume").success, launch.output[-3000:]
             ok = wait_for(lambda: len(probe.messages("/hand/joint_targets")) >= len(recorded)
                           or launch.proc.poll() is not None, 90)
             time.sleep(1.0)  # anything extra would show up now

@@ -63,6 +63,9 @@ class PlayerNode(Node):
         if self.p["start_offset"] < 0 or self.p["clock"] < 0 or self.p["delay"] < 0:
             raise ValueError("start_offset, clock and delay must be >= 0")
         self.playback = PlaybackClock(self.p["rate"])
+        # Paused from the start, not from the first message: a ~/resume that comes while
+        # the player still waits for subscribers must not be lost.
+        self.playback.start(0, paused=self.p["start_paused"])
         self.reader = BagReader(self.p["bag"])
         self.reader.scan_topics()
         selection = TopicSelection.from_text(self.p["topics"], self.p["regex"],
@@ -166,7 +169,7 @@ class PlayerNode(Node):
                        size=lambda m: len(m.data)) as ahead:
             messages = iter(ahead)
             first = next(messages, None)  # the first chunk is read before the clock starts
-            self.playback.start(start_ns, paused=self.p["start_paused"] and not self.played)
+            self.playback.start(start_ns, paused=self.playback.paused)  # as the user left it
             if first is None:
                 return
             for msg in itertools.chain((first,), messages):

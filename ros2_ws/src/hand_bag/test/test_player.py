@@ -246,6 +246,27 @@ def test_pause_resume_and_loop(rt_node, tmp_path):
     assert js.decoded(JS)[:10] == [decoded(joint_state(i % 5), JS) for i in range(10)]
 
 
+def test_a_resume_while_waiting_for_subscribers_plays(rt_node, tmp_path):
+    """~/resume called while a --start-paused player still waits for a subscriber on every
+    topic (it has none on one of them) is kept: the bag plays once the wait ends (the
+    resume was dropped, and nothing ever played)."""
+    bag = tmp_path / "b"
+    w = BagWriter(bag)
+    w.add_topic("/hand/joint_states", JS, [RELIABLE])
+    w.add_topic("/nobody/listens", JS, [RELIABLE])
+    for i in range(5):
+        w.write("/hand/joint_states", joint_state(i), T0 + i * 20_000_000)
+    w.close()
+    js = Listener(rt_node, "/hand/joint_states", JS)
+    client = rt_node.create_client(Trigger, "/hand_bag_player/resume")
+    with node_process("hand_bag.player_node", str(bag), "--start-paused",
+                      "--wait-for-subscribers", "3") as player:
+        assert client.wait_for_service(timeout_sec=30), player.output
+        assert call_service(rt_node, client, Trigger.Request(), 10).success
+        assert spin_until(rt_node, lambda: len(js.got) >= 5, 30), player.output
+    assert js.decoded(JS) == [decoded(joint_state(i), JS) for i in range(5)]
+
+
 def test_damaged_bag_plays_up_to_the_damage_then_names_the_offset(rt_node, tmp_path):
     """A file cut short plays what is readable, then exits 1 naming the offset."""
     bag = tmp_path / "b"

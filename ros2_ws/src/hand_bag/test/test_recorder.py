@@ -71,9 +71,13 @@ def test_recording_of_the_sim_reads_back_with_mcap_and_rosbags(sim, rt_node, tmp
     probe = RawProbe(rt_node)
     assert spin_until(rt_node, lambda: all(probe.seen.values()), 30), sim.output[-2000:]
     bag = tmp_path / "sim_run"
+    # The probe is spun through every wait (its reader keeps 4 s of joint states): what it
+    # did not take in time would be missing from the oracle, not from the bag.
     with node_process("hand_bag.recorder_node", "-o", str(bag), "-x", "^/camera/",
                       "--flush-period", "0.5", "--progress-period", "1") as rec:
-        assert wait_for_output(rec, "recording /tf", 30), rec.output
+        assert spin_until(rt_node, lambda: "recording /tf" in rec.output
+                          or rec.proc.poll() is not None, 30), rec.output
+        assert "recording /tf" in rec.output, rec.output
         probe.spin(0.5)
         # A topic that appears after the recorder started is found and recorded too.
         late = rt_node.create_publisher(String, "/late/topic", 10)
@@ -83,6 +87,8 @@ def test_recording_of_the_sim_reads_back_with_mcap_and_rosbags(sim, rt_node, tmp
             late.publish(String(data=text))
             probe.spin(0.05)
         probe.spin(2.0)
+        rec.proc.send_signal(signal.SIGINT)
+        spin_until(rt_node, lambda: rec.proc.poll() is not None, 30)
         assert rec.stop() == 0, rec.output
     probe.spin(0.5)
     assert "msg/s" in rec.output and "MB/s" in rec.output  # progress lines

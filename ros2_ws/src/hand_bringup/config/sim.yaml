@@ -4,7 +4,7 @@
   ros__parameters:
     preset: pupin
     scene: empty
-    physics_rate: 1000.0      # Hz of sim time
+    physics_rate: 0.0         # Hz of sim time (0: the model's own timestep, 1 kHz on the presets)
     publish_rate: 250.0       # Hz of sim time: joint, tendon, actuator states, tip wrenches
     clock_rate: 0.0           # 0: /clock every physics step
     tf_rate: 50.0

@@ -38,6 +38,14 @@ launch:
       default: pupin
       description: hand model preset of the driven simulation
   - arg:
+      name: wait_for_subscribers
+      default: "10.0"
+      description: seconds to wait at most, before playing, until every played topic has a subscriber (the driven hand's), so the first commands are not lost to discovery; 0.0 - play at once
+  - arg:
+      name: start_paused
+      default: "false"
+      description: start paused; play on a call of the player's ~/resume service (std_srvs/Trigger)
+  - arg:
       name: scene
       default: empty
       description: what lies in the driven hand's palm
@@ -77,6 +85,10 @@ launch:
           value: $(var loop)
         - name: clock
           value: $(var clock)
+        - name: wait_for_subscribers
+          value: $(var wait_for_subscribers)
+        - name: start_paused
+          value: $(var start_paused)
       ros_args: --log-level $(var log_level)
   - include:
       if: $(var drive)

@@ -1,16 +1,19 @@
 """Actuator side, seed 003_9124894946db046b eq. (3) and (4): joint-side tendon tension ->
 motor-side tension (capstan friction over the pulleys) -> drum angle through the series
-spring, clamped to the servo range and slew rate."""
+spring (or the pull of a tendon motor), clamped to the servo range and slew rate. Which
+actuator drives what comes from the model (`transmissions.py`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from hand_control.transmissions import Transmissions, read_transmissions
 from hand_description import HandModel
 
 
 class ActuatorMap:
-    """Drum angles for wanted tensions, and direct servo angles for the wrist joints.
+    """Actuator commands for wanted tensions and joint targets: drum angles, tendon motor
+    controls, joint servo angles (the Pupin wrist) and joint motor torques.
 
     Capstan, eq. (4): a tendon sliding over its pulleys (total wrap alpha, friction mu)
     loses a factor e^(mu alpha) between motor and joint, so the motor side must pull
@@ -23,25 +26,21 @@ class ActuatorMap:
     """
 
     def __init__(self, hand: HandModel, servo_lag: float = 0.0, slide_speed: float = 5e-3,
-                 compensate_friction: bool = True) -> None:
+                 compensate_friction: bool = True,
+                 transmissions: Transmissions | None = None) -> None:
         self.hand = hand
         self.mu = hand.pulley_friction
         self.servo_lag = float(servo_lag)
         self.slide_speed = float(slide_speed)
         n_t = hand.n_tendons
-        self.tendon_servo = np.arange(n_t)  # tendon i is pulled by servo i (hand_description)
-        self.lower, self.upper = hand.ctrl_range[:, 0].copy(), hand.ctrl_range[:, 1].copy()
-        # direct servos: the remaining actuators, one per joint named "<joint>_servo"
-        self.direct_servo, self.direct_joint = [], []
-        for s, name in enumerate(hand.servo_names):
-            joint = name.removesuffix("_servo")
-            if s >= n_t and joint in hand.joint_names:
-                self.direct_servo.append(s)
-                self.direct_joint.append(hand.joint_names.index(joint))
-        self.direct_servo = np.array(self.direct_servo, dtype=int)
-        self.direct_joint = np.array(self.direct_joint, dtype=int)
-        # the model's constant tendon friction (MJCF frictionloss, N), also overcome
+        # which servo drives what (ValueError for an actuator the controller cannot drive)
+        self.transmissions = read_transmissions(hand) if transmissions is None else transmissions
         model = hand.make_model()
+        limited = model.actuator_ctrllimited.astype(bool)  # an unlimited range reads 0 0
+        self.lower = np.where(limited, hand.ctrl_range[:, 0], -np.inf)
+        self.upper = np.where(limited, hand.ctrl_range[:, 1], np.inf)
+        self.slewed = self.transmissions.position_servos  # angles, not forces, are slewed
+        # the model's constant tendon friction (MJCF frictionloss, N), also overcome
         self.tendon_friction = model.tendon_frictionloss.copy() if compensate_friction else \
             np.zeros(n_t)
 
@@ -58,19 +57,33 @@ class ActuatorMap:
 
     def drum_angles(self, motor_tension: np.ndarray, q: np.ndarray,
                     drum_rate: np.ndarray | None = None) -> np.ndarray:
-        """Drum angle, rad, that stretches the series spring to `motor_tension` at q
-        (HandModel.drum_angle_for_tension), led by servo_lag * drum_rate to make up for the
-        position servo's ramp lag."""
-        theta = self.hand.drum_angle_for_tension(motor_tension, q)
+        """Drum angle, rad, of each drum servo (``transmissions.drum_servos``) that stretches
+        its tendon's series spring to `motor_tension` (per tendon, all of them) at q
+        (HandModel.drum_angle_for_tension), led by servo_lag * drum_rate (per drum) to make
+        up for the position servo's ramp lag."""
+        tendons = self.transmissions.drum_tendons
+        theta = self.hand.drum_angle_for_tension(np.asarray(motor_tension)[tendons], q, tendons)
         if drum_rate is not None and self.servo_lag:
             theta = theta + self.servo_lag * np.nan_to_num(drum_rate)
         return theta
 
+    def tendon_motor_controls(self, motor_tension: np.ndarray) -> np.ndarray:
+        """Control of each tendon motor (``transmissions.tendon_motors``) that pulls its
+        tendon with `motor_tension` (per tendon, all of them), N."""
+        tr = self.transmissions
+        return np.asarray(motor_tension)[tr.motor_tendons] / tr.pull_per_ctrl
+
+    def joint_motor_controls(self, torque: np.ndarray) -> np.ndarray:
+        """Control of each joint motor (``transmissions.joint_motors``) that gives its joint
+        `torque` (per joint, all of them), N m."""
+        tr = self.transmissions
+        return np.asarray(torque)[tr.motor_joints] / tr.torque_per_ctrl
+
     def limit(self, command: np.ndarray, previous: np.ndarray | None, dt: float) -> np.ndarray:
-        """Clamp to the servo range, and to what the servo can travel in dt from the last
-        command (its no-load speed, seed 003 Table 1: 5.00 rad/s)."""
+        """Clamp to the servo range, and each position servo to what it can travel in dt
+        from the last command (its no-load speed, seed 003 Table 1: 5.00 rad/s)."""
         out = np.nan_to_num(command, nan=0.0)
         if previous is not None and dt > 0:
             step = self.hand.servo_speed * dt
-            out = np.clip(out, previous - step, previous + step)
+            out = np.where(self.slewed, np.clip(out, previous - step, previous + step), out)
         return np.clip(out, self.lower, self.upper)

@@ -8,10 +8,13 @@ with M, C q' + G, tau_c (return springs and damping) and J from MuJoCo on the
 controller's own model copy (`dynamics.HandDynamics`), tau_ff the feed-forward joint
 torques of a trajectory point (`JointTrajectoryPoint.effort`: how a grasp squeezes), then
 tensions by eq. (2) (`allocation.TendonAllocator`), then drum angles by eq. (3)-(4)
-(`actuation.ActuatorMap`). Wrist and forearm joints have their own position servos and are
-commanded directly. Mode "pd" is the baseline: tau = K_p' e + K_d' e' + G(q) - tau_c(q)
-+ tau_ff with fixed gains (the computed-torque gains times the inertia at q = 0), no
-inertia, Coriolis, friction or acceleration feed-forward.
+(`actuation.ActuatorMap`), or the pull of a tendon motor. Joints with actuators of their
+own (the Pupin wrist and forearm servos) are commanded directly: a position servo its
+target, a joint motor the torque the tendons do not give. Which actuator drives what is
+read from the model (`transmissions.py`). Mode "pd" is the baseline:
+tau = K_p' e + K_d' e' + G(q) - tau_c(q) + tau_ff with fixed gains (the computed-torque
+gains times the inertia at q = 0), no inertia, Coriolis, friction or acceleration
+feed-forward.
 """
 
 from __future__ import annotations
@@ -22,8 +25,10 @@ import mujoco
 import numpy as np
 
 from hand_control.actuation import ActuatorMap
-from hand_control.allocation import FingerProblem, TendonAllocator
+from hand_control.allocation import TendonAllocator
 from hand_control.dynamics import HandDynamics
+from hand_control.finger_groups import finger_problems
+from hand_control.transmissions import Transmissions, read_transmissions
 from hand_description import HandModel
 
 MODES = ("computed_torque", "pd")
@@ -52,6 +57,28 @@ def servo_ramp_lag(model: mujoco.MjModel, actuator: int) -> float:
     return (damping + kv * gear ** 2) / (kp * gear ** 2) if kp > 0 else 0.0
 
 
+def tension_limits(hand: HandModel, transmissions: Transmissions,
+                   max_tension: float | None = None) -> np.ndarray:
+    """The most the controller asks of each tendon, N: the hand's rated tension (the one
+    tendon limit, hand_description) where it has one, never more than the tendon's
+    actuator can pull, nor than `max_tension`; 0 for the passive tendons. ValueError for a
+    driven tendon left without a bound."""
+    capacity = transmissions.tension_capacity
+    rated = float(hand.rated_tension)
+    limit = np.minimum(capacity, rated) if rated > 0 else capacity.copy()
+    if max_tension is not None:
+        limit = np.minimum(limit, float(max_tension))
+    limit[transmissions.passive_tendons] = 0.0
+    unbounded = [hand.tendon_names[t] for t in transmissions.driven_tendons
+                 if not np.isfinite(limit[t])]
+    if unbounded:
+        raise ValueError(f"tendons {', '.join(unbounded)} have no tension limit: the model "
+                         "gives no rated_tension (<numeric name=\"rated_tension\">) and "
+                         "their actuators' ctrlrange and forcerange leave the pull unbounded; "
+                         "the controller keeps every tension bounded")
+    return limit
+
+
 class TendonController:
     def __init__(self, hand: HandModel, mode: str = "computed_torque",
                  frequency: float = 80.0, damping_ratio: float = 1.0,
@@ -65,26 +92,28 @@ class TendonController:
         if not frequency > 0 or not damping_ratio >= 0:
             raise ValueError("frequency must be > 0 rad/s and damping_ratio >= 0")
         self.hand, self.mode = hand, mode
-        self.dynamics = HandDynamics(hand)
+        # what each actuator drives; refused here, at start, if the controller cannot
+        self.transmissions = tr = read_transmissions(hand)
+        self.dynamics = HandDynamics(hand, passive_tendons=tr.passive_tendons)
         n = hand.n_joints
         self.kp = np.full(n, float(frequency) ** 2)
         self.kd = np.full(n, 2.0 * damping_ratio * float(frequency))
         self.lower, self.upper = hand.joint_limits[:, 0], hand.joint_limits[:, 1]
         # the one tendon limit is the hand's rated tension: a lower one may be asked for
-        f_max = float(hand.rated_tension) if max_tension is None else min(
-            float(max_tension), float(hand.rated_tension))
-        fingers = []
-        for finger in hand.finger_names:
-            joints = [i for i, j in enumerate(hand.joint_names) if j.startswith(finger + "_")]
-            tendons = [i for i, t in enumerate(hand.tendon_names) if t.startswith(finger + "_")]
-            if tendons:
-                fingers.append(FingerProblem(joints, tendons))
-        self.allocator = TendonAllocator(fingers, n, hand.n_tendons, min(min_tension, f_max),
-                                         f_max)
-        self.f_max = f_max
+        f_max = tension_limits(hand, tr, max_tension)
+        driven = tr.driven_tendons
+        # eq. (15) weights by each driven tendon's limit (the passive ones take no part)
+        capacity = np.where(f_max > 0, f_max, np.mean(f_max[driven]) if len(driven) else 1.0)
+        self.allocator = TendonAllocator(finger_problems(hand, driven, tr.direct_joints), n,
+                                         hand.n_tendons, np.minimum(min_tension, f_max),
+                                         f_max, capacity=capacity)
+        self.f_max = float(f_max[driven].max()) if len(driven) else 0.0
         m = self.dynamics.model
-        lag = servo_ramp_lag(m, 0) if servo_lag is None and m.nu else (servo_lag or 0.0)
-        self.actuators = ActuatorMap(hand, servo_lag=lag)
+        # the servo ramp lag of the position servos (a drum's, else a joint's)
+        servos = np.concatenate([tr.drum_servos, tr.joint_servos])
+        lag = servo_ramp_lag(m, int(servos[0])) if servo_lag is None and len(servos) else (
+            servo_lag or 0.0)
+        self.actuators = ActuatorMap(hand, servo_lag=lag, transmissions=tr)
         self.compensate_tip_wrench = bool(compensate_tip_wrench)
         if not approach_speed > 0:
             raise ValueError("approach_speed must be > 0 rad/s")
@@ -190,10 +219,12 @@ class TendonController:
         command = np.zeros(len(hand.servo_names))
         if self._previous is not None:
             command[:] = self._previous
+        tr = act.transmissions
         tensions = motor = np.zeros(hand.n_tendons)
         residual = np.zeros(hand.n_joints)
         saturated = np.zeros(hand.n_tendons, dtype=bool)
-        if hand.n_tendons:
+        tendon_torque = np.zeros(hand.n_joints)
+        if len(tr.driven_tendons):
             P = hand.P(q)
             alloc = self.allocator.solve(P, tau)
             tensions, residual, saturated = alloc.tensions, alloc.residual, alloc.saturated
@@ -201,8 +232,14 @@ class TendonController:
             # the target for the direction friction acts in
             speed = P.T @ qd_d
             motor = act.motor_tension(tensions, P.T @ toward, q)
-            command[act.tendon_servo] = act.drum_angles(motor, q, speed / hand.drum_radius)
-        command[act.direct_servo] = q_d[act.direct_joint] + act.servo_lag * qd_d[act.direct_joint]
+            # each drum at its own radius (hand.drum_radius is 0 where drums differ)
+            command[tr.drum_servos] = act.drum_angles(motor, q,
+                                                      speed[tr.drum_tendons] / tr.drum_radius)
+            command[tr.tendon_motors] = act.tendon_motor_controls(motor)
+            tendon_torque = P @ tensions
+        j = tr.servo_joints
+        command[tr.joint_servos] = q_d[j] + act.servo_lag * qd_d[j]
+        command[tr.joint_motors] = act.joint_motor_controls(tau - tendon_torque)
         command = act.limit(command, self._previous, dt)
         self._previous = command
         return ControlOutput(command, tensions, motor, tau, residual, e, saturated)

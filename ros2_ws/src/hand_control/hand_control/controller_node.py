@@ -227,10 +227,11 @@ class ControllerNode(Node):
         # resets it, so while joint states flow it never wakes the executor.
         self._floor = self.create_timer(1.5 * self._period, self._on_timer)
         self.create_timer(self.p["diagnostics_period"], self._diagnose)
+        driven = self.ctl.transmissions.driven_tendons  # a hand may have none
+        f_min = float(self.ctl.allocator.f_min[driven].min()) if len(driven) else 0.0
         self.get_logger().info(
             f"controlling '{self.hand.name}' ({self.p['mode']}, {self.p['frequency']:g} rad/s, "
-            f"{self.p['rate']:g} Hz, tensions {self.ctl.allocator.f_min[0]:g}.."
-            f"{self.ctl.f_max:g} N)")
+            f"{self.p['rate']:g} Hz, tensions {f_min:g}..{self.ctl.f_max:g} N)")
 
     def _load_hand(self) -> HandModel:
         if self.p["mjcf"]:

@@ -4,6 +4,8 @@ joint torques tau_c (return springs, damping) and the fingertip Jacobians."""
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import mujoco
 import numpy as np
 
@@ -14,16 +16,19 @@ class HandDynamics:
     """M, bias and passive forces and tip Jacobians at (q, q'), in the fixed joint order (hand_description).
 
     The copy has contacts and constraints off (the controller wants the free-motion
-    model) and no tendon springs (tendon tension is what the controller decides)."""
+    model) and no springs on the tendons it drives (their tension is what the controller
+    decides); `passive_tendons`, which no actuator pulls, keep theirs: like the joints'
+    return springs they are part of the hand the controller works against."""
 
-    def __init__(self, hand: HandModel) -> None:
+    def __init__(self, hand: HandModel, passive_tendons: Sequence[int] = ()) -> None:
         self.hand = hand
         self.model = hand.make_model(scene=False)
         m = self.model
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(
             mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-        m.tendon_stiffness[:] = 0.0
-        m.tendon_damping[:] = 0.0
+        driven = np.setdiff1d(np.arange(m.ntendon), np.asarray(passive_tendons, dtype=int))
+        m.tendon_stiffness[driven] = 0.0
+        m.tendon_damping[driven] = 0.0
         self.data = mujoco.MjData(m)
         self.qpos = np.asarray(hand.qpos_index)
         self.dof = np.asarray(hand.dof_index)
@@ -56,7 +61,8 @@ class HandDynamics:
         return self.data.qfrc_bias[self.dof].copy()
 
     def spring(self) -> np.ndarray:
-        """The return springs' joint torques at q, N m (MuJoCo's qfrc_spring)."""
+        """The return springs' joint torques at q (and the passive tendons' springs'), N m
+        (MuJoCo's qfrc_spring)."""
         return self.data.qfrc_spring[self.dof].copy()
 
     def damping(self, velocity: np.ndarray) -> np.ndarray:

@@ -121,20 +121,24 @@ def test_a_goal_succeeds_with_the_sim_inside_goal_tolerance_and_the_loop_keeps_r
     block it)."""
     handle = arm.send(arm.goal(INDEX, [0.8], [REACH]))
     assert handle.accepted
-    status, result, _ = arm.result(handle)
+    status, result, seen_at = arm.result(handle)
     assert (status, result.error_code) == (GoalStatus.STATUS_SUCCEEDED, Result.SUCCESSFUL), \
         result.error_string
     # Times on the controller's clock (sim time): the acceptance stamp and the feedback,
-    # sent until the goal ended (this node's own view of sim time lags under load).
+    # sent until the goal ended. That clock follows /clock and lags the sim's own stamps
+    # under load (0.8 s seen on a loaded 2-core machine).
     start, fb_times = seconds(handle.stamp), feedback_times(arm, handle)
     done_at = fb_times[-1] + 0.05  # the success came within one feedback period
     assert fb_times[-1] >= start + 0.8 - 0.1, (start, fb_times[-1])  # not early
-    # the sim at the success and once settled, 0.5 s later
-    arm.until_sim(lambda: arm.probe.sim_time() >= done_at + 0.5)
+    # The sim when the success reached this node (its newest joint state then, on the
+    # sim's own stamps: the controller decided on one no newer) and once settled, 0.5 s
+    # later: a success declared early finds the index still on its way.
+    at_success = max(done_at, seen_at)
+    arm.until_sim(lambda: arm.probe.sim_time() >= at_success + 0.5)
     stamps, q = index_q(arm, start)
-    for when in (done_at, done_at + 0.5):
+    for when in (at_success, at_success + 0.5):
         now = q[np.searchsorted(stamps, when, side="right") - 1]
-        assert np.max(np.abs(now - REACH)) < GOAL_TOLERANCE, (when - done_at, now)
+        assert np.max(np.abs(now - REACH)) < GOAL_TOLERANCE, (when - at_success, now)
     # the loop ran through the goal: commands stamped while it executed, the hand moved
     during = [t for t in arm.probe.commands if start <= t <= done_at]
     assert len(during) >= 0.3 * RATE * (done_at - start), (len(during), done_at - start)

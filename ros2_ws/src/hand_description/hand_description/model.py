@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import mujoco
 import numpy as np
@@ -154,14 +155,22 @@ class HandModel:
         self.drum_radius: float = _custom_number(
             m, "drum_radius", uniform(self.tendon_drum_radius, 0.0))
         self.servo_torque: float = _custom_number(m, "servo_torque", torque)
+        # Where the model gives no rating: the least pull any drum servo's torque limit gives
+        # at its own drum (drums may differ, then the scalar drum_radius is 0); 0 (no
+        # rating) where no tendon is wound on a torque-limited drum.
+        wound = (self.tendon_drum_radius > 0) & np.isfinite(self.tendon_servo_torque)
+        drum_rating = self.tendon_servo_torque[wound] / self.tendon_drum_radius[wound]
         self.rated_tension: float = _custom_number(
-            m, "rated_tension", self.servo_torque / self.drum_radius if self.drum_radius else 0.0)
+            m, "rated_tension", float(drum_rating.min()) if len(drum_rating) else 0.0)
         # The one tendon tension limit: every consumer (controller clamp, sim set-point
         # limit, bridge command clamp, `hand grasp`, URDF effort) reads rated_tension; this
         # name stays for callers that asked for "the most a controller may ask".
         self.max_tendon_tension: float = self.rated_tension
         self.servo_speed: float = _custom_number(m, "servo_speed", 5.00)  # seed 003 default
-        self.pulley_friction: float = _custom_number(m, "pulley_friction", 0.14)  # seed 003
+        # Capstan friction mu at the places a cable slides, only where the model asks for it
+        # (the tendon presets write seed 003's 0.14 into their MJCF): another hand's guides
+        # are its own business, and MuJoCo applies any tendon frictionloss it gives.
+        self.pulley_friction: float = _custom_number(m, "pulley_friction", 0.0)
         self.joint_friction: float = _custom_number(m, "joint_friction", 0.1)  # seed 001
         self.tendon_slack_length: np.ndarray = m.tendon_lengthspring[:, 1].copy()
         self.ctrl_range: np.ndarray = m.actuator_ctrlrange.copy()
@@ -312,11 +321,21 @@ class HandModel:
         stretch = r * np.asarray(drum_angle, dtype=float) - self.delta_h(q)
         return k * np.maximum(stretch, 0.0)
 
-    def drum_angle_for_tension(self, tension: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Drum angle theta, rad, that gives tension f >= 0 at posture q (per tendon)."""
+    def drum_angle_for_tension(self, tension: np.ndarray, q: np.ndarray,
+                               tendons: Sequence[int] | None = None) -> np.ndarray:
+        """Drum angle theta, rad, that gives tension f >= 0 at posture q, per tendon (every
+        tendon, or the tendon indices ``tendons``, which ``tension`` is then given for).
+        A tendon with no drum or no series spring has no such angle: ValueError."""
         r, k = self._per_tendon_spring()
+        index = np.arange(self.n_tendons) if tendons is None else np.asarray(tendons, dtype=int)
+        r, k = r[index], k[index]
+        if np.any(r <= 0) or np.any(k <= 0):
+            names = [self.tendon_names[t] for t in index[(r <= 0) | (k <= 0)]]
+            raise ValueError(f"tendons {', '.join(names)} are not wound on a servo drum "
+                             "through a series spring (drum radius or stiffness 0): no drum "
+                             "angle sets their tension")
         f = np.maximum(np.asarray(tension, dtype=float), 0.0)
-        return (f / k + self.delta_h(q)) / r
+        return (f / k + self.delta_h(q)[index]) / r
 
     def _per_tendon_spring(self) -> tuple[np.ndarray, np.ndarray]:
         r = np.where(self.tendon_drum_radius > 0, self.tendon_drum_radius, self.drum_radius)

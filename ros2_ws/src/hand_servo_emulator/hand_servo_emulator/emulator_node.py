@@ -202,8 +202,7 @@ class EmulatorNode(Node):
             sim = emu.sim
             tensions = sim.tendon_tensions()
             readouts = {
-                "joints": (sim.joint_positions(), sim.joint_velocities(),
-                           sim.joint_efforts(tensions)),
+                "joints": (sim.joint_positions(), sim.joint_velocities(), sim.joint_efforts()),
                 "tendons": (sim.tendon_excursions(), sim.tendon_rates(), tensions),
                 "servos": (sim.actuator_positions(), sim.actuator_velocities(),
                            sim.data.actuator_force[sim.actuator_ids].copy()),

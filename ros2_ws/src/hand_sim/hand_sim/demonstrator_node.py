@@ -71,13 +71,14 @@ class DemonstratorNode(Node):
         ParameterSpec("depth_noise", True, "apply the Kinect depth model (false: exact "
                       "depth, still in mm and 0 beyond range)"),
         ParameterSpec("seed", 0, "random seed of the depth noise"),
-        # 0 by default so that a bare node still grasps at once (as before); the config
+        # 0 by default so that a bare node grasps as soon as it is watched; the config
         # file and capture.launch.yaml, which a capture without a subject follows, say 6 s.
         ParameterSpec("calibration_s", 0.0, "calibration phase before the grasp, s, as a "
                       "capture session starts (seed 003: segment lengths measured first): "
                       "the flat, open hand still for a quarter of it, then each finger "
                       "curls, the thumb swings, the fingers spread; the object appears "
-                      "after it. Its clock starts with the first camera subscriber. 6 s "
+                      "after it. The subject's clock (calibration, then grasp) starts "
+                      "with the first camera subscriber. 6 s "
                       "covers capture_node's default calibration (config/demonstrator."
                       "yaml, capture.launch.yaml); 0: none (the capture node was given "
                       "subject_file)"),
@@ -108,9 +109,10 @@ class DemonstratorNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._marker_array = self._marker_template()
         self._t0 = self._now()
-        # With a calibration phase, the subject starts it once someone watches the camera
-        # (a capture node started after this one would miss the flat hand otherwise).
-        self._waiting_for_viewer = self.demo.calibration_s > 0
+        # The subject starts (calibration phase or grasp) once someone watches the camera:
+        # a capture node started after this one would miss the flat, open hand otherwise
+        # (a loaded machine's first rendered frame came up to 3 s after start).
+        self._waiting_for_viewer = True
         self._frames, self._late, self._last_report = 0, 0, time.monotonic()
         # since start, for /diagnostics: frames published, of them rendered, and late
         self._totals = {"frames": 0, "frames_rendered": 0, "late_frames": 0}
@@ -149,7 +151,8 @@ class DemonstratorNode(Node):
             self._t0 = stamp * 1e-9
             self.get_logger().info(
                 f"calibration phase: flat, open hand for {self.demo.calibration.flat_s:.1f} s, "
-                f"then finger motion; the grasp starts at {self.demo.calibration_s:g} s")
+                f"then finger motion; the grasp starts at {self.demo.calibration_s:g} s"
+                if self.demo.calibration_s > 0 else "a camera subscriber: the grasp starts")
         t = 0.0 if self._waiting_for_viewer else stamp * 1e-9 - self._t0
         # Rendering is most of the CPU: skip it while no one watches the camera (the
         # ground truth is still published; it costs next to nothing).

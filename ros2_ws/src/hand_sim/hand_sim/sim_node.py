@@ -31,6 +31,7 @@ from hand_sim.pacing import MAX_LAG_S, KeepUpMonitor, RealTimePacer
 from hand_sim.scenes import SCENES, scene_objects
 from hand_sim.simulation import HandSimulation
 from hand_sim.state_messages import StateMessages
+from hand_sim.timestep import physics_timestep
 
 
 class SimNode(Node):
@@ -53,8 +54,9 @@ class SimNode(Node):
         ParameterSpec("release_after", 0.0, "with present: release the objects at this "
                       "sim time, s (0: only when sim/release_object is called; "
                       "read-only)", read_only=True),
-        ParameterSpec("physics_rate", 1000.0, "physics steps per second of sim time, Hz "
-                      "(read-only)", read_only=True),
+        ParameterSpec("physics_rate", 0.0, "physics steps per second of sim time, Hz (0: "
+                      "the model's own timestep, 1 kHz on the presets; read-only)",
+                      read_only=True),
         ParameterSpec("publish_rate", 250.0, "state topics per second of sim time, Hz "
                       "(read-only)", read_only=True),
         ParameterSpec("clock_rate", 0.0, "/clock messages per second of sim time, Hz "
@@ -112,7 +114,7 @@ class SimNode(Node):
         self.get_logger().info(
             f"simulating '{self.hand.name}' ({self.hand.n_joints} joints, "
             f"{self.hand.n_tendons} tendons, {len(self.hand.servo_names)} servos), "
-            f"scene '{self.p['scene']}', physics {1.0 / self.sim.timestep:.0f} Hz, "
+            f"scene '{self.p['scene']}', physics {self.timestep.describe()}, "
             f"real-time factor {self.p['real_time_factor']:g}")
 
     # -- set-up --------------------------------------------------------------------------
@@ -122,15 +124,16 @@ class SimNode(Node):
         return load_hand(self.p["preset"])
 
     def _configure_rates(self) -> None:
-        for name in ("physics_rate", "publish_rate"):
-            if not self.p[name] > 0:
-                raise ValueError(f"parameter {name} must be > 0 Hz, got {self.p[name]}")
+        if not self.p["publish_rate"] > 0:
+            raise ValueError(f"parameter publish_rate must be > 0 Hz, got {self.p['publish_rate']}")
         if self.p["real_time_factor"] < 0:
             raise ValueError("parameter real_time_factor must be >= 0")
-        self.sim.model.opt.timestep = 1.0 / self.p["physics_rate"]
+        # the model's own timestep unless physics_rate overrides it
+        self.timestep = physics_timestep(self.sim.timestep, self.p["physics_rate"])
+        self.sim.model.opt.timestep = self.timestep.seconds
 
         def every(rate: float) -> int:
-            return max(1, round(self.p["physics_rate"] / rate)) if rate > 0 else 1
+            return max(1, round(self.timestep.rate / rate)) if rate > 0 else 1
 
         self.steps_per_publish = every(self.p["publish_rate"])
         self.steps_per_clock = every(self.p["clock_rate"])

@@ -12,7 +12,9 @@ Physics (seed 003_9124894946db046b):
 - capstan friction, eq. (4), where each cable slides over a guide or a joint it crosses
   (`capstan.py`): a springless "sliding tendon" per crossing carries MuJoCo dry friction
   set from the tension and the crossing's wrap angle; the series spring's stretch and the
-  anchored driving pulley feel none.
+  anchored driving pulley feel none. Only on a hand whose model asks for it
+  (`HandModel.pulley_friction` > 0: the tendon presets give seed 003's mu = 0.14); any
+  other hand's tendons have the friction its MJCF gives them (MuJoCo's frictionloss).
 """
 
 from __future__ import annotations
@@ -45,7 +47,16 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class HandSimulation:
-    """One MuJoCo model and data of a hand in a scene, plus servo set points."""
+    """One MuJoCo model and data of a hand in a scene, plus servo set points.
+
+    ``model`` is the hand's MJCF (in its scene, with any objects) and, on a hand with
+    capstan friction (``hand.pulley_friction`` > 0), one springless *sliding tendon* per
+    place a cable slides (``capstan.py``, named ``<tendon>@slide@<body>``), added after the
+    hand's own tendons: so ``model.ntendon`` is then larger than the hand's tendon count.
+    The hand's own tendons are ``tendon_ids`` (model ids in ``hand.tendon_names`` order,
+    ``n_tendons`` of them) and the added ones ``sliding_tendon_ids``; every tendon readout
+    here (tensions, excursions, rates) is of the hand's own tendons, in that order.
+    """
 
     def __init__(self, hand: HandModel, objects: Sequence[SceneObject] = (),
                  scene: bool = True, present: bool = False) -> None:
@@ -56,11 +67,13 @@ class HandSimulation:
         spec = mujoco.MjSpec.from_file(str(path))
         add_objects(spec, objects, present)
         plain = spec.compile()
-        cables = [mujoco.mj_name2id(plain, mujoco.mjtObj.mjOBJ_TENDON, n)
-                  for n in hand.tendon_names]
-        crossings = tendon_crossings(plain, [c for c in cables if c >= 0])
-        crossings = add_sliding_tendons(spec, crossings, plain)
-        self.model = spec.compile()
+        crossings = []
+        if hand.pulley_friction > 0:  # capstan friction where the model (its preset) asks
+            cables = [mujoco.mj_name2id(plain, mujoco.mjtObj.mjOBJ_TENDON, n)
+                      for n in hand.tendon_names]
+            crossings = tendon_crossings(plain, [c for c in cables if c >= 0])
+            crossings = add_sliding_tendons(spec, crossings, plain)
+        self.model = spec.compile() if crossings else plain
         self.data = mujoco.MjData(self.model)
         self.object_names = [o.name for o in objects]
         self._presenters = np.array([self._id(mujoco.mjtObj.mjOBJ_EQUALITY, presenter_name(n))
@@ -102,6 +115,9 @@ class HandSimulation:
         self.is_servo = m.actuator_biasprm[self.actuator_ids, 1] < 0
         ten = self.tendon_ids
         self.spring_k = m.tendon_stiffness[ten]
+        # MuJoCo's spring is a deadband between these lengths (the series spring: "0 L",
+        # so it only pulls, once longer than its slack length L)
+        self.spring_lower = m.tendon_lengthspring[ten, 0]
         self.spring_slack = m.tendon_lengthspring[ten, 1]
         # gear of each tendon actuator on each of our tendons (none on the pupin hand)
         on_tendon = (m.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON)[None, :] & (
@@ -238,7 +254,8 @@ class HandSimulation:
         every FRICTION_UPDATE_STEPS."""
         while n > 0:
             if self._friction_age >= FRICTION_UPDATE_STEPS:
-                self.capstan.update(self.data, self.tendon_tensions())
+                if self.capstan.crossings:
+                    self.capstan.update(self.data, self.tendon_tensions())
                 self._friction_age = 0
             slewing = self._slewing
             if slewing:
@@ -263,6 +280,17 @@ class HandSimulation:
         self._slewing = not np.array_equal(ctrl, self.targets)
 
     @property
+    def n_tendons(self) -> int:
+        """The hand's own tendons (``model.ntendon`` also counts the sliding tendons)."""
+        return len(self.tendon_ids)
+
+    @property
+    def sliding_tendon_ids(self) -> np.ndarray:
+        """Model ids of the springless tendons added for capstan friction (none when the
+        hand has none)."""
+        return self.capstan.slide_ids.copy()
+
+    @property
     def time(self) -> float:
         return float(self.data.time)
 
@@ -277,24 +305,37 @@ class HandSimulation:
     def joint_velocities(self) -> np.ndarray:
         return self.data.qvel[self.joint_dof].copy()
 
-    def joint_efforts(self, tensions: np.ndarray | None = None) -> np.ndarray:
-        """Torque driving each joint, N·m: tendons (tau = P f) plus direct actuators.
-        `tensions` (from tendon_tensions() this step) saves computing them again."""
+    def joint_efforts(self) -> np.ndarray:
+        """Torque driving each joint, N·m: MuJoCo's own generalized forces of the actuators
+        (``qfrc_actuator``: direct joint servos and motors, and tendon actuators through
+        their tendon, tau = P f) plus those of the hand's tendon springs (the series
+        springs, tau = P f; MuJoCo puts them in ``qfrc_spring`` with the joints' return
+        springs, which are not drive). A tendon actuator's pull is in ``qfrc_actuator``
+        already, so it is not added again from ``tendon_tensions``."""
         tau = self.data.qfrc_actuator.copy()
-        if self.model.ntendon:
+        if self.n_tendons and np.any(self.spring_k):
             full = np.zeros(self.model.ntendon)
-            full[self.tendon_ids] = self.tendon_tensions() if tensions is None else tensions
-            tau -= self._tendon_forces(full)
+            full[self.tendon_ids] = self._spring_forces()
+            tau += self._tendon_forces(full)
         return tau[self.joint_dof]
 
-    def _tendon_forces(self, tensions: np.ndarray) -> np.ndarray:
-        """J^T f over all dofs: the generalized force of tendon tensions (pulling)."""
+    def _spring_forces(self) -> np.ndarray:
+        """Each of the hand's tendon springs' force along its tendon, N, as MuJoCo's
+        passive force: k (upper - L) beyond the upper spring length, k (lower - L) below
+        the lower one, 0 in between (negative: it pulls)."""
+        length = self.data.ten_length[self.tendon_ids]
+        return -self.spring_k * (np.maximum(length - self.spring_slack, 0.0)
+                                 + np.minimum(length - self.spring_lower, 0.0))
+
+    def _tendon_forces(self, forces: np.ndarray) -> np.ndarray:
+        """J^T f over all dofs: the generalized force of forces along every tendon of the
+        model (positive lengthens it, so a pull is negative)."""
         m, d = self.model, self.data
         if self._tendon_jac_rows is None:  # MuJoCo 3: dense ten_J
-            return d.ten_J.reshape(m.ntendon, m.nv).T @ tensions
+            return d.ten_J.reshape(m.ntendon, m.nv).T @ forces
         nnz = len(self._tendon_jac_rows)
         return np.bincount(m.ten_J_colind[:nnz], weights=d.ten_J[:nnz] *
-                           tensions[self._tendon_jac_rows], minlength=m.nv)
+                           forces[self._tendon_jac_rows], minlength=m.nv)
 
     def tendon_tensions(self) -> np.ndarray:
         """Tension, N >= 0: the series spring when taut, plus any tendon actuator's pull."""

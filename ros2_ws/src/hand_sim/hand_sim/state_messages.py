@@ -79,7 +79,7 @@ class StateMessages:
         """joint_states, tendon_forces, actuator_states and the tip wrenches of this step."""
         tensions = sim.tendon_tensions()
         readouts = (
-            (sim.joint_positions(), sim.joint_velocities(), sim.joint_efforts(tensions)),
+            (sim.joint_positions(), sim.joint_velocities(), sim.joint_efforts()),
             (sim.tendon_excursions(), sim.tendon_rates(), tensions),
             (sim.actuator_positions(), sim.actuator_velocities(), sim.actuator_efforts()),
         )

@@ -8,13 +8,15 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from std_srvs.srv import Trigger
 
-from hand_description import load_hand
+from hand_description import HandModel, load_hand
 from hand_runtime.testing import spin_until, wait_for
 from hand_sim.grasp_evaluation import evaluate_messages
 from hand_sim.scripted_grasp import closing_targets
 
 HAND = load_hand("pupin")
 FINGER_MJCF = Path(__file__).with_name("two_link_finger.xml")  # not one of our hands
+GRIPPER_MJCF = (Path(__file__).resolve().parents[2] / "hand_description" / "test" /
+                "mjcf_hands" / "gripper2.xml")
 TIMEOUT = 60.0
 
 
@@ -62,6 +64,28 @@ def test_node_runs_a_foreign_mjcf(rt_node, start_sim, make_probe):
         probe.command(["flexor_motor"], [-5.0])
         assert probe.wait_for(lambda: probe.latest["/hand/tendon_forces"].effort[0] > 0), \
             proc.output
+
+
+def test_node_runs_an_mjcf_hand_at_its_own_timestep(rt_node, start_sim, make_probe):
+    """mjcf:= a two-finger gripper that is none of ours (hand_description's test fixture):
+    its joint, tendon and actuator names are on the topics, and it runs at the 2 ms its
+    model gives (one /clock per physics step, 2 ms apart), as the start-up log says."""
+    gripper = HandModel.from_mjcf(GRIPPER_MJCF)
+    with start_sim(f"mjcf:={GRIPPER_MJCF}") as proc:
+        probe = make_probe(rt_node)
+        assert probe.wait_for(lambda: all(t in probe.latest for t in (
+            "/hand/tendon_forces", "/hand/joint_states", "/hand/actuator_states"))
+            and len(probe.history.get("/clock", ())) > 50), proc.output
+        assert list(probe.latest["/hand/joint_states"].name) == gripper.joint_names == [
+            "wrist", "left_mcp", "left_pip", "right_mcp", "right_pip"]
+        assert list(probe.latest["/hand/tendon_forces"].name) == gripper.tendon_names
+        assert list(probe.latest["/hand/actuator_states"].name) == gripper.servo_names
+        clock = np.array([m.clock.sec * 1_000_000_000 + m.clock.nanosec
+                          for m in probe.history["/clock"]])
+    # (messages lost on the way only make some gaps longer)
+    gaps = np.diff(clock)
+    assert gaps.min() == pytest.approx(2_000_000, abs=1_000), np.unique(gaps)[:5]
+    assert "physics timestep 0.002 s (500 Hz, the model's own)" in proc.output, proc.output
 
 
 def test_bad_parameters_exit_2(start_sim):
