@@ -226,14 +226,20 @@ def test_rate_offset_remap_and_clock(rt_node, tmp_path):
     assert T0 + 500_000_000 <= ns[0] and ns[-1] <= T0 + 1_000_000_000
 
 
-def test_pause_resume_and_loop(rt_node, tmp_path):
-    """--start-paused holds playback until ~/resume; --loop plays the bag again."""
-    bag = tmp_path / "b"
+def _five_joint_states(bag, *silent_topics):
+    """A bag of five joint states 20 ms apart (and topics with no messages)."""
     w = BagWriter(bag)
-    w.add_topic("/hand/joint_states", JS, [RELIABLE])
+    for topic in ("/hand/joint_states", *silent_topics):
+        w.add_topic(topic, JS, [RELIABLE])
     for i in range(5):
         w.write("/hand/joint_states", joint_state(i), T0 + i * 20_000_000)
     w.close()
+    return bag
+
+
+def test_pause_resume_and_loop(rt_node, tmp_path):
+    """--start-paused holds playback until ~/resume; --loop plays the bag again."""
+    bag = _five_joint_states(tmp_path / "b")
     js = Listener(rt_node, "/hand/joint_states", JS)
     client = rt_node.create_client(Trigger, "/hand_bag_player/resume")
     with node_process("hand_bag.player_node", str(bag), "--start-paused", "--loop",
@@ -250,13 +256,7 @@ def test_a_resume_while_waiting_for_subscribers_plays(rt_node, tmp_path):
     """~/resume called while a --start-paused player still waits for a subscriber on every
     topic (it has none on one of them) is kept: the bag plays once the wait ends (the
     resume was dropped, and nothing ever played)."""
-    bag = tmp_path / "b"
-    w = BagWriter(bag)
-    w.add_topic("/hand/joint_states", JS, [RELIABLE])
-    w.add_topic("/nobody/listens", JS, [RELIABLE])
-    for i in range(5):
-        w.write("/hand/joint_states", joint_state(i), T0 + i * 20_000_000)
-    w.close()
+    bag = _five_joint_states(tmp_path / "b", "/nobody/listens")
     js = Listener(rt_node, "/hand/joint_states", JS)
     client = rt_node.create_client(Trigger, "/hand_bag_player/resume")
     with node_process("hand_bag.player_node", str(bag), "--start-paused",
