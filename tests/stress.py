@@ -43,8 +43,12 @@ def failures(report: Path) -> list[str]:
         return ["(no report: pytest did not finish)"]
     out = []
     for case in ET.parse(report).iter("testcase"):
-        if any(child.tag in ("failure", "error") for child in case):
-            out.append(f"{case.get('classname')}::{case.get('name')}")
+        for child in case:
+            if child.tag in ("failure", "error"):  # the id, and what the assertion said
+                said = (child.get("message") or "").strip().splitlines()[:1]
+                out.append(f"{case.get('classname')}::{case.get('name')}"
+                           + (f"\n      {said[0][:300]}" if said else ""))
+                break
     return out
 
 

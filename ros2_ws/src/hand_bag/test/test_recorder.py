@@ -102,7 +102,11 @@ def test_recording_of_the_sim_reads_back_with_mcap_and_rosbags(sim, rt_node, tmp
     for topic in WATCHED:
         data = [m.data for m, _ in recorded[topic]]
         assert len(data) > 100, topic
-        assert _contiguous_run(data, probe.seen[topic]), f"{topic}: lost or changed messages"
+        seen = set(probe.seen[topic])
+        assert _contiguous_run(data, probe.seen[topic]), (
+            f"{topic}: lost or changed messages: {len(data)} recorded, "
+            f"{sum(d not in seen for d in data)} of them not seen by the probe; the probe saw "
+            f"{len(probe.seen[topic])}")
     assert [d.data for _, d in recorded["/late/topic"]] == late_sent
     js_msg, js = recorded["/hand/joint_states"][-1]
     ours = decoded(js_msg.data, "sensor_msgs/msg/JointState")

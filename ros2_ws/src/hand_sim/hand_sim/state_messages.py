@@ -30,6 +30,7 @@ def _stamp(msg_time: Any, seconds: float) -> None:
     msg_time.sec, msg_time.nanosec = _split(seconds)
 
 
+STATE_DEPTH = 100  # writer history of the state topics, messages
 WORLD_FRAME = "world"  # shared by every hand on a domain: never prefixed
 
 
@@ -48,14 +49,18 @@ class StateMessages:
         def frame(name: str) -> str:  # as robot_state_publisher's frame_prefix does
             return name if name == WORLD_FRAME else f"{frame_prefix}{name}"
 
+        # Reliable, keep last STATE_DEPTH: a reliable reader that stalls (a recorder on a
+        # loaded machine) loses samples once they fall out of the writer's history; 10
+        # (ROS's usual depth) is 40 ms at 250 Hz, STATE_DEPTH 0.4 s. Any depth matches.
         self.publishers = {
-            "joints": node.create_publisher(JointState, "joint_states", 10),
-            "tendons": node.create_publisher(JointState, "tendon_forces", 10),
-            "servos": node.create_publisher(JointState, "actuator_states", 10),
+            "joints": node.create_publisher(JointState, "joint_states", STATE_DEPTH),
+            "tendons": node.create_publisher(JointState, "tendon_forces", STATE_DEPTH),
+            "servos": node.create_publisher(JointState, "actuator_states", STATE_DEPTH),
             **{f"{finger}/tip_wrench": node.create_publisher(
-                WrenchStamped, f"{finger}/tip_wrench", 10) for finger in hand.finger_names},
-            "/clock": node.create_publisher(Clock, "/clock", 10),
-            "/tf": node.create_publisher(TFMessage, "/tf", 10),
+                WrenchStamped, f"{finger}/tip_wrench", STATE_DEPTH)
+               for finger in hand.finger_names},
+            "/clock": node.create_publisher(Clock, "/clock", STATE_DEPTH),
+            "/tf": node.create_publisher(TFMessage, "/tf", STATE_DEPTH),
         }
         send = {key: _sender(pub) for key, pub in self.publishers.items()}
         self._js = [(send["joints"], JointStateEncoder(hand.joint_names)),
