@@ -13,7 +13,7 @@ import pytest
 from hand_runtime.testing import NodeProcess, wait_for
 
 SIM = "/hand/hand_sim"
-SPIN = ["--no-daemon", "--spin-time", "3"]
+SPIN = ["--no-daemon", "--spin-time", "2"]  # discovery on loopback takes well under 1 s
 
 
 def ros2(env: dict[str, str], *args: str, timeout: float = 60) -> subprocess.CompletedProcess:
@@ -29,8 +29,9 @@ def sim(ros2_env):
                         60), proc.output
         assert proc.proc.poll() is None, proc.output
         yield proc
-        proc.stop(timeout=30)  # `ros2 run` passes the SIGINT on to the node
+        code = proc.stop(timeout=30, group=True)  # Ctrl-C: `ros2 run` and the node get it
     assert "Traceback" not in proc.output, proc.output[-3000:]
+    assert code == 0, f"`ros2 run` exited {code} on Ctrl-C:\n{proc.output[-3000:]}"
 
 
 def test_ros2_run_sim_is_seen_by_ros2_node_and_topic(ros2_env, sim):

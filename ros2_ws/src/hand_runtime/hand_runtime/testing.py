@@ -94,12 +94,18 @@ class NodeProcess:
     def __exit__(self, *exc: Any) -> None:
         self.stop()
 
-    def stop(self, timeout: float = 10.0) -> int:
+    def stop(self, timeout: float = 10.0, group: bool = False) -> int:
         """SIGINT, then SIGKILL after `timeout`; the exit code. Whatever of its process
-        group is left then (a killed launcher's nodes) is killed too."""
+        group is left then (a killed launcher's nodes) is killed too.
+
+        group=True sends the SIGINT to the whole process group, as a terminal's Ctrl-C
+        does: `ros2 run` ignores a SIGINT of its own and waits for its child to get one."""
         assert self.proc is not None
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
+            if group:
+                os.killpg(self.proc.pid, signal.SIGINT)
+            else:
+                self.proc.send_signal(signal.SIGINT)
         try:
             self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
