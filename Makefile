@@ -36,7 +36,8 @@ $(STAMP): requirements.txt ros2_ws/interfaces/requirements.txt $(wildcard ros2_w
 
 $(PEER_VENV)/.installed: requirements.txt $(ROS2_JAZZY)/requirements.txt
 	test -x $(PEER_VENV)/bin/python || $(PEER_PYTHON) -m venv $(PEER_VENV)
-	$(PEER_VENV)/bin/python -m pip install -q --upgrade "pip>=24" "setuptools>=68"
+	# colcon-core (the peer's colcon) requires setuptools < 80
+	$(PEER_VENV)/bin/python -m pip install -q --upgrade "pip>=24" "setuptools>=68,<80"
 	grep -v '^ros-jazzy-' requirements.txt > $(PEER_VENV)/requirements-no-wheels.txt
 	$(PEER_VENV)/bin/python -m pip install -q -r $(ROS2_JAZZY)/requirements.txt \
 	  -r $(PEER_VENV)/requirements-no-wheels.txt

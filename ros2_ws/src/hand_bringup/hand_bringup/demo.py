@@ -22,11 +22,11 @@ with MuJoCo on EGL from the recorded state), summary.txt and each launch's log (
 Examples:
   make demo                                  cylindrical, then precision (the default)
   make demo ARGS="--grasp lateral"           one lateral grasp of the box
-  make demo ARGS="--grasp prehensile --phase-time 12"
+  make demo ARGS="--grasp power --phase-time 12"
   python -m hand_bringup.demo --help
 
 Grasps and the object presented to the robot: cylindrical -> cylinder (across the palm),
-top and lateral -> box (on the palm), prehensile and precision -> sphere (where the
+top and lateral -> box (on the palm), power and precision -> sphere (where the
 robot's fingertips meet in the demonstrated closed posture, retargeted:
 demo_presenter.py), pinch and open_close -> none.
 The demo refuses to run while another hand is on this ROS_DOMAIN_ID.

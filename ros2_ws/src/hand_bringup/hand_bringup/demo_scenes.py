@@ -10,7 +10,7 @@ from __future__ import annotations
 # The object presented to the robot for each demonstrated grasp (hand_sim scenes);
 # a grasp the demonstrator gains later runs on the empty scene until it is listed here.
 GRASP_SCENES = {"cylindrical": "cylinder", "top": "box", "lateral": "box",
-                "prehensile": "sphere", "precision": "sphere", "pinch": "empty",
+                "power": "sphere", "precision": "sphere", "pinch": "empty",
                 "open_close": "empty"}
 
 

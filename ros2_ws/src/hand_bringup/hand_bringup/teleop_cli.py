@@ -35,7 +35,7 @@ topics (<ns> is --ns, default /hand):
 
 Targets start at the measured angles (jogs wait for the first joint_states) and are
 clamped to the joint limits. While estop is on no targets are sent. It needs a
-terminal: for scripts use `hand grasp <name>` or `hand topic pub` (README: topic recipes).
+terminal: for scripts use `hand grasp <name>` or `hand topic pub` (docs/teleoperation.md: the messages).
 
 examples:
   hand teleop

@@ -274,14 +274,13 @@ def test_grasp_list_names_every_grasp(capsys):
 
 
 def test_readme_recipe_line_runs_in_a_shell(sim, probe, hand):
-    # the README's own lines, run by bash as a user would paste them
+    # docs/teleoperation.md's own lines, run by bash as a user would paste them
     from test_topic_recipes import recipe_block
 
     block = recipe_block().splitlines()  # our own `hand` CLI: no ROS 2 needed
-    setup = [ln for ln in block if re.match(r"^[JT]=", ln)]
-    power = [ln for i, ln in enumerate(block) if ln.startswith("hand topic pub") and
-             block[i - 1].startswith("# grasp power:")]
-    assert len(setup) == 2 and len(power) == 1
+    setup = [ln for ln in block if re.match(r"^[JTP]=", ln)]  # P: power's posture
+    power = [ln for ln in block if ln.startswith("hand topic pub")]
+    assert len(setup) == 3 and len(power) == 1
     probe.targets.clear()
     script = "\n".join(setup + [power[0].replace("hand ", f"{sys.executable} -m hand_bringup ",
                                                  1)])
@@ -303,19 +302,21 @@ def _ros2(script: str, timeout: float = 90) -> subprocess.CompletedProcess:
 
 @pytest.mark.skipif(ROS2_ENV is None and not os.environ.get(REQUIRE_ENV_VAR), reason=NO_ROS2)
 def test_readme_ros2_recipes_reach_our_subscriber(sim, probe, hand):
-    # The README's `ros2 topic pub` lines, run by the real ros2 CLI on rmw_cyclonedds_cpp.
-    from test_topic_recipes import recipe_block
+    # docs/teleoperation.md's `ros2 topic pub` lines, run by the real ros2 CLI on
+    # rmw_cyclonedds_cpp.
+    from test_topic_recipes import doc_blocks, recipe_block
 
     if _ros2("ros2 topic pub --help").returncode != 0:
         pytest.skip("the ros2 CLI does not run here")
     block = recipe_block().splitlines()
-    setup = [ln for ln in block if re.match(r"^[JT]=", ln)]
-    power = [ln for i, ln in enumerate(block) if ln.startswith("ros2 topic pub") and
-             block[i - 2].startswith("# grasp power:")]
-    estop = [ln for ln in block if ln.startswith("ros2 topic pub") and "/hand/estop" in ln]
+    setup = [ln for ln in block if re.match(r"^[JTP]=", ln)]
+    power = [ln for ln in block if ln.startswith("ros2 topic pub")]
+    estop = [ln for b in doc_blocks() for ln in b.splitlines()
+             if ln.startswith("ros2 topic pub") and "/hand/estop" in ln]
+    estop += [estop[0].replace("{data: true}", "{data: false}")]  # the doc: false releases it
     probe.targets.clear()
     probe.estops.clear()
-    result = _ros2(" && ".join(setup + power + estop[:1]))
+    result = _ros2("\n".join(["set -e", *setup, *power, estop[0]]))  # lines as pasted
     assert result.returncode == 0, result.stderr
     assert probe.until(lambda: probe.targets and probe.estops, 20)
     q, t = _point(probe.targets[0])

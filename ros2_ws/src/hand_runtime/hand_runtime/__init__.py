@@ -13,7 +13,8 @@ import it and the generated message classes directly. What is here:
 - `type_names`, `message_yaml`: type names and YAML for the `hand` tools;
 - `package_share`: a package's share directory, colcon-installed or pip-installed;
 - `cli_errors`: `UsageError`, the one error type of the command-line tools;
-- `testing`: helpers for tests with real processes and a real ROS 2 peer.
+- `testing`: helpers for tests with real processes and a real ROS 2 peer;
+- `parameter_docs`: the package READMEs' parameter tables, generated from `PARAMETERS`.
 """
 
 from hand_runtime.node_main import ParameterSpec, build_or_destroy, declare_parameters, run_node

@@ -78,9 +78,9 @@ class DemonstratorNode(Node):
                       "the flat, open hand still for a quarter of it, then each finger "
                       "curls, the thumb swings, the fingers spread; the object appears "
                       "after it. The subject's clock (calibration, then grasp) starts "
-                      "with the first camera subscriber. 6 s "
-                      "covers capture_node's default calibration (config/demonstrator."
-                      "yaml, capture.launch.yaml); 0: none (the capture node was given "
+                      "with the first camera subscriber. 6 s covers capture_node's "
+                      "default calibration (hand_bringup's config/demonstrator.yaml, "
+                      "capture.launch.yaml); 0: none (the capture node was given "
                       "subject_file)"),
     ]
 

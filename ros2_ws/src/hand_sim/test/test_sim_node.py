@@ -242,14 +242,16 @@ def test_sim_time_catches_up_after_a_stall(probe, sim):
     os.kill(sim.proc.pid, signal.SIGCONT)
 
     def lag():
-        """Wall time minus sim time since before the stall, over the last 0.3 s heard,
+        """Wall time minus sim time since before the stall, over the last 0.5 s heard,
         less what the sim reports it gave up since."""
-        point = probe.least_delayed(probe.clock_samples[-1][0] - 0.3)
+        point = probe.least_delayed(probe.clock_samples[-1][0] - 0.5)
         return (point[0] - wall0) - (point[1] - sim0) - (dropped[-1] - dropped0)
 
-    assert probe.wait_sim(0.5)  # past the stall: 0.3 s windows after it only
-    assert probe.wait_for(lambda: abs(lag()) < 0.03), \
-        f"sim time {1000 * lag():.0f} ms behind wall time after a stall"
+    # Caught up means within half the stall: a sim that kept the lag is 200 ms behind,
+    # while a probe starved by a loaded machine hears every /clock some 10-50 ms late.
+    assert probe.wait_sim(0.7)  # past the stall: 0.5 s windows after it only
+    assert probe.wait_for(lambda: abs(lag()) < 0.1), \
+        f"sim time {1000 * lag():.0f} ms behind wall time after a 200 ms stall"
 
 
 def test_achieved_real_time_factor_stays_sane_across_a_reset(probe, rt_node):
