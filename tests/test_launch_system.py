@@ -129,9 +129,12 @@ def test_killed_controller_leaves_the_sim_running_and_a_new_one_takes_over(syste
     os.kill(pid, signal.SIGKILL)
     assert wait_for(lambda: "[launch] hand_control exited with code" in system.output, 10)
     quiet = time.monotonic() + 0.3  # what was in flight has arrived
-    time.sleep(1.3)
+    # the sim runs on: 40 joint states (0.16 s at 250 Hz), over at least a second of wall
+    # time in which nobody commands; waited for, as a loaded machine delays them
+    assert wait_for(lambda: time.monotonic() > quiet + 1.0
+                    and len(probe.times("/hand/joint_states", quiet)) > 40, 20), \
+        f"{len(probe.times('/hand/joint_states', quiet))} joint states after the kill"
     assert probe.times("/hand/actuator_commands", quiet) == []  # nobody commands now
-    assert len(probe.times("/hand/joint_states", quiet)) > 40  # the sim runs on
     assert system.proc.poll() is None  # and so does the launch, as with ros2 launch
     restarted = time.monotonic()
     with NodeProcess([HAND, "run", "hand_control", "controller_node", "--ros-args",
