@@ -46,11 +46,23 @@ $(PEER_VENV)/.installed: requirements.txt $(ROS2_JAZZY)/requirements.txt
 test: setup
 	ROS_PYTHON_CHECK_FIELDS=1 $(BIN)/python -m pytest $(PYTEST_ARGS)
 
-# make test-stress STRESS_RUNS=5 PYTEST_ARGS="tests ros2_ws/src/hand_sim": the suite N times
-# with a CPU hog on one core, each run's failures listed (issue 26)
+# make test-stress: the node and system tests (processes over DDS, timing on the wall
+# clock) STRESS_RUNS times with a CPU hog on one core, each run's failures listed (issue
+# 26); STRESS_TESTS="tests ros2_ws/src" stresses every test.
 STRESS_RUNS ?= 5
+SRC := ros2_ws/src
+STRESS_TESTS ?= tests/test_launch_system.py tests/test_hardware_loop.py \
+  tests/test_capture_to_robot.py tests/test_capture_launch_calibration.py \
+  $(SRC)/hand_sim/test/test_sim_node.py $(SRC)/hand_sim/test/test_sim_node_scenes.py \
+  $(SRC)/hand_sim/test/test_sim_namespaces.py $(SRC)/hand_sim/test/test_demonstrator_node.py \
+  $(SRC)/hand_bag/test/test_recorder.py $(SRC)/hand_bag/test/test_recorder_topics.py \
+  $(SRC)/hand_bag/test/test_player.py $(SRC)/hand_control/test/test_controller_node.py \
+  $(SRC)/hand_control/test/test_follow_joint_trajectory.py \
+  $(SRC)/hand_control/test/test_closed_loop.py $(SRC)/hand_servo_emulator/test/test_nodes.py \
+  $(SRC)/hand_skill_capture/test/test_capture_node.py $(SRC)/hand_runtime/test/test_node_main.py
 test-stress: setup
-	ROS_PYTHON_CHECK_FIELDS=1 $(BIN)/python tests/stress.py --runs $(STRESS_RUNS) -- $(PYTEST_ARGS)
+	ROS_PYTHON_CHECK_FIELDS=1 $(BIN)/python tests/stress.py --runs $(STRESS_RUNS) -- \
+	  $(STRESS_TESTS) $(PYTEST_ARGS)
 
 demo: setup
 	$(BIN)/python -m hand_bringup.demo $(ARGS)
