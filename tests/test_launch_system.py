@@ -125,6 +125,8 @@ def test_after_a_sim_reset_the_controller_drives_the_sim_again(system, probe):
 
 
 def test_killed_controller_leaves_the_sim_running_and_a_new_one_takes_over(system, probe):
+    """A SIGKILLed controller stops the commands but not the sim or the launch; a controller
+    started by hand then drives the same sim."""
     pid = started_pid(system.output, "hand_control")
     os.kill(pid, signal.SIGKILL)
     assert wait_for(lambda: "[launch] hand_control exited with code" in system.output, 10)
