@@ -65,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--runs must be >= 1")
     extra = [a for a in args.pytest_args if a != "--"]
     results = []
+    # SIGTERM (a CI timeout, kill) unwinds like Ctrl-C, so the finally below stops the hog
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     hog = start_hog(args.hog_limit)
     try:
         with tempfile.TemporaryDirectory(prefix="hand-stress-") as tmp:
