@@ -37,13 +37,10 @@ MAX_README_LINES = 150  # issue 24: a front page, not the manual
 # README commands that cannot run on a machine without hardware or a ROS 2 install:
 # the exact command (as shlex.join prints it) -> why. An entry the README no longer has
 # fails the test too, so this table never grows stale.
-NEEDS = {
-    "colcon build --symlink-install":
-        "needs a sourced ROS 2 Jazzy (colcon, ament); tests/test_interop_system_ros.py "
-        "builds the workspace that way when make test finds a Jazzy",
-    "source install/setup.bash":
-        "the install space that colcon build writes under a sourced Jazzy",
-}
+# README commands that cannot run here, with the reason (none at present: the Jazzy
+# commands are in docs/running.md), e.g.
+#   "colcon build --symlink-install": "needs a sourced ROS 2 Jazzy (colcon, ament)"
+NEEDS: dict[str, str] = {}
 
 SHELL_BLOCKS = {"sh", "bash", "console", "shell", "shell-session", "zsh"}
 # In a block without a shell tag (output, a table) only lines starting so are commands.

@@ -11,7 +11,7 @@ from hand_runtime import ParameterSpec, declare_parameters, run_node
 
 
 class TalkerService(Node):
-    PARAMETERS = (ParameterSpec("gain", 1.5, "a double to get and set"),
+    PARAMETERS = (ParameterSpec("gain", 1.5, "a double to get and set", read_only=False),
                   ParameterSpec("limits.low", -1, "a nested integer (dumped as limits: {low})"))
 
     def __init__(self) -> None:

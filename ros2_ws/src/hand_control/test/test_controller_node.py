@@ -188,3 +188,21 @@ def test_the_action_is_named_under_the_node_as_joint_trajectory_controller_names
                  "/hand/hand_control/follow_joint_trajectory")
         assert spin_until(rt_node, lambda: all(actions().get(n) == want for n in names),
                           30), (actions(), other.output[-2000:])
+
+
+def test_a_limit_cannot_be_changed_at_run_time_where_it_would_be_ignored(feed, controller):
+    """The controller reads its limits at start: `param set max_effort` is refused (rclpy's
+    read-only reason), never "successful" while the old limit stays in force."""
+    from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    from hand_runtime.testing import call_service
+
+    client = feed.node.create_client(SetParameters, "/hand/hand_control/set_parameters")
+    request = SetParameters.Request(parameters=[ParameterMsg(
+        name="max_effort", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                double_value=50.0))])
+    response = call_service(feed.node, client, request, timeout=20)
+    assert response is not None, controller.output[-3000:]
+    (result,) = response.results
+    assert not result.successful and "read-only" in result.reason, result.reason

@@ -20,12 +20,18 @@ from hand_runtime.loopback import apply_loopback_default
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """A node parameter: its default (which fixes its type) and what it means."""
+    """A node parameter: its default (which fixes its type) and what it means.
+
+    Read-only unless said otherwise: our nodes read their parameters once, at start, so a
+    `ros2 param set` that rclpy accepted would change nothing (a max_effort "set
+    successfully" and still the old limit). rclpy refuses a set of a read-only parameter
+    with its own reason. read_only=False is for a parameter the node applies at run time,
+    in its own set-parameters callback."""
 
     name: str
     default: Any
     description: str
-    read_only: bool = False
+    read_only: bool = True
 
 
 def declare_parameters(node: Any, specs: Sequence[ParameterSpec]) -> dict[str, Any]:

@@ -45,11 +45,25 @@ def test_the_workspace_has_the_nodes_it_documents():
     assert len(found) >= 9
 
 
+def test_a_settable_parameter_belongs_to_a_node_that_applies_changes():
+    """A parameter not read-only is one `ros2 param set` changes: its node must have a
+    set-parameters callback, or rclpy would report "successful" and nothing would change."""
+    import inspect
+
+    settable = {}
+    for target in (t for pkg in PACKAGES for t in docs.node_classes(SRC / pkg)):
+        cls = docs.load_node_class(target)
+        names = [spec.name for spec in cls.PARAMETERS if not spec.read_only]
+        if names and "add_on_set_parameters_callback" not in inspect.getsource(cls):
+            settable[target] = names
+    assert not settable, f"settable, but nothing applies a change: {settable}"
+
+
 # -- rendering, on a fake node -----------------------------------------------------------
 class FakeNode:
     PARAMETERS = [
-        ParameterSpec("flag", True, "a bool"),
-        ParameterSpec("count", 3, "an int", read_only=True),
+        ParameterSpec("flag", True, "a bool", read_only=False),
+        ParameterSpec("count", 3, "an int"),  # read-only by default
         ParameterSpec("gain", 0.5, "a float, N*m*s/rad"),
         ParameterSpec("name", "pupin", "a string"),
         ParameterSpec("empty", "", "nothing | or something"),
@@ -67,14 +81,14 @@ def test_a_fake_node_renders_types_defaults_and_read_only():
         |---|---|---|---|---|
         | `flag` | bool | `true` | no | a bool |
         | `count` | integer | `3` | yes | an int |
-        | `gain` | double | `0.5` | no | a float, N\\*m\\*s/rad |
-        | `name` | string | `pupin` | no | a string |
-        | `empty` | string | `""` | no | nothing \\| or something |
-        | `mode` | string | `"off"` | no | YAML would read a bare off as false |
-        | `names` | string_array | `[a, b]` | no | strings, per `<finger>` |
-        | `rates` | double_array | `[1.0, 2.5]` | no | floats |
-        | `ids` | integer_array | `[1, 2]` | no | ints |
-        | `frame` | string | `<ns>/x` | no | a tag-like \\<ns> outside code |""")
+        | `gain` | double | `0.5` | yes | a float, N\\*m\\*s/rad |
+        | `name` | string | `pupin` | yes | a string |
+        | `empty` | string | `""` | yes | nothing \\| or something |
+        | `mode` | string | `"off"` | yes | YAML would read a bare off as false |
+        | `names` | string_array | `[a, b]` | yes | strings, per `<finger>` |
+        | `rates` | double_array | `[1.0, 2.5]` | yes | floats |
+        | `ids` | integer_array | `[1, 2]` | yes | ints |
+        | `frame` | string | `<ns>/x` | yes | a tag-like \\<ns> outside code |""")
 
 
 @pytest.mark.parametrize("value", [True, False, 0, -1, 1 << 40, 0.0, 1e-3, "", "x", [],
@@ -107,7 +121,7 @@ from hand_runtime import ParameterSpec
 
 class {cls}:
     PARAMETERS = [
-        ParameterSpec("rate", {default}, "loop rate, Hz"),
+        ParameterSpec("rate", {default}, "loop rate, Hz", read_only=False),
         ParameterSpec("preset", "pupin", "hand preset", read_only=True),
     ]
 '''

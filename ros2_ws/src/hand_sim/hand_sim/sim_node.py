@@ -64,7 +64,7 @@ class SimNode(Node):
         ParameterSpec("tf_rate", 50.0, "/tf messages per second of sim time, Hz (0: off; "
                       "read-only)", read_only=True),
         ParameterSpec("real_time_factor", 1.0, "sim time per wall time (0: as fast as "
-                      "possible); settable at run time"),
+                      "possible); settable at run time", read_only=False),
         ParameterSpec("diagnostics_period", 1.0, "seconds of wall time between "
                       "/diagnostics messages (read-only)", read_only=True),
         ParameterSpec("frame_prefix", "auto", "prefix of every /tf and tip_wrench frame "
@@ -283,7 +283,8 @@ class SimNode(Node):
         if self.pacer.drops != drops:
             self.get_logger().warning(
                 f"sim time fell more than {MAX_LAG_S:g} s of wall time behind "
-                f"(the process was not run): {self.pacer.dropped_s:.2f} s of sim time "
+                f"(the process was not run, or the machine cannot keep up): "
+                f"{self.pacer.dropped_s:.2f} s of sim time "
                 "given up so far rather than replayed", throttle_duration_sec=10.0)
         per_state, per_tf, per_clock = self.steps_per_publish, self.steps_per_tf, self.steps_per_clock
         while remaining > 0:
