@@ -137,6 +137,8 @@ class PlayerNode(Node):
                                    f"({self.played / max(elapsed, 1e-9):.0f} msg/s)")
             time.sleep(_DRAIN_S)
         except Exception as exc:  # noqa: BLE001 - reported, then the node stops
+            if self._stop.is_set() or not self.context.ok():
+                return  # a stop signal shut the context while a message was in flight
             self.exit_code = 1
             self.get_logger().error(f"playback failed: {exc}")
         finally:

@@ -339,3 +339,19 @@ def test_clock_option_skips_a_recorded_clock(rt_node, tmp_path):
             assert from_recording == [], "the recorded /clock was played beside --clock"
             assert len(from_bag_time) > 10
             assert "not playing the recorded /clock" in player.output
+
+
+def test_a_stop_signal_during_playback_is_a_clean_exit(rt_node, tmp_path):
+    """Ctrl-C while messages are being published exits 0 with no error: a publish that
+    the signal's shutdown interrupts is the stop, not a failed playback (exit 1 is for a
+    damaged bag). Played as fast as possible in a loop, so a publish is nearly always in
+    flight when the signal lands."""
+    bag = tmp_path / "sim"
+    sim_like_bag(bag, seconds=1.0)
+    for attempt in range(4):
+        js = Listener(rt_node, "/hand/joint_states", JS)
+        with node_process("hand_bag.player_node", str(bag), "--loop", "--rate", "0",
+                          "--wait-for-subscribers", "0") as player:
+            assert spin_until(rt_node, lambda: len(js.got) > 50, 30), player.output
+            code = player.stop(timeout=20)
+        assert code == 0 and "playback failed" not in player.output, (attempt, player.output)
