@@ -28,7 +28,7 @@ from launch_system import HAND, Probe
 DEMO_LIMIT_S = 180.0  # issue 14: the demo ends by itself in under 3 minutes
 GRASPS = ("cylindrical", "precision")
 SCENES = {"cylindrical": "cylinder", "precision": "sphere"}
-ROW = re.compile(r"^(\w+)\s+(\w+)\s+(\S+)\s+(\S+)\s+(\d+)\s+(\S+)\s+(\S+) \((\d+)\)\s+(YES|no|n/a)"
+ROW = re.compile(r"^(\w+)\s+(\w+)\s+(\S+)\s+(\S+)\s+(\d+)\s+(\S+)\s+(\S+) \((\d+)\)\s+(YES|no|cut|n/a)"
                  r"\s+(\S+)$")
 RELEASED = re.compile(r"^  presenter released the (\w+) at sim t = ([0-9.]+) s", re.M)
 HOLD_MOTION = 0.005  # m, the issue's "held": moved less than 5 mm relative to the palm

@@ -8,6 +8,7 @@ from typing import Any
 
 from hand_bringup.demo_analysis import RELEASE_WINDOW_S, PhaseReport, analyse
 from hand_bringup.demo_scenes import scene_for
+from hand_sim.grasp_evaluation import SAMPLE_SLACK
 
 OBJECT_FRAMES = {"sphere": "sphere", "cylinder": "cylinder", "box": "box"}  # hand_sim scenes
 # The capture stops sending targets below its min_confidence; when it sends fewer than this
@@ -27,7 +28,8 @@ def table(reports: list[PhaseReport]) -> list[str]:
              f"{'rad':>13} {'N (rated)':>19} {'':>5} {'mm':>8}")
     lines = [head, units, "-" * len(head)]
     for r in reports:
-        held = "n/a" if r.grasp_result is None else ("YES" if r.grasp_result.holds else "no")
+        held = "n/a" if r.grasp_result is None else ("YES" if r.grasp_result.holds else
+                                                     "cut" if _cut_short(r) else "no")
         # the object's largest displacement relative to the palm after the release
         moved = (None if r.grasp_result is None or r.grasp_result.first_contact is None
                  else 1000.0 * r.grasp_result.moved)
@@ -38,6 +40,15 @@ def table(reports: list[PhaseReport]) -> list[str]:
                      f"{_fmt(r.tracking_rms_rad, '.3f'):>13} {tension:>19} {held:>5} "
                      f"{_fmt(moved, '.1f'):>8}")
     return lines
+
+
+def _cut_short(r: PhaseReport) -> bool:
+    """The phase ended before its hold window did (a machine too slow for the phase's
+    wall-time limit) while the object had not yet moved too far: the hold was not judged,
+    rather than judged failed. (Moved too far in part of the window is a drop.)"""
+    g = r.grasp_result
+    return (g is not None and g.first_contact is not None
+            and g.covered < g.window - SAMPLE_SLACK and g.moved < g.motion_limit)
 
 
 def details(r: PhaseReport, contacts: dict[str, float] | None) -> list[str]:
@@ -73,7 +84,12 @@ def missing(reports: list[PhaseReport]) -> list[str]:
             out.append(f"{r.grasp}: the capture sent joint targets for only {r.targets} of its "
                        f"{r.capture_frames} frames (it withholds them while it sees the hand "
                        "too poorly): the robot held the last target it got")
-        if r.grasp_result is not None and not r.grasp_result.holds:
+        if r.grasp_result is not None and _cut_short(r):
+            out.append(f"{r.grasp}: the hold was not judged: the phase ended "
+                       f"{r.grasp_result.covered:.1f} s into the {r.grasp_result.window:g} s "
+                       "window after the release (the machine ran the sim too slowly for "
+                       "the wall-time limit; --max-wall gives it more)")
+        elif r.grasp_result is not None and not r.grasp_result.holds:
             out.append(f"{r.grasp}: the robot did not hold the {r.scene} once it was "
                        "released")
     return out
