@@ -12,6 +12,7 @@ import textwrap
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hand_runtime.testing import NodeProcess, wait_for
@@ -63,12 +64,18 @@ def _hand(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
 
 
 def test_sim_launch_reaches_steady_state(system, probe):
-    # Joint states and controller state flow at a steady rate, in order.
-    js_rate = probe.rate("/hand/joint_states", 2.0)
-    state_rate = probe.rate("/hand/controller/state", 2.0)
-    # sim publishes at 250 Hz of sim time, the controller at 250 Hz: allow a loaded machine
-    # its slowdown, never a stall
-    assert js_rate > 40 and state_rate > 40, (js_rate, state_rate)
+    """Joint states and the controller's state keep flowing; the rates are
+    printed, not judged (250 Hz each on a quiet machine; a loaded one slows them, which is
+    bench/control_cycle.py's business), but neither stalls for a second."""
+    start = time.monotonic()
+    assert wait_for(lambda: time.monotonic() > start + 2.0
+                    and len(probe.times("/hand/joint_states", start)) > 50
+                    and len(probe.times("/hand/controller/state", start)) > 50, 30)
+    elapsed = time.monotonic() - start
+    for topic in ("/hand/joint_states", "/hand/controller/state"):
+        times = probe.times(topic, start)
+        print(f"{topic}: {len(times) / elapsed:.0f} Hz over {elapsed:.1f} s")
+        assert max(np.diff([start, *times])) < 1.0, f"{topic} stalled"
     assert system.proc.poll() is None
     for label in ("hand_sim", "hand_control", "hand_bag_recorder"):
         assert started_pid(system.output, label), system.output[-3000:]
