@@ -25,8 +25,10 @@ TOP_FLOOR = "hand_bringup"  # launch files, configuration and the hand command
 RUNTIME_DEPENDS = ("depend", "exec_depend")
 TEST_DEPENDS = RUNTIME_DEPENDS + ("test_depend",)
 ALL_DEPENDS = ("depend", "build_depend", "build_export_depend", "exec_depend", "test_depend")
-# The hardware driver must install without the simulator or MuJoCo itself: the emulator
-# (hand_servo_emulator) is the package that puts the simulated hand behind the bus.
+# The hardware driver's own code imports neither the simulator nor MuJoCo: the emulator
+# (hand_servo_emulator) is the package that puts the simulated hand behind the bus. (It
+# still installs MuJoCo through hand_description, whose model and tendon kinematics are
+# MuJoCo's: the README says so under what does not work yet.)
 DRIVER, DRIVER_FORBIDDEN = "hand_servo_bridge", ("hand_sim", "mujoco")
 
 
