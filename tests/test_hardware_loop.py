@@ -75,6 +75,8 @@ def _nearest(messages, stamp):
 
 
 def test_index_step_settles_through_the_bridge_on_the_emulators_truth(hardware, probe):
+    """An index MCP step through the bus settles at the target, and once settled the
+    bridge's joint and tension estimates match the emulator's MuJoCo truth."""
     time.sleep(1.0)  # the controller holds the start posture
     start = probe.messages("/hand/joint_states")[-1]
     lo, hi = MODEL.joint_limits[MCP]

@@ -274,6 +274,7 @@ def test_grasp_list_names_every_grasp(capsys):
 
 
 def test_readme_recipe_line_runs_in_a_shell(sim, probe, hand):
+    """The doc's `hand topic pub` recipe, pasted into bash, delivers the power grasp."""
     # docs/teleoperation.md's own lines, run by bash as a user would paste them
     from test_topic_recipes import recipe_block
 
@@ -302,6 +303,8 @@ def _ros2(script: str, timeout: float = 90) -> subprocess.CompletedProcess:
 
 @pytest.mark.skipif(ROS2_ENV is None and not os.environ.get(REQUIRE_ENV_VAR), reason=NO_ROS2)
 def test_readme_ros2_recipes_reach_our_subscriber(sim, probe, hand):
+    """The doc's `ros2 topic pub` recipes (the real ros2 CLI) reach our nodes: the power
+    grasp, and an estop the sim obeys."""
     # docs/teleoperation.md's `ros2 topic pub` lines, run by the real ros2 CLI on
     # rmw_cyclonedds_cpp.
     from test_topic_recipes import doc_blocks, recipe_block

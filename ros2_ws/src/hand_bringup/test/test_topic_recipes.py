@@ -45,6 +45,7 @@ def pub_lines() -> list[list[str]]:
 
 
 def test_every_pub_line_parses_and_each_has_a_hand_and_a_ros2_twin():
+    """Each doc line publishes a well-formed message, and says the same as its ros2 twin."""
     lines = pub_lines()
     assert len(lines) >= 5, lines  # grasp, grip, estop: hand's and ros2's
     for argv in lines:
@@ -67,6 +68,7 @@ def test_every_pub_line_parses_and_each_has_a_hand_and_a_ros2_twin():
 
 
 def test_the_recipe_sets_power_and_names_every_joint():
+    """The recipe's J and P are the hand's joint order and the library's power posture."""
     from hand_bringup.grasp_library import grasp_setpoint
     from hand_description import load_hand
 
