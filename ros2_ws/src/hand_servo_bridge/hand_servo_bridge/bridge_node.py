@@ -70,6 +70,10 @@ def open_bus(params: dict[str, Any], servo_map: ServoMap) -> ServoBus:
     raise ValueError(f"transport must be can or serial, got {params['transport']!r}")
 
 
+# The bridge core's own defaults: each value is defined once, in BridgeConfig.
+_D = BridgeConfig()
+
+
 class BridgeNode(Node):
     PARAMETERS = [
         ParameterSpec("preset", "pupin", "hand preset (hand_description) or YAML file"),
@@ -88,30 +92,30 @@ class BridgeNode(Node):
                       "segment order, e.g. /dev/ttyUSB0,/dev/ttyUSB1"),
         ParameterSpec("rate", 0.0, "bus cycles per second, Hz (0: as fast as the bus "
                       "allows)"),
-        ParameterSpec("torque_per_amp", 0.74, "calibrated servo torque constant, N*m/A "
+        ParameterSpec("torque_per_amp", _D.torque_per_amp, "calibrated servo torque constant, N*m/A "
                       "(tension = K_t * current / drum radius)"),
-        ParameterSpec("drum_inertia", 0.005, "rotor, gearbox and drum inertia at the "
+        ParameterSpec("drum_inertia", _D.drum_inertia, "rotor, gearbox and drum inertia at the "
                       "drum, kg*m^2: its share of the current is not tendon tension"),
-        ParameterSpec("drum_damping", 0.178, "viscous drag of the drum, N*m*s/rad "
+        ParameterSpec("drum_damping", _D.drum_damping, "viscous drag of the drum, N*m*s/rad "
                       "(calibrated free-running: current vs speed, no tendon)"),
-        ParameterSpec("drum_friction", 0.0, "Coulomb drag of the gearbox, N*m"),
-        ParameterSpec("estop_mode", "off", "what estop (and a failed bus thread) does: off "
+        ParameterSpec("drum_friction", _D.drum_friction, "Coulomb drag of the gearbox, N*m"),
+        ParameterSpec("estop_mode", _D.estop_mode, "what estop (and a failed bus thread) does: off "
                       "(limp) or brake"),
-        ParameterSpec("watchdog", 0.5, "s without actuator_commands before they are stale"),
-        ParameterSpec("watchdog_mode", "hold", "stale commands: hold (present position) "
+        ParameterSpec("watchdog", _D.watchdog_s, "s without actuator_commands before they are stale"),
+        ParameterSpec("watchdog_mode", _D.watchdog_mode, "stale commands: hold (present position) "
                       "or brake"),
-        ParameterSpec("link_timeout", 0.1, "s to wait for a segment's answer, beyond two "
+        ParameterSpec("link_timeout", _D.link_timeout_s, "s to wait for a segment's answer, beyond two "
                       "full-hand line times (the batch on the line, then its own)"),
         ParameterSpec("pipeline", -1, "batches kept queued at the gateway behind the one "
                       "on the line, 0-4: more keeps fast lines busy, each adds one batch's "
                       "line time to command latency (-1: enough for 12 ms of line time: "
                       "1 at 115200 bit/s, 4 at 460800)"),
-        ParameterSpec("link_lost_after", 0.5, "s without any answer from a segment before "
+        ParameterSpec("link_lost_after", _D.link_lost_after_s, "s without any answer from a segment before "
                       "its link counts as lost (a late answer is not a lost link)"),
-        ParameterSpec("max_consecutive_failures", 3, "failed polls in a row before a "
+        ParameterSpec("max_consecutive_failures", _D.max_consecutive_failures, "failed polls in a row before a "
                       "servo is reported in error"),
-        ParameterSpec("error_window", 20, "polls per servo remembered for diagnostics"),
-        ParameterSpec("enable_on_start", True, "torque on at start (goal = present first)"),
+        ParameterSpec("error_window", _D.error_window, "polls per servo remembered for diagnostics"),
+        ParameterSpec("enable_on_start", _D.enable_on_start, "torque on at start (goal = present first)"),
         ParameterSpec("diagnostics_period", 0.5, "s between /diagnostics messages"),
     ]
 
