@@ -53,20 +53,15 @@ def default_workspace() -> Path:
 
 
 def ros_type(value: Any) -> str:
-    """The ROS parameter type rclpy gives a parameter declared with this default (the
-    order of rclpy's Parameter.Type.from_parameter_value: bool before integer, an empty
-    list is a byte_array)."""
-    if value is None:
-        return "not set"
-    for kind, name in ((bool, "bool"), (int, "integer"), (float, "double"), (str, "string")):
-        if isinstance(value, kind):
-            return name
-    if isinstance(value, (list, tuple)):
-        for kind, name in ((bytes, "byte"), (bool, "bool"), (int, "integer"),
-                           (float, "double"), (str, "string")):
-            if all(isinstance(v, kind) for v in value):
-                return f"{name}_array"
-    raise TypeError(f"{value!r} is not a ROS parameter value")
+    """The ROS parameter type rclpy gives a parameter declared with this default, by
+    rclpy's own rule (bool before integer, an empty list a byte_array)."""
+    from rclpy.parameter import Parameter
+
+    try:
+        kind = Parameter.Type.from_parameter_value(value)
+    except TypeError:
+        raise TypeError(f"{value!r} is not a ROS parameter value") from None
+    return "not set" if kind == Parameter.Type.NOT_SET else kind.name.lower()
 
 
 def format_default(value: Any) -> str:
@@ -116,7 +111,7 @@ def render_table(specs: Sequence[Any]) -> str:
     for spec in specs:
         lines.append(f"| `{spec.name}` | {ros_type(spec.default)} | "
                      f"{format_default(spec.default)} | "
-                     f"{'yes' if getattr(spec, 'read_only', False) else 'no'} | "
+                     f"{'yes' if spec.read_only else 'no'} | "
                      f"{_cell(spec.description)} |")
     return "\n".join(lines)
 

@@ -94,8 +94,8 @@ def test_a_fake_node_renders_types_defaults_and_read_only():
 @pytest.mark.parametrize("value", [True, False, 0, -1, 1 << 40, 0.0, 1e-3, "", "x", [],
                                    [True], [1, 2], [0.5], ["a"], [b"\x00"], None])
 def test_types_are_the_ones_rclpy_gives(value):
-    """ros_type mirrors rclpy's own choice for a declared default (bool before int, an
-    empty list a byte_array), without importing rclpy itself."""
+    """ros_type is rclpy's own choice for a declared default (bool before int, an empty
+    list a byte_array), named as the tables name it."""
     expected = Parameter.Type.from_parameter_value(value).name.lower()
     assert docs.ros_type(value) == ("not set" if expected == "not_set" else expected)
 
