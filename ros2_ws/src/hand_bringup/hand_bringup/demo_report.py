@@ -8,7 +8,6 @@ from typing import Any
 
 from hand_bringup.demo_analysis import RELEASE_WINDOW_S, PhaseReport, analyse
 from hand_bringup.demo_scenes import scene_for
-from hand_sim.grasp_evaluation import SAMPLE_SLACK
 
 OBJECT_FRAMES = {"sphere": "sphere", "cylinder": "cylinder", "box": "box"}  # hand_sim scenes
 # The capture stops sending targets below its min_confidence; when it sends fewer than this
@@ -47,8 +46,8 @@ def _cut_short(r: PhaseReport) -> bool:
     wall-time limit) while the object had not yet moved too far: the hold was not judged,
     rather than judged failed. (Moved too far in part of the window is a drop.)"""
     g = r.grasp_result
-    return (g is not None and g.first_contact is not None
-            and g.covered < g.window - SAMPLE_SLACK and g.moved < g.motion_limit)
+    return (g is not None and g.first_contact is not None and not g.watched
+            and g.moved < g.motion_limit)
 
 
 def details(r: PhaseReport, contacts: dict[str, float] | None) -> list[str]:

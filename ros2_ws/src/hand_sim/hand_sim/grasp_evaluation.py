@@ -30,10 +30,14 @@ class GraspResult:
     since: str = ""  # what started the window: "" the first fingertip contact, or an event
 
     @property
+    def watched(self) -> bool:
+        """The whole window was observed (samples reach within SAMPLE_SLACK of its end)."""
+        return self.first_contact is not None and self.covered >= self.window - SAMPLE_SLACK
+
+    @property
     def holds(self) -> bool:
         """Held: observed for the whole window, moved < 5 mm, >= 3 tips incl. the thumb."""
-        return (self.first_contact is not None
-                and self.covered >= self.window - SAMPLE_SLACK
+        return (self.watched
                 and self.moved < self.motion_limit and len(self.touching) >= 3
                 and "thumb" in self.touching)
 
